@@ -1,0 +1,38 @@
+"""heaptransient: transient dense granular flows on heaps between smooth side walls.
+
+The depth-resolved momentum balance of Jop, Forterre & Pouliquen (J. Fluid Mech. 541,
+2005) with the μ(I) rheology and Coulomb side-wall friction, solved in time on
+py-pde. Start with :class:`Scene` and :func:`simulate`; the paper's closed-form
+steady state is in :mod:`heaptransient.steady`.
+
+Heavy imports (py-pde, numba) happen on first use of :func:`simulate` or the PDE.
+"""
+
+from .scene import Bottom, Channel, Drive, Material, Numerics, Run, Scene, SceneError
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "Bottom", "Channel", "Drive", "Material", "Numerics", "Run", "Scene", "SceneError",
+    "simulate", "HeapFlowPDE", "ImplicitHeapSolver", "steady",
+]
+
+
+def __getattr__(name):
+    if name == "simulate":
+        from .simulate import simulate
+
+        return simulate
+    if name == "HeapFlowPDE":
+        from .model import HeapFlowPDE
+
+        return HeapFlowPDE
+    if name == "ImplicitHeapSolver":
+        from .solver import ImplicitHeapSolver
+
+        return ImplicitHeapSolver
+    if name == "steady":
+        import importlib
+
+        return importlib.import_module(".steady", __name__)
+    raise AttributeError(f"module 'heaptransient' has no attribute {name!r}")

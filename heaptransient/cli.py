@@ -1,0 +1,160 @@
+"""The ``heaptransient`` command line.
+
+``heaptransient run [SCENARIO] [key=value ...] [--json]``
+    simulate a scene (default: a pile at W* = 57 fed at Q* = 31.5, from rest) and
+    print its summary.
+``heaptransient steady --width W (--flux Q | --angle DEG) [--bottom Z] [--json]``
+    print the paper's closed-form steady state.
+
+Bad input ends with a one-line message on stderr and exit status 2, no traceback.
+Imports are lazy so that ``steady`` does not pay for py-pde.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+
+class UsageError(Exception):
+    """A problem with what the user typed; printed as one line."""
+
+
+def _float(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return value
+
+
+def _width(text):
+    return None if text.strip().lower() in ("none", "inf") else _float(text)
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        raise UsageError(message)
+
+
+def build_parser():
+    parser = _Parser(prog="heaptransient", description="Transient granular heap flows between side walls.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="simulate a scene in time")
+    run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: the default scene)")
+    run.add_argument("overrides", nargs="*", help="scene fields as key=value (e.g. width=19 flux=1)")
+    run.add_argument("--json", action="store_true", help="print one JSON summary object")
+
+    steady = sub.add_parser("steady", help="closed-form steady state of the paper")
+    steady.add_argument("--width", type=_width, default=57.0, help="channel width W* = W/d (none: no side walls)")
+    group = steady.add_mutually_exclusive_group()
+    group.add_argument("--flux", type=_float, help="flux per unit width Q*")
+    group.add_argument("--angle", type=_float, help="surface angle in degrees")
+    steady.add_argument("--bottom", type=_float, default=None, help="depth z_b* of a rigid bottom")
+    steady.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def _steady(args):
+    from .scene import Scene
+
+    overrides = {"width": args.width, "bottom": args.bottom}
+    if args.angle is not None:
+        overrides["angle"] = args.angle
+    else:
+        overrides["flux"] = 31.5 if args.flux is None else args.flux
+    scene = Scene().with_overrides(**overrides)
+    state = scene.steady()
+    out = state.to_dict(scene.material)
+    out["q"] = state.q
+    if args.json:
+        print(json.dumps(_jsonable(out)))
+        return 0
+    w = "no side walls" if state.width is None else f"W* = {state.width:g}"
+    print(f"regime        {state.regime}  ({w}{'' if state.bottom is None else f', bottom z_b* = {state.bottom:g}'})")
+    print(f"theta         {state.theta_deg:.6f} deg")
+    print(f"h*            {state.h:.6g}   (yield depth {state.yield_depth:.6g})")
+    print(f"V_surf*       {state.v_surf:.6g}")
+    print(f"Q*            {state.q:.6g}")
+    print(f"Q*/W*^(5/2)   {state.scaled_flux:.6g}")
+    if state.regime == "accelerating":
+        print(f"unbalanced surface layer depth {state.accel_depth:.6g}: no steady state")
+    return 0
+
+
+def _run(args):
+    from .scenarios import load_scene
+
+    scene = load_scene(args.scenario, args.overrides)
+    from .simulate import simulate
+
+    result = simulate(scene)
+    summary = result.summary()
+    if args.json:
+        print(json.dumps(_jsonable(summary)))
+    else:
+        _print_summary(summary)
+    return 0 if summary["status"] != "interrupted" else 130
+
+
+def _print_summary(s):
+    cf, err = s["closed_form"], s["errors"]
+
+    def rel(key):
+        return "" if err.get(key) is None else f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
+
+    print(f"scene         {s['scene']}   regime {s['regime']}")
+    when = {"steady": s["t_steady"], "arrested": s["t_arrest"], "accelerating": s["t_accel"]}.get(s["status"])
+    print(f"status        {s['status']}" + ("" if when is None else f" at t* = {when:.6g}") + f"   (t_end reached {s['t_end']:.6g})")
+    print(f"theta         {s['theta_deg']:.6f} deg")
+    print(f"V_surf*       {s['v_surf']:.6g}{rel('v_surf')}")
+    print(f"q*            {s['q']:.6g}{rel('q')}")
+    print(f"h*            {s['h']:.6g}{rel('h')}")
+    sv = s["solver"]
+    print(
+        f"solver        {sv['method']}: {sv['steps']} steps, {sv['rejected']} rejected, "
+        f"{sv['mean_newton_per_step']:.2f} Newton iterations/step, {s['wall_time_s']:.3f} s"
+    )
+    for note in s["notes"]:
+        print(f"note          {note}")
+
+
+def _jsonable(obj):
+    if isinstance(obj, dict):
+        return {k: _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    if hasattr(obj, "item"):
+        return _jsonable(obj.item())
+    return obj
+
+
+def main(argv=None):
+    from .scene import SceneError
+
+    argv = sys.argv[1:] if argv is None else argv
+    try:
+        args = build_parser().parse_args(argv)
+        if args.command == "steady":
+            return _steady(args)
+        return _run(args)
+    except (UsageError, SceneError, ValueError) as err:
+        print(f"heaptransient: error: {err}", file=sys.stderr)
+        return 2
+    except RuntimeError as err:  # a solver that could not go on says what to change
+        print(f"heaptransient: run failed: {err}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("heaptransient: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+r"""What a run reports at each stored time, and how it decides its status.
+
+For a velocity profile u on the grid of a :class:`~heaptransient.model.HeapFlowPDE`:
+
+- ``v_surf``: u at z = 0 (linear extrapolation in z from the two shallowest cells);
+- ``q``: :math:`\int_0^D u\,dz` (midpoint rule);
+- ``h``: the yield depth, the deepest depth where :math:`|\tau|/P` reaches
+  :math:`\mu_s` (linear interpolation between faces) — a stress criterion, not a
+  velocity cut-off;
+- ``kinetic_energy``: :math:`\tfrac12\phi\int u^2 dz`;
+- ``dissipation``: stress power :math:`\int\tau\dot\gamma\,dz` plus wall work
+  :math:`\int (2\mu_w P/W)\,s(u)\,u\,dz`;
+- ``gravity_power``: :math:`\phi\sin\theta\,q`; the discrete budget
+  :math:`dE/dt = \text{gravity power} - \text{dissipation}` holds exactly in the
+  semi-discrete equations;
+- ``residual``: :math:`\max_i |F_i/\Delta z_i|/(\phi\sin\theta)`, the steady equation's residual.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pde.trackers.base import FinishedSimulation, TrackerBase
+
+STATUSES = ("steady", "arrested", "accelerating", "unfinished", "interrupted")
+
+FIELDS = ("v_surf", "q", "h", "kinetic_energy", "dissipation", "gravity_power", "residual")
+
+
+def yield_depth(eq, u):
+    """Deepest depth at which |τ|/P reaches μs (0 when the whole column is below it)."""
+    _, tau, _ = eq.stress.face_stress(u)
+    ratio = np.abs(tau) / eq.stress.pressure
+    above = np.nonzero(ratio >= eq.scene.material.mu_s)[0]
+    if above.size == 0:
+        return 0.0
+    j = above[-1]
+    faces = eq.grid.faces[1:]
+    if j == faces.size - 1:
+        return float(faces[-1])
+    r0, r1 = ratio[j], ratio[j + 1]
+    frac = (r0 - eq.scene.material.mu_s) / (r0 - r1)
+    return float(faces[j] + frac * (faces[j + 1] - faces[j]))
+
+
+def diagnose(eq, u, t=0.0):
+    """All scalar diagnostics of profile ``u`` (a dict keyed by :data:`FIELDS`)."""
+    grid = eq.grid
+    q = grid.integrate(u)
+    wall = sum(-e.power(u, t) for e in eq.effects if e.name == "wall friction")
+    return {
+        "v_surf": grid.surface_value(u),
+        "q": q,
+        "h": yield_depth(eq, u),
+        "kinetic_energy": 0.5 * eq.scene.material.phi * grid.integrate(u * u),
+        "dissipation": eq.stress.dissipation(u) + wall,
+        "gravity_power": eq.scene.material.phi * eq.sin_theta * q,
+        "residual": eq.residual(u, t),
+    }
+
+
+class DiagnosticsTracker(TrackerBase):
+    """Collects :func:`diagnose` at every interrupt (simulation time) into ``self.data``."""
+
+    def __init__(self, eq, interrupts):
+        super().__init__(interrupts=interrupts)
+        self.eq = eq
+        self.times = []
+        self.data = {name: [] for name in FIELDS}
+
+    def handle(self, field, t):
+        self.times.append(t)
+        for key, value in diagnose(self.eq, field.data, t).items():
+            self.data[key].append(value)
+
+    def arrays(self):
+        return np.array(self.times), {k: np.array(v) for k, v in self.data.items()}
+
+
+class SteadyStop(TrackerBase):
+    """Stops the run once the steady residual is below ``tol`` (checked at its interrupts)."""
+
+    def __init__(self, eq, tol, interrupts):
+        super().__init__(interrupts=interrupts)
+        self.eq, self.tol = eq, tol
+        self.t_steady = None
+
+    def handle(self, field, t):
+        if self.eq.residual(field.data, t) < self.tol:
+            self.t_steady = t
+            raise FinishedSimulation(f"steady at t = {t:g}")
+
+
+def creep_velocity(eq):
+    """Velocity below which the regularised flow counts as arrested (creep of the static bed)."""
+    num = eq.scene.numerics
+    wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
+    return 10.0 * (num.eps * eq.grid.depth + wall_eps)
+
+
+def accelerating_signal(times, v_surf):
+    """Late surface acceleration if it is positive and not decaying, else ``None``.
+
+    Fits the slope of V_surf over the last and the second-to-last fifth of the run:
+    a relaxing flow's acceleration decays, an unbalanced layer's tends to a constant.
+    """
+    n = len(times)
+    if n < 10:
+        return None
+    k = max(2, n // 5)
+    late = np.polyfit(times[-k:], v_surf[-k:], 1)[0]
+    prev = np.polyfit(times[-2 * k : -k], v_surf[-2 * k : -k], 1)[0]
+    if late > 0 and late >= 0.8 * prev:
+        return float(late)
+    return None
+
+
+def first_time(times, mask):
+    """First time from which ``mask`` holds to the end (``None`` if it does not hold at the end)."""
+    mask = np.asarray(mask, dtype=bool)
+    if mask.size == 0 or not mask[-1]:
+        return None
+    bad = np.nonzero(~mask)[0]
+    return float(times[0] if bad.size == 0 else times[bad[-1] + 1])
+
+
+def predicted_surface_acceleration(eq):
+    r"""Surface acceleration of an unbalanced layer, :math:`\cos\theta(\tan\theta - \mu_2)` (0 below θ2)."""
+    m = eq.scene.material
+    return max(0.0, eq.cos_theta * (eq.tan_theta - m.mu_2))
+
+
+def relative_error(value, reference):
+    if reference is None or not math.isfinite(reference) or reference == 0:
+        return None
+    return float(value / reference - 1.0)

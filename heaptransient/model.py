@@ -1,0 +1,194 @@
+r"""The py-pde PDE of a heap flow: the momentum balance assembled from effects.
+
+.. math::
+
+    \phi\,\partial_t u = \phi\sin\theta + \partial_z\tau - \frac{2\mu_w P}{W}\,\mathrm{sgn}(u),
+    \qquad \tau = \mu(I)\,P\,\frac{\partial_z u}{|\partial_z u|},\quad P = \phi\cos\theta\,z,\quad I = \frac{|\partial_z u|}{\sqrt P},
+
+for u(z, t) in 0 ≤ z ≤ D with τ = 0 at the free surface and u = 0 at the grid
+bottom D (a rigid rough bottom z_b, or, for a pile, a depth below the yield depth
+where the bed is static). The semi-discrete form
+:math:`M\dot u = F(u, t) = \sum_e F^e(u, t)` with the lumped mass
+:math:`M_i = \phi\,\Delta z_i` is built by :mod:`heaptransient.effects`.
+
+:class:`HeapFlowPDE` is a :class:`pde.PDEBase`: ``evolution_rate`` serves py-pde's
+stock solvers (numpy backend), while :class:`heaptransient.solver.ImplicitHeapSolver`
+uses :meth:`HeapFlowPDE.rate_and_jacobian` directly.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pde import PDEBase, ScalarField
+
+from .effects import Gravity, MuIStress, WallFriction
+from .grid import MAPPINGS, DepthGrid
+
+
+class ShallowGridError(ValueError):
+    """The grid does not reach below the flowing layer."""
+
+
+def grid_depth(scene, steady=None):
+    """Depth D of the computational domain for ``scene``.
+
+    A rigid bottom sets it. On a pile it is ``numerics.depth``, or
+    ``numerics.depth_factor`` times the deepest yield depth the run will meet (of the
+    scene and of the initial profile).
+    """
+    if scene.bottom.depth is not None:
+        return scene.bottom.depth
+    if scene.numerics.depth is not None:
+        steady = steady or scene.steady()
+        need = steady.yield_depth
+        if math.isfinite(need) and need > 0 and scene.numerics.depth <= need:
+            raise ShallowGridError(
+                f"numerics.depth = {scene.numerics.depth:g} is invalid: the flowing layer is "
+                f"h = {need:.6g} deep; the grid must reach below it (e.g. grid_depth={1.25 * need:.4g})"
+            )
+        return scene.numerics.depth
+    steady = steady or scene.steady()
+    depths = [steady.yield_depth]
+    if scene.run.initial_angle is not None:
+        depths.append(_initial_steady(scene).yield_depth)
+    finite = [d for d in depths if math.isfinite(d) and d > 0]
+    if not finite:
+        raise ShallowGridError(
+            f"numerics.depth is needed: the scene (θ = {steady.theta_deg:.4g}°) has no flowing "
+            "layer to size a pile's grid from; give numerics.depth (grid_depth=…) in grain diameters"
+        )
+    num = scene.numerics
+    deepest = max(finite)
+    if deepest != steady.yield_depth:
+        return num.depth_factor * deepest
+    # Put the steady yield depth on a cell face: the profile's second derivative
+    # jumps there, and a face-aligned front keeps the error smooth in N.
+    mapping = MAPPINGS[num.grid]
+    xi_front = round(_inverse_mapping(num.grid, 1.0 / num.depth_factor) * num.cells)
+    xi_front = min(max(xi_front, 1), num.cells - 1) / num.cells
+    return deepest / mapping(xi_front)
+
+
+def _inverse_mapping(name, value):
+    return math.sqrt(value) if name == "quadratic" else value
+
+
+def _initial_steady(scene):
+    from .steady import steady_state
+
+    tan0 = math.tan(math.radians(scene.run.initial_angle))
+    return steady_state(scene.material, scene.width, tan_theta=tan0, bottom=scene.bottom.depth)
+
+
+class HeapFlowPDE(PDEBase):
+    """Depth-resolved momentum balance of a heap flow between smooth side walls.
+
+    Parameters
+    ----------
+    scene : heaptransient.Scene
+    drive : bool
+        include gravity (``False`` gives the free spin-down used in energy tests).
+    extra_effects : sequence of :class:`heaptransient.effects.Effect`
+        further terms (e.g. a manufactured forcing).
+    """
+
+    explicit_time_dependence = False
+    check_implementation = False
+
+    def __init__(self, scene, *, drive=True, extra_effects=()):
+        super().__init__()
+        self.scene = scene
+        self.steady = scene.steady()
+        m, num = scene.material, scene.numerics
+        self.tan_theta = self.steady.tan_theta
+        theta = math.atan(self.tan_theta)
+        self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
+        self.grid = DepthGrid(grid_depth(scene, self.steady), num.cells, num.grid)
+        self.mass = m.phi * self.grid.widths
+        effects = []
+        if drive:
+            effects.append(Gravity(self.grid, m.phi, self.sin_theta))
+        self.stress = MuIStress(self.grid, m.phi, self.cos_theta, m, num.eps, num.regularisation)
+        effects.append(self.stress)
+        if scene.width is not None:
+            wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
+            effects.append(WallFriction(self.grid, m.phi, self.cos_theta, m.mu_w, scene.width, wall_eps))
+        effects.extend(extra_effects)
+        self.effects = tuple(effects)
+        self.explicit_time_dependence = any(not e.depends_on_u and e.name == "forcing" for e in self.effects)
+        self._jacobian_effects = tuple(e for e in self.effects if e.depends_on_u)
+        self._force_scale = m.phi * self.sin_theta
+        self.velocity_scale = self.steady.v_surf if (self.steady.v_surf or 0) > 0 else 1.0
+        if not math.isfinite(self.velocity_scale):
+            self.velocity_scale = 1.0
+
+    # ------------------------------------------------------------ py-pde API
+    @property
+    def field_grid(self):
+        """The py-pde grid of the state (ξ ∈ [0, 1])."""
+        if not hasattr(self, "_field_grid"):
+            self._field_grid = self.grid.pde_grid()
+        return self._field_grid
+
+    def make_state(self, u=None, label="u"):
+        """A :class:`pde.ScalarField` holding the cell velocities ``u`` (default: the scene's initial profile)."""
+        data = self.initial_velocity() if u is None else np.asarray(u, dtype=float)
+        return ScalarField(self.field_grid, data.copy(), label=label)
+
+    def evolution_rate(self, state, t=0.0):
+        """du/dt = M⁻¹ F(u) as a field (for py-pde's stock solvers)."""
+        return ScalarField(state.grid, self.rate(state.data, t) / self.mass, label="du/dt")
+
+    # ------------------------------------------------------- numerical core
+    def rate(self, u, t=0.0):
+        """F(u, t): the force per unit area on every cell."""
+        out = np.zeros_like(u)
+        for effect in self.effects:
+            effect.add(u, t, out)
+        return out
+
+    def rate_and_jacobian(self, u, t=0.0):
+        """F(u, t) and ∂F/∂u in LAPACK band layout (3, N)."""
+        out = np.zeros_like(u)
+        jac = np.zeros((3, u.size))
+        for effect in self.effects:
+            effect.add(u, t, out, jac)
+        return out, jac
+
+    def residual(self, u, t=0.0):
+        r"""Relative residual of the steady equation, :math:`\max_i |F_i/\Delta z_i| / (\phi\sin\theta)`."""
+        return float(np.max(np.abs(self.rate(u, t) / self.grid.widths)) / self._force_scale)
+
+    # --------------------------------------------------------- initial data
+    def initial_velocity(self):
+        """Cell velocities of the scene's initial condition (``run.initial``, ``run.initial_angle``)."""
+        from .steady import velocity_profile
+
+        run = self.scene.run
+        z = self.grid.centres
+        if run.initial_angle is not None:
+            base = _initial_steady(self.scene)
+            tan0 = base.tan_theta
+            factor = 1.0 if isinstance(run.initial, str) else run.initial
+            if run.initial == "rest":
+                factor = 1.0
+            return factor * velocity_profile(z, tan0, self.scene.width, self.scene.material, self.scene.bottom.depth)
+        if run.initial == "rest":
+            return np.zeros_like(z)
+        if self.steady.regime not in ("pile", "plane"):
+            raise ValueError(
+                f"run.initial = {run.initial!r} needs a steady profile, but the scene's regime is "
+                f"{self.steady.regime!r}; use initial='rest' or set run.initial_angle"
+            )
+        factor = 1.0 if run.initial == "steady" else run.initial
+        return factor * self.closed_form(z)
+
+    def closed_form(self, z=None):
+        """The paper's steady profile at depths ``z`` (default: the cell centres)."""
+        from .steady import velocity_profile
+
+        z = self.grid.centres if z is None else z
+        s = self.scene
+        return velocity_profile(z, self.tan_theta, s.width, s.material, s.bottom.depth)

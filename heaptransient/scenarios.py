@@ -1,0 +1,58 @@
+"""Finding and loading scenario scripts.
+
+A scenario is one Python file in ``scenarios/`` with a docstring (the physics, the
+expected outcome, the run time), a module-level ``SCENE`` and a
+``main(**overrides)`` that runs it. ``heaptransient run NAME`` loads
+``scenarios/NAME.py`` (or any path to such a file); with no name it runs
+:data:`DEFAULT_SCENE`.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+from .scene import Scene, SceneError
+
+DEFAULT_SCENE = Scene(name="default")
+"""A pile at W* = 57 fed at Q* = 31.5 (θ ≈ 25.00°), the paper's glass beads, from rest."""
+
+
+def parse_overrides(items):
+    """``["width=19", "flux=1"]`` -> ``{"width": "19", "flux": "1"}``."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SceneError(f"override {item!r} is not of the form key=value (e.g. width=19)")
+        out[key.strip()] = value
+    return out
+
+
+def find_scenario(spec):
+    """Path of scenario ``spec``: a file path, or a name in ./scenarios/."""
+    path = Path(spec)
+    candidates = [path, Path("scenarios") / path, Path("scenarios") / f"{spec}.py"]
+    for candidate in candidates:
+        if candidate.is_file():
+            return candidate
+    raise SceneError(f"scenario {spec!r} not found (looked for {', '.join(map(str, candidates))})")
+
+
+def load_module(path):
+    spec = importlib.util.spec_from_file_location(f"heaptransient_scenario_{Path(path).stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    if not isinstance(getattr(module, "SCENE", None), Scene):
+        raise SceneError(f"scenario file {path} defines no SCENE = heaptransient.Scene(...)")
+    return module
+
+
+def load_scene(spec=None, overrides=()):
+    """The scene of scenario ``spec`` (default scene if None) with ``key=value`` overrides applied."""
+    items = list(overrides)
+    if spec is not None and "=" in spec:
+        items.insert(0, spec)
+        spec = None
+    base = DEFAULT_SCENE if spec is None else load_module(find_scenario(spec)).SCENE
+    return base.with_overrides(**parse_overrides(items))

@@ -1,0 +1,404 @@
+"""Scenes: frozen, validated descriptions of what to simulate.
+
+A :class:`Scene` gathers the material, the channel, the drive, the bottom, the
+numerics and the run settings. Each section is a frozen dataclass that checks its
+own fields; :class:`Scene` checks what the sections imply together. An invalid
+value raises :class:`SceneError`, whose message names the field, the value and
+what is valid.
+
+Flat names (``width=19``, ``angle=25``, ``cells=400`` …, see :data:`OVERRIDES`) address
+the fields from scenario scripts and the command line through
+:meth:`Scene.with_overrides`; an unknown name is an error that lists the valid ones.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+from dataclasses import dataclass, field
+
+from . import units
+from .rheology import REGULARISATIONS
+
+
+class SceneError(ValueError):
+    """An invalid scene field: the message names the field, the value and the valid range."""
+
+
+def _fail(path, value, rule):
+    raise SceneError(f"{path} = {value!r} is invalid: {rule}")
+
+
+def _number(path, value, *, lo=None, hi=None, lo_incl=False, hi_incl=False, optional=False):
+    """Validate a real number; returns it as float (or None when optional and absent)."""
+    if value is None:
+        if optional:
+            return None
+        _fail(path, value, "a number is required")
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        _fail(path, value, "must be a number")
+    value = float(value)
+    if not math.isfinite(value):
+        _fail(path, value, "must be finite (not NaN or infinite)")
+    if lo is not None and (value < lo or (value == lo and not lo_incl)):
+        _fail(path, value, f"must be {'≥' if lo_incl else '>'} {lo:g}")
+    if hi is not None and (value > hi or (value == hi and not hi_incl)):
+        _fail(path, value, f"must be {'≤' if hi_incl else '<'} {hi:g}")
+    return value
+
+
+def _choice(path, value, choices):
+    if value not in choices:
+        _fail(path, value, f"choose one of {', '.join(map(repr, choices))}")
+
+
+def _freeze(obj, name, value):
+    object.__setattr__(obj, name, value)
+
+
+@dataclass(frozen=True)
+class Material:
+    """Grains and walls. Defaults: the paper's glass beads (§2.1, §4.1).
+
+    ``mu_s``, ``mu_2`` and ``i0`` define μ(I); ``mu_w`` is the Coulomb friction of the
+    grains on the smooth side walls; ``phi`` the solid fraction; ``d_mm`` the grain
+    diameter in mm and ``rho_s`` the grain density in kg/m³ (used only for
+    dimensional input and output).
+    """
+
+    mu_s: float = math.tan(math.radians(20.9))
+    mu_2: float = math.tan(math.radians(32.76))
+    i0: float = 0.279
+    mu_w: float = math.tan(math.radians(10.4))
+    phi: float = 0.6
+    d_mm: float = 0.53
+    rho_s: float = 2450.0
+
+    def __post_init__(self):
+        _freeze(self, "mu_s", _number("material.mu_s", self.mu_s, lo=0))
+        mu_2 = _number("material.mu_2", self.mu_2, lo=0)
+        if mu_2 <= self.mu_s:
+            _fail("material.mu_2", mu_2, f"must be greater than material.mu_s = {self.mu_s:.6g}")
+        _freeze(self, "mu_2", mu_2)
+        _freeze(self, "i0", _number("material.i0", self.i0, lo=0))
+        _freeze(self, "mu_w", _number("material.mu_w", self.mu_w, lo=0))
+        _freeze(self, "phi", _number("material.phi", self.phi, lo=0, hi=1, hi_incl=True))
+        _freeze(self, "d_mm", _number("material.d_mm", self.d_mm, lo=0))
+        _freeze(self, "rho_s", _number("material.rho_s", self.rho_s, lo=0))
+
+    @classmethod
+    def glass_beads(cls):
+        """The paper's glass beads: d = 0.53 mm, μs = tan 20.9°, μ2 = tan 32.76°, I0 = 0.279, μw = tan 10.4°."""
+        return cls()
+
+    @property
+    def theta_s_deg(self):
+        """θs = atan μs in degrees: below it a pile does not flow."""
+        return math.degrees(math.atan(self.mu_s))
+
+    @property
+    def theta_2_deg(self):
+        """θ2 = atan μ2 in degrees: above it the surface layer accelerates."""
+        return math.degrees(math.atan(self.mu_2))
+
+
+@dataclass(frozen=True)
+class Channel:
+    """Channel between two smooth side walls; ``width`` is W* = W/d, ``None`` for no side walls."""
+
+    width: float | None = 57.0
+
+    def __post_init__(self):
+        _freeze(self, "width", _number("channel.width", self.width, lo=0, optional=True))
+
+    @classmethod
+    def from_cm(cls, width_cm, material):
+        """Channel of width ``width_cm`` centimetres for grains of ``material.d_mm``."""
+        _number("channel.width_cm", width_cm, lo=0)
+        return cls(units.width_from_cm(width_cm, material.d_mm))
+
+
+@dataclass(frozen=True)
+class Drive:
+    """What drives the flow: a fixed surface angle in degrees, or a flux Q* per unit width.
+
+    With ``flux`` the surface angle is the one at which the steady flow carries Q*
+    (the paper's control parameter, eq. scaling). Exactly one of them is set.
+    """
+
+    angle: float | None = None
+    flux: float | None = 31.5
+
+    def __post_init__(self):
+        angle = _number("drive.angle", self.angle, lo=0, hi=90, optional=True)
+        q = _number("drive.flux", self.flux, lo=0, optional=True)
+        if (angle is None) == (q is None):
+            _fail("drive", (angle, q), "set exactly one of drive.angle (degrees) and drive.flux (Q*)")
+        _freeze(self, "angle", angle)
+        _freeze(self, "flux", q)
+
+
+@dataclass(frozen=True)
+class Bottom:
+    """A rigid, rough, no-slip bottom at depth ``depth`` = z_b/d below the surface; ``None`` for a semi-infinite pile."""
+
+    depth: float | None = None
+
+    def __post_init__(self):
+        _freeze(self, "depth", _number("bottom.depth", self.depth, lo=0, optional=True))
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """How to discretise and integrate.
+
+    cells
+        number of finite-volume cells in depth.
+    regularisation
+        the μ(I) stress near γ̇ = 0: one of :data:`heaptransient.rheology.REGULARISATIONS`.
+    eps
+        its shear-rate scale γ̇ε (in √(g/d)); the steady error it causes is ≈ 50 eps in q.
+    wall_eps
+        velocity scale of the regularised wall-friction sign, in √(gd); ``None`` = ``eps``.
+    method
+        time integrator: ``"trbdf2"`` (2nd order, L-stable) or ``"euler"`` (backward Euler, 1st order).
+    rtol, atol
+        local error tolerances of the adaptive step (atol in units of the steady surface velocity).
+    depth_factor
+        on a pile, the grid reaches this many times the yield depth h (must be > 1).
+    depth
+        on a pile, the grid depth D itself (overrides ``depth_factor``); needed when
+        the scene has no flowing layer to size the grid from (below θs, from rest).
+    grid
+        ``"quadratic"`` (z = D ξ², cells cluster at the surface where γ̇ ~ √z) or ``"uniform"``.
+    """
+
+    cells: int = 200
+    regularisation: str = "sqrt"
+    eps: float = 1e-7
+    wall_eps: float | None = None
+    method: str = "trbdf2"
+    rtol: float = 1e-4
+    atol: float = 1e-6
+    depth_factor: float = 1.25
+    depth: float | None = None
+    grid: str = "quadratic"
+
+    def __post_init__(self):
+        if isinstance(self.cells, bool) or not isinstance(self.cells, int) or self.cells < 4:
+            _fail("numerics.cells", self.cells, "must be an integer ≥ 4")
+        _choice("numerics.regularisation", self.regularisation, REGULARISATIONS)
+        _freeze(self, "eps", _number("numerics.eps", self.eps, lo=0))
+        _freeze(self, "wall_eps", _number("numerics.wall_eps", self.wall_eps, lo=0, optional=True))
+        _choice("numerics.method", self.method, ("trbdf2", "euler"))
+        _freeze(self, "rtol", _number("numerics.rtol", self.rtol, lo=0, hi=1))
+        _freeze(self, "atol", _number("numerics.atol", self.atol, lo=0, hi=1))
+        _freeze(self, "depth_factor", _number("numerics.depth_factor", self.depth_factor, lo=1))
+        _freeze(self, "depth", _number("numerics.depth", self.depth, lo=0, optional=True))
+        _choice("numerics.grid", self.grid, ("quadratic", "uniform"))
+
+
+@dataclass(frozen=True)
+class Run:
+    """Run settings, in simulation time (units of √(d/g)).
+
+    t_end
+        final time; the run stops earlier once it is steady.
+    t_store
+        interval between stored states; ``None`` stores t = 0 and then 250 times
+        spaced geometrically from 0.1 to t_end (relaxation is fast early, slow late).
+    steady_tol
+        steady when the residual of the steady equation, relative to the weight
+        φ sin θ of the flowing layer, falls below this.
+    initial
+        ``"rest"`` (u = 0) or ``"steady"`` (the closed-form profile) or a number: that
+        multiple of the closed-form profile.
+    initial_angle
+        start instead from the closed-form steady profile at this surface angle
+        (degrees), times ``initial`` when that is a number: a spin-down or spin-up.
+    """
+
+    t_end: float = 20000.0
+    t_store: float | None = None
+    steady_tol: float = 1e-7
+    initial: str | float = "rest"
+    initial_angle: float | None = None
+
+    def __post_init__(self):
+        _freeze(self, "t_end", _number("run.t_end", self.t_end, lo=0))
+        _freeze(self, "t_store", _number("run.t_store", self.t_store, lo=0, optional=True))
+        _freeze(self, "steady_tol", _number("run.steady_tol", self.steady_tol, lo=0, hi=1))
+        if isinstance(self.initial, str):
+            _choice("run.initial", self.initial, ("rest", "steady"))
+        else:
+            _freeze(self, "initial", _number("run.initial", self.initial, lo=0, lo_incl=True))
+        _freeze(self, "initial_angle", _number("run.initial_angle", self.initial_angle, lo=0, hi=90, optional=True))
+
+    def store_times(self, t_start=0.0):
+        """Simulation times at which states are stored and diagnosed, after ``t_start``."""
+        import numpy as np
+
+        if self.t_store is not None:
+            times = np.arange(0.0, self.t_end + 0.5 * self.t_store, self.t_store)
+        else:
+            times = np.concatenate([[0.0], np.geomspace(min(0.1, self.t_end), self.t_end, 250)])
+        times = times[times >= t_start]
+        return np.unique(np.append(times, self.t_end))
+
+
+# flat override name -> (section, field)
+OVERRIDES = {
+    "mu_s": ("material", "mu_s"),
+    "mu_2": ("material", "mu_2"),
+    "i0": ("material", "i0"),
+    "mu_w": ("material", "mu_w"),
+    "phi": ("material", "phi"),
+    "d_mm": ("material", "d_mm"),
+    "rho_s": ("material", "rho_s"),
+    "width": ("channel", "width"),
+    "angle": ("drive", "angle"),
+    "flux": ("drive", "flux"),
+    "bottom": ("bottom", "depth"),
+    "cells": ("numerics", "cells"),
+    "regularisation": ("numerics", "regularisation"),
+    "eps": ("numerics", "eps"),
+    "wall_eps": ("numerics", "wall_eps"),
+    "method": ("numerics", "method"),
+    "rtol": ("numerics", "rtol"),
+    "atol": ("numerics", "atol"),
+    "depth_factor": ("numerics", "depth_factor"),
+    "grid_depth": ("numerics", "depth"),
+    "grid": ("numerics", "grid"),
+    "t_end": ("run", "t_end"),
+    "t_store": ("run", "t_store"),
+    "steady_tol": ("run", "steady_tol"),
+    "initial": ("run", "initial"),
+    "initial_angle": ("run", "initial_angle"),
+}
+"""Names accepted by :meth:`Scene.with_overrides` and on the command line."""
+
+DIMENSIONAL = {
+    "width_cm": "channel width in cm (sets width = W/d)",
+    "flux_m2s": "flux per unit width in m²/s (sets flux = Q*)",
+    "mass_flow": "mass flow in kg/s through the channel (sets flux via Q = ṁ/(W ρs φ))",
+}
+"""Dimensional inputs, converted with the scene's grain diameter and density."""
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything a run needs. Build one with keywords, or change one with :meth:`with_overrides`."""
+
+    material: Material = field(default_factory=Material)
+    channel: Channel = field(default_factory=Channel)
+    drive: Drive = field(default_factory=Drive)
+    bottom: Bottom = field(default_factory=Bottom)
+    numerics: Numerics = field(default_factory=Numerics)
+    run: Run = field(default_factory=Run)
+    name: str = "scene"
+
+    def __post_init__(self):
+        for part, cls in (
+            ("material", Material), ("channel", Channel), ("drive", Drive),
+            ("bottom", Bottom), ("numerics", Numerics), ("run", Run),
+        ):
+            if not isinstance(getattr(self, part), cls):
+                _fail(part, getattr(self, part), f"must be a heaptransient.{cls.__name__}")
+        if self.channel.width is None and self.bottom.depth is None:
+            _fail(
+                "bottom.depth", None,
+                "a channel without side walls (width=None) has no steady state on a "
+                "semi-infinite pile; give a rigid bottom depth (e.g. bottom=20)",
+            )
+
+    # ------------------------------------------------------------ derived
+    @property
+    def width(self):
+        return self.channel.width
+
+    def steady(self):
+        """The paper's closed-form steady state for this scene (:class:`heaptransient.steady.SteadyState`)."""
+        from .steady import steady_state
+
+        if self.drive.angle is not None:
+            return steady_state(self.material, self.width, tan_theta=math.tan(math.radians(self.drive.angle)),
+                                bottom=self.bottom.depth)
+        return steady_state(self.material, self.width, q=self.drive.flux, bottom=self.bottom.depth)
+
+    @property
+    def tan_theta(self):
+        """tan θ of the surface: the drive's angle, or the angle whose steady flux is the drive's flux."""
+        return self.steady().tan_theta
+
+    # ---------------------------------------------------------- overrides
+    def with_overrides(self, **overrides):
+        """A copy with fields changed by flat name (:data:`OVERRIDES`, :data:`DIMENSIONAL`).
+
+        Values may be strings (from a command line): numbers are parsed, ``none`` is None.
+        Setting ``angle`` clears ``flux`` and the other way round.
+        """
+        sections = {name: getattr(self, name) for name in ("material", "channel", "drive", "bottom", "numerics", "run")}
+        changes = {name: {} for name in sections}
+        name = overrides.pop("name", self.name)
+        dimensional = {}
+        for key, raw in overrides.items():
+            if key in DIMENSIONAL:
+                dimensional[key] = _parse(key, raw, float)
+                continue
+            if key not in OVERRIDES:
+                valid = sorted([*OVERRIDES, *DIMENSIONAL])
+                close = difflib.get_close_matches(key, valid, n=1)
+                hint = f" Did you mean {close[0]!r}?" if close else ""
+                raise SceneError(f"unknown scene field {key!r}.{hint} Valid names: {', '.join(valid)}")
+            section, fname = OVERRIDES[key]
+            kind = {f.name: f.type for f in dataclasses.fields(sections[section])}[fname]
+            changes[section][fname] = _parse(key, raw, kind)
+        material = dataclasses.replace(sections["material"], **changes["material"])
+        if "width_cm" in dimensional:
+            changes["channel"]["width"] = units.width_from_cm(
+                _number("width_cm", dimensional["width_cm"], lo=0), material.d_mm)
+        if "flux_m2s" in dimensional:
+            changes["drive"]["flux"] = units.flux_from_si(_number("flux_m2s", dimensional["flux_m2s"], lo=0), material.d_mm)
+        if "mass_flow" in dimensional:
+            width = changes["channel"].get("width", sections["channel"].width)
+            if width is None:
+                raise SceneError("mass_flow needs a channel width (set width or width_cm)")
+            width_cm = width * material.d_mm / 10.0
+            changes["drive"]["flux"] = units.flux_from_mass_flow(
+                _number("mass_flow", dimensional["mass_flow"], lo=0), width_cm, material.d_mm, material.rho_s, material.phi)
+        drive = changes["drive"]
+        if "angle" in drive and "flux" not in drive:
+            drive["flux"] = None
+        if "flux" in drive and "angle" not in drive:
+            drive["angle"] = None
+        built = {"material": material}
+        for section in ("channel", "drive", "bottom", "numerics", "run"):
+            built[section] = dataclasses.replace(sections[section], **changes[section])
+        return Scene(name=name, **built)
+
+    def to_dict(self):
+        """Nested plain dict of all fields (JSON-ready)."""
+        return dataclasses.asdict(self)
+
+
+def _parse(key, raw, kind):
+    """Turn a command-line string into the field's type; other values pass through."""
+    if not isinstance(raw, str):
+        return raw
+    text = raw.strip()
+    if text.lower() in ("none", "null", "off"):
+        return None
+    if "str" in str(kind) and not any(t in str(kind) for t in ("float", "int")):
+        return text
+    try:
+        number = float(text)
+    except ValueError:
+        if "str" in str(kind):
+            return text
+        raise SceneError(f"{key} = {raw!r} is invalid: must be a number") from None
+    if "int" in str(kind) and "float" not in str(kind):
+        if not number.is_integer():
+            raise SceneError(f"{key} = {raw!r} is invalid: must be an integer")
+        return int(number)
+    return number

@@ -1,0 +1,215 @@
+"""Run a scene in time: :func:`simulate` returns a :class:`Result`.
+
+The run goes through py-pde: the state is a :class:`pde.ScalarField`, the solver is
+:class:`~heaptransient.solver.ImplicitHeapSolver` (``solver="heap-implicit"``), and
+trackers in simulation time store the states, collect the diagnostics and stop the
+run once it is steady. Afterwards the status is decided:
+
+``steady``
+    the steady residual fell below ``run.steady_tol`` (``t_steady`` is the first
+    accepted step below it) with a flowing layer;
+``arrested``
+    the flow decayed below the creep velocity of the regularised static bed
+    (``t_arrest``);
+``accelerating``
+    the scene has no steady state (θ > θ2, or a flux above Q_max) and the
+    surface acceleration at the end of the run is positive and not decaying
+    (``t_accel``, ``accel_depth``);
+``unfinished``
+    none of these by ``t_end`` (or a transient that disagrees with the prediction).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import diagnostics as diag
+from .model import HeapFlowPDE
+
+
+@dataclass
+class Result:
+    """Outcome of :func:`simulate`: the time series, the final profile, the status and its evidence."""
+
+    scene: object
+    pde: HeapFlowPDE
+    times: np.ndarray
+    z: np.ndarray
+    u: np.ndarray
+    diagnostics: dict
+    status: str
+    storage: object
+    solver_info: dict
+    t_steady: float | None = None
+    t_arrest: float | None = None
+    t_accel: float | None = None
+    accel_depth: float | None = None
+    surface_acceleration: float | None = None
+    wall_time: float = 0.0
+    notes: list = field(default_factory=list)
+
+    @property
+    def final(self):
+        """Diagnostics of the last stored state."""
+        return {k: float(v[-1]) for k, v in self.diagnostics.items()}
+
+    @property
+    def closed_form(self):
+        """The paper's steady state for the scene."""
+        return self.pde.steady
+
+    def errors(self):
+        """Relative distance of the final state to the closed form (None where none exists)."""
+        cf = self.closed_form
+        if cf.regime not in ("pile", "plane"):
+            return {"v_surf": None, "q": None, "h": None, "profile": None}
+        fin = self.final
+        exact = self.pde.closed_form(self.z)
+        return {
+            "v_surf": diag.relative_error(fin["v_surf"], cf.v_surf),
+            "q": diag.relative_error(fin["q"], cf.q),
+            # on a plane the whole layer flows: compare the yield depth of the stress
+            "h": diag.relative_error(fin["h"], cf.yield_depth if cf.regime == "pile" else cf.h),
+            "profile": float(np.max(np.abs(self.u[-1] - exact)) / cf.v_surf),
+        }
+
+    def summary(self):
+        """A JSON-ready dict: status, times, final values, closed form and errors."""
+        cf = self.closed_form
+        fin = self.final
+        info = self.solver_info
+        steps = max(1, info.get("steps", 0))
+        return {
+            "scene": self.scene.name,
+            "status": self.status,
+            "regime": cf.regime,
+            "t_end": float(self.times[-1]),
+            "t_steady": self.t_steady,
+            "t_arrest": self.t_arrest,
+            "t_accel": self.t_accel,
+            "accel_depth": self.accel_depth,
+            "surface_acceleration": self.surface_acceleration,
+            "theta_deg": cf.theta_deg,
+            "width": self.scene.width,
+            "bottom": self.scene.bottom.depth,
+            "v_surf": fin["v_surf"],
+            "q": fin["q"],
+            "h": fin["h"],
+            "kinetic_energy": fin["kinetic_energy"],
+            "residual": fin["residual"],
+            "closed_form": {"v_surf": cf.v_surf, "q": cf.q, "h": cf.h, "yield_depth": cf.yield_depth},
+            "errors": self.errors(),
+            "solver": {
+                "method": info.get("method"),
+                "steps": info.get("steps"),
+                "rejected": info.get("rejected"),
+                "newton_failures": info.get("newton_failures"),
+                "newton_iterations": info.get("newton_iterations"),
+                "mean_newton_per_step": info.get("newton_iterations", 0) / steps,
+                "cells": self.scene.numerics.cells,
+                "grid_depth": self.pde.grid.depth,
+                "regularisation": self.scene.numerics.regularisation,
+                "eps": self.scene.numerics.eps,
+            },
+            "wall_time_s": self.wall_time,
+            "notes": list(self.notes),
+        }
+
+
+def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0):
+    """Run ``scene`` from its initial condition to steady state or ``run.t_end``.
+
+    Parameters
+    ----------
+    storage : pde storage, optional
+        where states go (default: a :class:`pde.MemoryStorage`).
+    trackers : extra py-pde trackers (e.g. a progress bar).
+    eq, state : a prebuilt :class:`HeapFlowPDE` and initial field (for resuming).
+    """
+    import pde
+
+    from . import solver as _  # noqa: F401  (registers "heap-implicit")
+
+    eq = eq or HeapFlowPDE(scene)
+    state = state if state is not None else eq.make_state()
+    run, num = scene.run, scene.numerics
+    storage = storage if storage is not None else pde.MemoryStorage()
+    from pde.trackers.interrupts import FixedInterrupts
+
+    times = run.store_times(t_start)
+
+    def interrupts():  # one stateful interrupt object per tracker
+        return FixedInterrupts(times)
+
+    diagnostics_tracker = diag.DiagnosticsTracker(eq, interrupts())
+    stop = diag.SteadyStop(eq, run.steady_tol, interrupts())
+    tracker_list = [storage.tracker(interrupts()), diagnostics_tracker, *trackers, stop]
+    start = time.perf_counter()
+    final, info = eq.solve(
+        state, t_range=(t_start, run.t_end), dt=1e-4, solver="heap-implicit", tracker=tracker_list,
+        ret_info=True, method=num.method, rtol=num.rtol, atol=num.atol,
+    )
+    wall = time.perf_counter() - start
+    solver_info = info["solver"]
+    times, series = diagnostics_tracker.arrays()
+    z = eq.grid.centres
+    u = np.array([f.data for f in storage]) if len(storage) else final.data[None, :]
+    result = Result(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
+    _decide_status(result, stop)
+    return result
+
+
+def _crossing_time(times, values, level):
+    """First time ``values`` falls below ``level``, interpolating log(value) between steps."""
+    below = np.nonzero(values < level)[0]
+    if below.size == 0:
+        return None
+    i = below[0]
+    if i == 0 or values[i] <= 0 or values[i - 1] <= 0:
+        return float(times[i])
+    la, lb = math.log(values[i - 1]), math.log(values[i])
+    frac = (la - math.log(level)) / (la - lb)
+    return float(times[i - 1] + frac * (times[i] - times[i - 1]))
+
+
+def _decide_status(result, stop):
+    eq = result.pde
+    times, d = result.times, result.diagnostics
+    creep = diag.creep_velocity(eq)
+    peak = np.max(np.abs(result.u), axis=1)
+    info = result.solver_info
+    if stop.t_steady is not None:
+        hist_t = np.array(info.get("history_t", []))
+        hist_r = np.array(info.get("history_residual", []))
+        result.t_steady = _crossing_time(hist_t, hist_r, result.scene.run.steady_tol) or stop.t_steady
+    if peak[-1] <= creep:
+        result.status = "arrested"
+        result.t_arrest = diag.first_time(times, peak <= creep)
+        return
+    if result.t_steady is not None:
+        result.status = "steady"
+        return
+    predicted = eq.steady.regime == "accelerating"
+    accel = diag.accelerating_signal(times, d["v_surf"])
+    if accel is not None and predicted:
+        result.status = "accelerating"
+        result.surface_acceleration = accel
+        rates = np.gradient(d["v_surf"], times)
+        result.t_accel = diag.first_time(times, rates > 0.5 * accel)
+        result.accel_depth = eq.steady.accel_depth
+        a_pred = diag.predicted_surface_acceleration(eq)
+        result.notes.append(
+            f"surface accelerates at {accel:.4g} (predicted cos θ (tan θ − μ2) = {a_pred:.4g}); "
+            f"unbalanced layer depth W(tan θ − μ2)/μw = {result.accel_depth:.4g}"
+        )
+        return
+    if accel is not None:
+        result.notes.append("still accelerating at t_end although a steady state exists: increase run.t_end")
+    elif predicted:
+        result.notes.append("the scene predicts acceleration but the run did not show it yet: increase run.t_end")
+    if not math.isfinite(d["residual"][-1]):
+        result.notes.append("non-finite residual")

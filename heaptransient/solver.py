@@ -1,0 +1,266 @@
+r"""An adaptive implicit solver for :class:`~heaptransient.model.HeapFlowPDE`, registered with py-pde.
+
+The semi-discrete system :math:`M\dot u = F(u, t)` is stiff: the regularised
+static zone has a diffusivity :math:`\sim\mu_s P/\dot\gamma_\varepsilon`, so an
+explicit step would have to shrink like :math:`\dot\gamma_\varepsilon\,\Delta z^2/(\mu_s P)`.
+Each step here solves its implicit stages with Newton's method on the exact
+tridiagonal Jacobian :math:`J = \partial F/\partial u` assembled by the effects
+(O(N) per iteration, LAPACK ``gtsv``).
+
+``method="trbdf2"`` (second order, L-stable; Bank et al. 1985, Hosea & Shampine 1996)
+    with :math:`\gamma = 2-\sqrt2` and :math:`d = \gamma/2`, a trapezoidal stage
+    :math:`M(u_\gamma - u_n) = d\,h\,(F_n + F_\gamma)` and a BDF2 stage
+    :math:`M(u_{n+1} - w_1 u_\gamma + w_0 u_n) = d\,h\,F_{n+1}`,
+    :math:`w_1 = 1/(\gamma(2-\gamma))`, :math:`w_0 = (1-\gamma)^2/(\gamma(2-\gamma))`.
+    Both stages have the Newton matrix :math:`M - d h J`. The local error
+    :math:`C h^3 u'''`, :math:`C = (-3\gamma^2 + 4\gamma - 2)/(12(2-\gamma))`, is
+    estimated from the divided difference of :math:`F_n, F_\gamma, F_{n+1}` and
+    filtered through :math:`(M - d h J)^{-1}M` so that stiff, decayed components
+    do not force small steps.
+``method="euler"`` (backward Euler, first order, L-stable)
+    :math:`M(u_{n+1} - u_n) = h F_{n+1}`; local error :math:`\tfrac h2 (F_{n+1} - F_n)`
+    filtered through :math:`(M - hJ)^{-1}`. With the drive off it never raises the
+    kinetic energy, for any h.
+
+The step is accepted when the RMS of the error relative to
+``atol·v_ref + rtol·|u|`` is ≤ 1 and resized by the usual
+:math:`0.9\,\mathrm{err}^{-1/(p+1)}` rule. A stage whose Newton iteration does not
+converge, diverges or produces a non-finite value is rejected and retried with a
+quarter of the step; below ``dt_min`` the solver raises
+:class:`pde.solvers.base.ConvergenceError` saying what to change. ``self.info``
+records steps, rejections, Newton iterations and failures, and the history of the
+steady residual per accepted step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pde.solvers.base import ConvergenceError, SolverBase
+from scipy.linalg.lapack import dgtsv
+
+GAMMA = 2.0 - math.sqrt(2.0)
+D = GAMMA / 2.0
+W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
+W0 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
+C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
+METHODS = {"trbdf2": 2, "euler": 1}
+
+
+def _solve(mass, scale, jac, rhs):
+    """Solve (diag(mass) - scale·J) x = rhs for tridiagonal J in band layout."""
+    diag = mass - scale * jac[1]
+    upper = -scale * jac[0, 1:]
+    lower = -scale * jac[2, :-1]
+    _, _, _, x, info = dgtsv(lower, diag, upper, rhs)
+    if info != 0:
+        return None
+    return x
+
+
+class ImplicitHeapSolver(SolverBase):
+    """Adaptive Newton–TR-BDF2 / backward-Euler solver for :class:`~heaptransient.model.HeapFlowPDE`.
+
+    Use through py-pde: ``eq.solve(state, t_range, dt=..., solver="heap-implicit", method="trbdf2")``.
+    """
+
+    name = "heap-implicit"
+
+    def __init__(
+        self,
+        pde,
+        *,
+        backend="numpy",
+        method="trbdf2",
+        adaptive=True,
+        rtol=1e-4,
+        atol=1e-6,
+        dt_min=1e-12,
+        dt_max=math.inf,
+        newton_tol=1e-3,
+        newton_max_iter=25,
+    ):
+        super().__init__(pde, backend="numpy")
+        if not hasattr(pde, "rate_and_jacobian"):
+            raise TypeError(
+                "solver 'heap-implicit' needs a PDE with rate_and_jacobian(), such as "
+                "heaptransient.HeapFlowPDE; use py-pde's own solvers for other equations"
+            )
+        if method not in METHODS:
+            raise ValueError(f"method = {method!r} is not known; choose one of {', '.join(METHODS)}")
+        self.method = method
+        self.order = METHODS[method]
+        self.adaptive = adaptive
+        self.rtol, self.atol = rtol, atol
+        self.dt_min, self.dt_max = dt_min, dt_max
+        self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
+
+    # -------------------------------------------------------------- Newton
+    def _newton(self, u, t, const, scale, sc):
+        """Solve R(u) = M u - scale·F(u, t) - const = 0; returns (u, F(u), J) or None when it fails.
+
+        R is the gradient of a strictly convex function (the stress and the wall
+        friction are monotone, so J is symmetric negative semi-definite and
+        M - scale·J is positive definite). Each Newton direction δ is therefore a
+        descent direction, and g(λ) = δ·R(u + λδ) increases with λ: a full step is
+        taken unless it overshoots the minimum along δ (g(1) > |g(0)|/2), in which
+        case λ is found by regula falsi on g. Newton with this line search
+        converges from any start, even where the regularised stress turns from
+        -μsP to +μsP within a shear rate γ̇ε.
+        """
+        pde, mass = self.pde, self.pde.mass
+        info = self.info
+        rate, jac = pde.rate_and_jacobian(u, t)
+        info["rhs_evaluations"] += 1
+        info["jacobian_evaluations"] += 1
+        residual = mass * u - scale * rate - const
+        for _ in range(self.newton_max_iter):
+            delta = _solve(mass, scale, jac, -residual)
+            info["newton_iterations"] += 1
+            if delta is None or not np.all(np.isfinite(delta)):
+                return None
+            g0 = float(np.dot(delta, residual))  # < 0: descent
+            lam, u_new = 1.0, u + delta
+            rate, jac = pde.rate_and_jacobian(u_new, t)
+            info["rhs_evaluations"] += 1
+            info["jacobian_evaluations"] += 1
+            res_new = mass * u_new - scale * rate - const
+            g1 = float(np.dot(delta, res_new))
+            if g0 < 0 and g1 > 0.5 * abs(g0):
+                lam = self._line_search(u, delta, g0, g1, t, const, scale)
+                u_new = u + lam * delta
+                rate, jac = pde.rate_and_jacobian(u_new, t)
+                info["rhs_evaluations"] += 1
+                info["jacobian_evaluations"] += 1
+                res_new = mass * u_new - scale * rate - const
+            if not np.all(np.isfinite(res_new)):
+                return None
+            u, residual = u_new, res_new
+            if math.sqrt(np.mean((lam * delta / sc) ** 2)) <= self.newton_tol:
+                return u, rate, jac
+        return None
+
+    def _line_search(self, u, delta, g0, g1, t, const, scale, max_iter=30):
+        """λ in (0, 1) with |δ·R(u + λδ)| ≤ |g0|/2, by regula falsi (Illinois) on the monotone g."""
+        pde, mass = self.pde, self.pde.mass
+        lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
+        side = 0
+        lam = 0.5
+        for _ in range(max_iter):
+            lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+            lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+            trial = u + lam * delta
+            g = float(np.dot(delta, mass * trial - scale * pde.rate(trial, t) - const))
+            self.info["rhs_evaluations"] += 1
+            if abs(g) <= 0.5 * abs(g0):
+                return lam
+            if g < 0:
+                lo, g_lo = lam, g
+                if side == -1:
+                    g_hi *= 0.5
+                side = -1
+            else:
+                hi, g_hi = lam, g
+                if side == 1:
+                    g_lo *= 0.5
+                side = 1
+        return lam
+
+    # ---------------------------------------------------------------- step
+    def _step(self, u0, f0, t, dt):
+        """One step of size dt; returns (u1, f1, error_norm) or None if Newton failed."""
+        mass = self.pde.mass
+        sc = self.atol * self.pde.velocity_scale + self.rtol * np.abs(u0)
+        if self.method == "euler":
+            out = self._newton(u0.copy(), t + dt, mass * u0, dt, sc)
+            if out is None:
+                return None
+            u1, f1, jac = out
+            raw = 0.5 * dt * (f1 - f0)
+            filtered = _solve(mass, dt, jac, raw)
+        else:
+            stage = self._newton(u0.copy(), t + GAMMA * dt, mass * u0 + D * dt * f0, D * dt, sc)
+            if stage is None:
+                return None
+            ug, fg, _ = stage
+            out = self._newton(ug.copy(), t + dt, mass * (W1 * ug - W0 * u0), D * dt, sc)
+            if out is None:
+                return None
+            u1, f1, jac = out
+            raw = 2.0 * C_ERR * dt * (f0 / GAMMA - fg / (GAMMA * (1.0 - GAMMA)) + f1 / (1.0 - GAMMA))
+            filtered = _solve(mass, D * dt, jac, raw)
+        if filtered is None or not np.all(np.isfinite(filtered)):
+            return None
+        sc1 = self.atol * self.pde.velocity_scale + self.rtol * np.maximum(np.abs(u0), np.abs(u1))
+        return u1, f1, math.sqrt(np.mean((filtered / sc1) ** 2))
+
+    # ------------------------------------------------------- py-pde contract
+    def make_stepper(self, state, dt=None):
+        """Return ``stepper(state, t_start, t_end) -> t_end`` advancing ``state.data`` in place."""
+        if dt is None:
+            dt = 1e-3
+        info = self.info
+        info.update(
+            dt=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
+            rhs_evaluations=0, jacobian_evaluations=0, dt_adaptive=self.adaptive,
+            method=self.method, order=self.order, stochastic=False, backend="numpy",
+            history_t=[], history_residual=[], dt_last=float(dt), dt_next=float(dt),
+        )
+        pde = self.pde
+        exponent = -1.0 / (self.order + 1)
+        cache = {"t": None, "f": None}
+
+        def stepper(state, t_start, t_end):
+            u = state.data
+            t = t_start
+            # the running step lives in "dt_next": py-pde's controller reads info["dt"]
+            # to size its tracker tolerance, which must stay small
+            dt_next = info["dt_next"]
+            if cache["t"] == t and cache["f"] is not None:
+                f = cache["f"]  # first-same-as-last: F at the end of the previous call
+            else:
+                f = pde.rate(u, t)
+                info["rhs_evaluations"] += 1
+            while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                dt = min(dt_next, self.dt_max, t_end - t)
+                last = dt >= t_end - t
+                out = self._step(u, f, t, dt)
+                if out is None:
+                    info["newton_failures"] += 1
+                    dt_next = dt * 0.25
+                    if not self.adaptive or dt_next < self.dt_min:
+                        raise ConvergenceError(
+                            f"heap-implicit: Newton failed at t = {t:.6g} with dt = {dt:.3g}. "
+                            "Loosen the stress regularisation (increase numerics.eps), refine the "
+                            "grid (numerics.cells) or start from a smoother initial profile."
+                        )
+                    continue
+                u1, f1, err = out
+                if self.adaptive and err > 1.0:
+                    info["rejected"] += 1
+                    dt_next = dt * max(0.2, 0.9 * err**exponent)
+                    if dt_next < self.dt_min:
+                        raise ConvergenceError(
+                            f"heap-implicit: step size fell below dt_min = {self.dt_min:g} at t = {t:.6g}; "
+                            "loosen numerics.rtol/atol or the regularisation numerics.eps"
+                        )
+                    continue
+                u, f = u1, f1
+                t = t_end if last else t + dt
+                info["steps"] += 1
+                info["history_t"].append(t)
+                info["history_residual"].append(
+                    float(np.max(np.abs(f / pde.grid.widths)) / pde._force_scale)
+                )
+                if self.adaptive:
+                    grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**exponent))
+                    # a step clipped to t_end says nothing about the next one
+                    dt_next = max(dt_next, dt * grow) if last else dt * grow
+                info["dt_last"] = dt
+            state.data[...] = u
+            info["dt_next"] = dt_next
+            cache["t"], cache["f"] = t, f
+            return t
+
+        return stepper
