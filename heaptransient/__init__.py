@@ -20,7 +20,7 @@ __all__ = [
 
 def __getattr__(name):
     if name == "simulate":
-        from .simulate import simulate
+        from .simulation import simulate
 
         return simulate
     if name == "HeapFlowPDE":

@@ -91,7 +91,7 @@ def _run(args):
     from .scenarios import load_scene
 
     scene = load_scene(args.scenario, args.overrides)
-    from .simulate import simulate
+    from .simulation import simulate
 
     result = simulate(scene)
     summary = result.summary()

@@ -99,21 +99,15 @@ def creep_velocity(eq):
     return 10.0 * (num.eps * eq.grid.depth + wall_eps)
 
 
-def accelerating_signal(times, v_surf):
-    """Late surface acceleration if it is positive and not decaying, else ``None``.
-
-    Fits the slope of V_surf over the last and the second-to-last fifth of the run:
-    a relaxing flow's acceleration decays, an unbalanced layer's tends to a constant.
-    """
-    n = len(times)
-    if n < 10:
+def late_acceleration(times, v_surf, fraction=0.2):
+    """Mean surface acceleration over the last ``fraction`` of the run's duration (None if too short)."""
+    times, v_surf = np.asarray(times), np.asarray(v_surf)
+    if times.size < 3:
         return None
-    k = max(2, n // 5)
-    late = np.polyfit(times[-k:], v_surf[-k:], 1)[0]
-    prev = np.polyfit(times[-2 * k : -k], v_surf[-2 * k : -k], 1)[0]
-    if late > 0 and late >= 0.8 * prev:
-        return float(late)
-    return None
+    window = times >= times[-1] - fraction * (times[-1] - times[0])
+    if window.sum() < 2:
+        window[-2:] = True
+    return float(np.polyfit(times[window], v_surf[window], 1)[0])
 
 
 def first_time(times, mask):
@@ -126,7 +120,11 @@ def first_time(times, mask):
 
 
 def predicted_surface_acceleration(eq):
-    r"""Surface acceleration of an unbalanced layer, :math:`\cos\theta(\tan\theta - \mu_2)` (0 below θ2)."""
+    r"""Asymptotic surface acceleration of an unbalanced layer, :math:`\cos\theta(\tan\theta - \mu_2)` (0 below θ2).
+
+    At the surface P → 0, so I → ∞ and μ → μ2 from below: the surface accelerates
+    at least this fast, and tends to it as the layer speeds up.
+    """
     m = eq.scene.material
     return max(0.0, eq.cos_theta * (eq.tan_theta - m.mu_2))
 

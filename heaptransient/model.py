@@ -161,6 +161,21 @@ class HeapFlowPDE(PDEBase):
         r"""Relative residual of the steady equation, :math:`\max_i |F_i/\Delta z_i| / (\phi\sin\theta)`."""
         return float(np.max(np.abs(self.rate(u, t) / self.grid.widths)) / self._force_scale)
 
+    def explicit_dt_limit(self, u, t=0.0):
+        r"""Largest stable explicit-Euler step at ``u``: :math:`2/ho(M^{-1}J)`.
+
+        :math:`M^{-1}J` is similar to the symmetric tridiagonal
+        :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly.
+        """
+        from scipy.linalg import eigvalsh_tridiagonal
+
+        _, jac = self.rate_and_jacobian(u, t)
+        root = np.sqrt(self.mass)
+        diag = jac[1] / self.mass
+        off = jac[0, 1:] / (root[1:] * root[:-1])
+        eig = eigvalsh_tridiagonal(diag, off)
+        return 2.0 / float(np.max(np.abs(eig)))
+
     # --------------------------------------------------------- initial data
     def initial_velocity(self):
         """Cell velocities of the scene's initial condition (``run.initial``, ``run.initial_angle``)."""

@@ -205,7 +205,7 @@ class ImplicitHeapSolver(SolverBase):
             dt=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
             rhs_evaluations=0, jacobian_evaluations=0, dt_adaptive=self.adaptive,
             method=self.method, order=self.order, stochastic=False, backend="numpy",
-            history_t=[], history_residual=[], dt_last=float(dt), dt_next=float(dt),
+            history_t=[], history_residual=[], dt_last=float(dt), dt_next=float(dt), dt_max_accepted=0.0,
         )
         pde = self.pde
         exponent = -1.0 / (self.order + 1)
@@ -258,6 +258,7 @@ class ImplicitHeapSolver(SolverBase):
                     # a step clipped to t_end says nothing about the next one
                     dt_next = max(dt_next, dt * grow) if last else dt * grow
                 info["dt_last"] = dt
+                info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
             state.data[...] = u
             info["dt_next"] = dt_next
             cache["t"], cache["f"] = t, f

@@ -13,8 +13,9 @@ run once it is steady. Afterwards the status is decided:
     (``t_arrest``);
 ``accelerating``
     the scene has no steady state (θ > θ2, or a flux above Q_max) and the
-    surface acceleration at the end of the run is positive and not decaying
-    (``t_accel``, ``accel_depth``);
+    surface acceleration over the last fifth of the run stays above half the
+    asymptotic cos θ (tan θ − μ2) instead of decaying to zero (``t_accel``,
+    ``accel_depth``);
 ``unfinished``
     none of these by ``t_end`` (or a transient that disagrees with the prediction).
 """
@@ -114,6 +115,8 @@ class Result:
                 "grid_depth": self.pde.grid.depth,
                 "regularisation": self.scene.numerics.regularisation,
                 "eps": self.scene.numerics.eps,
+                "dt_max": info.get("dt_max_accepted"),
+                "dt_over_explicit_limit": info.get("dt_max_accepted", 0.0) / self.pde.explicit_dt_limit(self.u[-1]),
             },
             "wall_time_s": self.wall_time,
             "notes": list(self.notes),
@@ -194,22 +197,23 @@ def _decide_status(result, stop):
         result.status = "steady"
         return
     predicted = eq.steady.regime == "accelerating"
-    accel = diag.accelerating_signal(times, d["v_surf"])
-    if accel is not None and predicted:
+    accel = diag.late_acceleration(times, d["v_surf"])
+    a_pred = diag.predicted_surface_acceleration(eq)
+    if predicted and accel is not None and a_pred > 0 and accel >= 0.5 * a_pred:
         result.status = "accelerating"
         result.surface_acceleration = accel
         rates = np.gradient(d["v_surf"], times)
-        result.t_accel = diag.first_time(times, rates > 0.5 * accel)
+        result.t_accel = diag.first_time(times, rates >= 0.5 * a_pred)
         result.accel_depth = eq.steady.accel_depth
-        a_pred = diag.predicted_surface_acceleration(eq)
         result.notes.append(
-            f"surface accelerates at {accel:.4g} (predicted cos θ (tan θ − μ2) = {a_pred:.4g}); "
-            f"unbalanced layer depth W(tan θ − μ2)/μw = {result.accel_depth:.4g}"
+            f"no steady state: the surface accelerates at {accel:.4g} (bounded below by "
+            f"cos θ (tan θ − μ2) = {a_pred:.4g}); unbalanced layer depth W(tan θ − μ2)/μw = "
+            f"{result.accel_depth:.4g}"
         )
         return
-    if accel is not None:
-        result.notes.append("still accelerating at t_end although a steady state exists: increase run.t_end")
-    elif predicted:
+    if predicted:
         result.notes.append("the scene predicts acceleration but the run did not show it yet: increase run.t_end")
+    elif accel is not None and accel > 0:
+        result.notes.append("still speeding up at t_end: increase run.t_end")
     if not math.isfinite(d["residual"][-1]):
         result.notes.append("non-finite residual")
