@@ -1,10 +1,15 @@
 """The ``heaptransient`` command line.
 
-``heaptransient run [SCENARIO] [key=value ...] [--json]``
-    simulate a scene (default: a pile at W* = 57 fed at Q* = 31.5, from rest) and
-    print its summary.
+``heaptransient run [SCENARIO] [key=value ...] [--out DIR] [--animate] [--json]``
+    simulate a scene (default: a pile at W* = 57 fed at Q* = 31.5, from rest), write
+    its run directory (:mod:`heaptransient.output`) and print its summary.
+``heaptransient scenarios | animate | sweep | figures``
+    see :mod:`heaptransient.commands`.
 ``heaptransient steady --width W (--flux Q | --angle DEG) [--bottom Z] [--json]``
     print the paper's closed-form steady state.
+``heaptransient bench [--out DIR] [--json]``
+    the quick mode of the work–precision benchmark (``benchmarks/work_precision.py``):
+    a few small runs of heaptransient and py-pde side by side, CSV + JSON into DIR.
 
 Bad input ends with a one-line message on stderr and exit status 2, no traceback.
 Imports are lazy so that ``steady`` does not pay for py-pde.
@@ -16,6 +21,8 @@ import argparse
 import json
 import math
 import sys
+
+from . import commands
 
 
 class UsageError(Exception):
@@ -49,6 +56,7 @@ def build_parser():
     run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: the default scene)")
     run.add_argument("overrides", nargs="*", help="scene fields as key=value (e.g. width=19 flux=1)")
     run.add_argument("--json", action="store_true", help="print one JSON summary object")
+    commands.add_run_options(run)
 
     steady = sub.add_parser("steady", help="closed-form steady state of the paper")
     steady.add_argument("--width", type=_width, default=57.0, help="channel width W* = W/d (none: no side walls)")
@@ -57,6 +65,11 @@ def build_parser():
     group.add_argument("--angle", type=_float, help="surface angle in degrees")
     steady.add_argument("--bottom", type=_float, default=None, help="depth z_b* of a rigid bottom")
     steady.add_argument("--json", action="store_true", help="print one JSON object")
+
+    bench = sub.add_parser("bench", help="quick work-precision benchmark against py-pde's stock solvers")
+    bench.add_argument("--out", default="benchmarks/results/quick", help="directory for runs.csv, targets.csv, summary.json")
+    bench.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    commands.add_parsers(sub)  # scenarios, animate, sweep, figures
     return parser
 
 
@@ -88,18 +101,35 @@ def _steady(args):
 
 
 def _run(args):
-    from .scenarios import load_scene
+    from .output import RunInterrupted
 
-    scene = load_scene(args.scenario, args.overrides)
-    from .simulation import simulate
+    scenes = commands.run_scenes(args)
+    for i, scene in enumerate(scenes):
+        try:  # each run writes its directory (heaptransient.output)
+            summary = commands.run_scene(scene, args, commands.run_out_dir(args, scene, i, len(scenes)))
+        except RunInterrupted as err:
+            print(f"heaptransient: {err}", file=sys.stderr)
+            return 130
+        if args.json:
+            print(json.dumps(_jsonable(summary)))
+        else:
+            _print_summary(summary)
+            print(f"output        {summary['run_dir']}")
+    return 0
 
-    result = simulate(scene)
-    summary = result.summary()
+
+def _bench(args):
+    from . import bench
+
+    summary = bench.quick(args.out, log=(lambda msg: None) if args.json else print)
     if args.json:
-        print(json.dumps(_jsonable(summary)))
-    else:
-        _print_summary(summary)
-    return 0 if summary["status"] != "interrupted" else 130
+        print(json.dumps(bench.jsonable(summary)))
+        return 0
+    speedup = summary["stepping_speedup_1e-3"]
+    print(f"wrote {args.out}/runs.csv, targets.csv, summary.json in {summary['wall_s']:.1f} s")
+    if speedup is not None:
+        print(f"stepping time to V_surf within 1e-3: heaptransient {speedup:.3g}x faster than py-pde's fastest here")
+    return 0
 
 
 def _print_summary(s):
@@ -144,8 +174,12 @@ def main(argv=None):
         args = build_parser().parse_args(argv)
         if args.command == "steady":
             return _steady(args)
+        if args.command == "bench":
+            return _bench(args)
+        if args.command in commands.HANDLERS:
+            return commands.HANDLERS[args.command](args)
         return _run(args)
-    except (UsageError, SceneError, ValueError) as err:
+    except (UsageError, SceneError, ValueError, ArithmeticError) as err:
         print(f"heaptransient: error: {err}", file=sys.stderr)
         return 2
     except RuntimeError as err:  # a solver that could not go on says what to change

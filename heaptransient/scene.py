@@ -16,7 +16,10 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
+import numbers
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from . import units
 from .rheology import REGULARISATIONS
@@ -36,7 +39,7 @@ def _number(path, value, *, lo=None, hi=None, lo_incl=False, hi_incl=False, opti
         if optional:
             return None
         _fail(path, value, "a number is required")
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         _fail(path, value, "must be a number")
     value = float(value)
     if not math.isfinite(value):
@@ -110,7 +113,8 @@ class Channel:
     width: float | None = 57.0
 
     def __post_init__(self):
-        _freeze(self, "width", _number("channel.width", self.width, lo=0, optional=True))
+        # the continuum model needs at least a grain across; beyond 1e7 grains use width=None
+        _freeze(self, "width", _number("channel.width", self.width, lo=1, hi=1e7, lo_incl=True, hi_incl=True, optional=True))
 
     @classmethod
     def from_cm(cls, width_cm, material):
@@ -186,8 +190,9 @@ class Numerics:
     grid: str = "quadratic"
 
     def __post_init__(self):
-        if isinstance(self.cells, bool) or not isinstance(self.cells, int) or self.cells < 4:
+        if isinstance(self.cells, (bool, np.bool_)) or not isinstance(self.cells, numbers.Integral) or self.cells < 4:
             _fail("numerics.cells", self.cells, "must be an integer ≥ 4")
+        _freeze(self, "cells", int(self.cells))
         _choice("numerics.regularisation", self.regularisation, REGULARISATIONS)
         _freeze(self, "eps", _number("numerics.eps", self.eps, lo=0))
         _freeze(self, "wall_eps", _number("numerics.wall_eps", self.wall_eps, lo=0, optional=True))
@@ -231,6 +236,8 @@ class Run:
         _freeze(self, "steady_tol", _number("run.steady_tol", self.steady_tol, lo=0, hi=1))
         if isinstance(self.initial, str):
             _choice("run.initial", self.initial, ("rest", "steady"))
+        elif self.initial is None:
+            _fail("run.initial", None, "choose 'rest', 'steady' or a factor ≥ 0 of the steady profile")
         else:
             _freeze(self, "initial", _number("run.initial", self.initial, lo=0, lo_incl=True))
         _freeze(self, "initial_angle", _number("run.initial_angle", self.initial_angle, lo=0, hi=90, optional=True))
@@ -355,6 +362,11 @@ class Scene:
             kind = {f.name: f.type for f in dataclasses.fields(sections[section])}[fname]
             changes[section][fname] = _parse(key, raw, kind)
         material = dataclasses.replace(sections["material"], **changes["material"])
+        for dim, plain in (("width_cm", ("channel", "width")), ("flux_m2s", ("drive", "flux")), ("mass_flow", ("drive", "flux"))):
+            if dim in dimensional and plain[1] in changes[plain[0]]:
+                raise SceneError(f"{dim} and {plain[1]} both set the {plain[0]} {plain[1]}: give only one")
+        if "flux_m2s" in dimensional and "mass_flow" in dimensional:
+            raise SceneError("flux_m2s and mass_flow both set the flux: give only one")
         if "width_cm" in dimensional:
             changes["channel"]["width"] = units.width_from_cm(
                 _number("width_cm", dimensional["width_cm"], lo=0), material.d_mm)
@@ -362,6 +374,7 @@ class Scene:
             changes["drive"]["flux"] = units.flux_from_si(_number("flux_m2s", dimensional["flux_m2s"], lo=0), material.d_mm)
         if "mass_flow" in dimensional:
             width = changes["channel"].get("width", sections["channel"].width)
+            width = _number("channel.width", width, lo=0, optional=True)
             if width is None:
                 raise SceneError("mass_flow needs a channel width (set width or width_cm)")
             width_cm = width * material.d_mm / 10.0

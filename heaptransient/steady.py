@@ -45,7 +45,6 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .rheology import inertial_number
 from .units import GRAVITY
@@ -199,11 +198,68 @@ def angle_from_flux(q, width, material, bottom=None):
         return math.log(fun(to_tan(math.exp(log_a)))) - math.log(q)
 
     hi = math.log(a_max) if width is not None else math.log(a_max * (1 - 1e-15))
+    # the smallest a for which tan θ = μs + μw a still differs from μs in floating point
+    step = math.nextafter(m.mu_s, math.inf) - m.mu_s
+    log_a_min = math.log(step / (m.mu_w if width is not None else 1.0))
     lo = hi - 1.0
     while g(lo) > 0:
-        lo -= 2.0 * (hi - lo)
-    root = brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+        if lo <= log_a_min:
+            raise ValueError(
+                f"flux = {q:.6g} is too small: its angle would lie within a few ulps of θs, "
+                "below what double precision resolves; use a flux ≥ "
+                f"{fun(to_tan(math.exp(log_a_min))):.3g}"
+            )
+        lo = max(lo - 2.0 * (hi - lo), log_a_min)
+    root = _brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
     return to_tan(math.exp(root))
+
+
+def _brentq(f, xa, xb, xtol, rtol, maxiter):
+    """Root of ``f`` bracketed by [xa, xb]: Brent's method, step for step as scipy.optimize.brentq.
+
+    The same algorithm and floating-point operations as scipy's C routine
+    (``scipy/optimize/Zeros/brentq.c``, C. Harris): inverse quadratic or secant
+    steps, safeguarded by bisection so the bracket always shrinks. Written here
+    because importing scipy.optimize costs ~0.3 s, more than the whole
+    ``heaptransient steady`` command should.
+    """
+    xpre, xcur = float(xa), float(xb)
+    fpre, fcur = f(xpre), f(xcur)
+    xblk = fblk = spre = scur = 0.0
+    if fpre == 0:
+        return xpre
+    if fcur == 0:
+        return xcur
+    if (fpre < 0) == (fcur < 0):
+        raise ValueError("f(a) and f(b) must have different signs")
+    for _ in range(maxiter):
+        if fpre != 0 and fcur != 0 and (fpre < 0) != (fcur < 0):
+            xblk, fblk = xpre, fpre
+            spre = scur = xcur - xpre
+        if abs(fblk) < abs(fcur):
+            xpre, xcur, xblk = xcur, xblk, xcur
+            fpre, fcur, fblk = fcur, fblk, fcur
+        delta = (xtol + rtol * abs(xcur)) / 2
+        sbis = (xblk - xcur) / 2
+        if fcur == 0 or abs(sbis) < delta:
+            return xcur
+        if abs(spre) > delta and abs(fcur) < abs(fpre):
+            if xpre == xblk:  # interpolate
+                stry = -fcur * (xcur - xpre) / (fcur - fpre)
+            else:  # extrapolate
+                dpre = (fpre - fcur) / (xpre - xcur)
+                dblk = (fblk - fcur) / (xblk - xcur)
+                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):  # good short step
+                spre, scur = scur, stry
+            else:  # bisect
+                spre = scur = sbis
+        else:  # bisect
+            spre = scur = sbis
+        xpre, fpre = xcur, fcur
+        xcur += scur if abs(scur) > delta else (delta if sbis > 0 else -delta)
+        fcur = f(xcur)
+    raise RuntimeError(f"root finding did not converge in {maxiter} iterations")
 
 
 # --------------------------------------------------- scaling functions (eq. f1)
@@ -322,7 +378,9 @@ def steady_state(material, width, tan_theta=None, q=None, bottom=None):
         h_yield = flowing_depth(tan_theta, width, m.mu_s, m.mu_w)
     if tan_theta <= m.mu_s:
         return SteadyState(theta_deg, tan_theta, "arrested", 0.0, 0.0, 0.0, 0.0, width, bottom)
-    if tan_theta > m.mu_2 or (width is None and bottom is None):
+    # without walls μ(I) = tan θ at every depth: tan θ = μ2 needs I = ∞
+    beyond = tan_theta > m.mu_2 or (width is None and tan_theta >= m.mu_2)
+    if beyond or (width is None and bottom is None):
         depth = acceleration_depth(tan_theta, width, m.mu_2, m.mu_w)
         if width is None and bottom is None and tan_theta <= m.mu_2:
             depth = math.inf  # no walls, no bottom: the flowing layer has no bottom
