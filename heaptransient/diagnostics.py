@@ -28,8 +28,56 @@ STATUSES = ("steady", "arrested", "accelerating", "unfinished", "interrupted")
 FIELDS = ("v_surf", "q", "h", "kinetic_energy", "dissipation", "gravity_power", "residual")
 
 
+def front_depth(eq, u):
+    r"""Depth where the moving layer meets exactly static cells (exact mode).
+
+    Near a yield front the profile is :math:`u \approx c(h-z)^2`, so :math:`\sqrt u` is
+    linear in z: h is extrapolated from the two deepest moving cells (second order).
+    Returns the grid depth when no cell is static and 0 when all are.
+    """
+    moving = np.nonzero(u != 0)[0]
+    if moving.size == 0:
+        return 0.0
+    k = moving[-1]
+    z = eq.grid.centres
+    if k == u.size - 1:
+        return float(eq.grid.depth)
+    if k == 0 or u[k] <= 0 or u[k - 1] <= u[k]:
+        return float(eq.grid.faces[k + 1])
+    ra, rb = math.sqrt(u[k - 1]), math.sqrt(u[k])
+    return float(z[k] + rb * (z[k] - z[k - 1]) / (ra - rb))
+
+
+def _exact_stress_ratio(eq, u):
+    """|τ|/P on the faces of an exact-mode profile: μs + ψ'(γ̇)/P where sheared, ≤ μs where rigid."""
+    m = eq.scene.material
+    padded = np.append(u, 0.0)
+    gamma = np.abs(np.diff(padded)) / eq.stress.spacing
+    scale = m.i0 * np.sqrt(eq.stress.pressure)
+    return np.where(gamma > 0, m.mu_s + (m.mu_2 - m.mu_s) * gamma / (scale + gamma), 0.0)
+
+
 def yield_depth(eq, u):
-    """Deepest depth at which |τ|/P reaches μs (0 when the whole column is below it)."""
+    """Deepest depth at which |τ|/P reaches μs (0 when the whole column is below it).
+
+    Regularised modes: linear interpolation of |τ|/P − μs between faces. Exact mode:
+    |τ|/P > μs exactly on the sheared faces; the depth where it falls to μs is
+    extrapolated linearly from the two deepest sheared faces of the top flowing layer.
+    """
+    if eq.exact:
+        ratio = _exact_stress_ratio(eq, u)
+        sheared = np.nonzero(ratio > 0)[0]
+        faces = eq.grid.faces[1:]
+        if sheared.size == 0:
+            return 0.0
+        k = sheared[-1]
+        if k == faces.size - 1 or k == 0:
+            return float(faces[k])
+        r0, r1 = ratio[k - 1], ratio[k]
+        if r0 <= r1:
+            return float(faces[k])
+        mu_s = eq.scene.material.mu_s
+        return float(faces[k] + (r1 - mu_s) / (r0 - r1) * (faces[k] - faces[k - 1]))
     _, tau, _ = eq.stress.face_stress(u)
     ratio = np.abs(tau) / eq.stress.pressure
     above = np.nonzero(ratio >= eq.scene.material.mu_s)[0]
@@ -95,6 +143,8 @@ class SteadyStop(TrackerBase):
 def creep_velocity(eq):
     """Velocity below which the regularised flow counts as arrested (creep of the static bed)."""
     num = eq.scene.numerics
+    if eq.exact:
+        return 0.0  # exactly static
     wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
     return 10.0 * (num.eps * eq.grid.depth + wall_eps)
 

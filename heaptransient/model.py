@@ -110,7 +110,11 @@ class HeapFlowPDE(PDEBase):
         effects = []
         if drive:
             effects.append(Gravity(self.grid, m.phi, self.sin_theta))
-        self.stress = MuIStress(self.grid, m.phi, self.cos_theta, m, num.eps, num.regularisation)
+        self.exact = num.regularisation == "exact"
+        # the exact mode keeps a regularised stress: it seeds the active sets of each step
+        kind = "sqrt" if self.exact else num.regularisation
+        self.stress = MuIStress(self.grid, m.phi, self.cos_theta, m, num.eps, kind)
+        self.step_residual = math.inf  # set by the exact solver after each step
         effects.append(self.stress)
         if scene.width is not None:
             wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
@@ -158,11 +162,18 @@ class HeapFlowPDE(PDEBase):
         return out, jac
 
     def residual(self, u, t=0.0):
-        r"""Relative residual of the steady equation, :math:`\max_i |F_i/\Delta z_i| / (\phi\sin\theta)`."""
+        r"""Relative residual of the steady equation, :math:`\max_i |F_i/\Delta z_i| / (\phi\sin\theta)`.
+
+        In the exact mode F is multivalued; the residual is then :math:`\max_i\phi|\dot u_i|/(\phi\sin\theta)`
+        of the last exact step, which the solver records.
+        """
+        if self.exact:
+            return self.step_residual
         return float(np.max(np.abs(self.rate(u, t) / self.grid.widths)) / self._force_scale)
 
     def explicit_dt_limit(self, u, t=0.0):
-        r"""Largest stable explicit-Euler step at ``u``: :math:`2/ho(M^{-1}J)`.
+        r"""Largest stable explicit-Euler step at ``u``: :math:`2/
+ho(M^{-1}J)`.
 
         :math:`M^{-1}J` is similar to the symmetric tridiagonal
         :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly.

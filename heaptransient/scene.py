@@ -160,7 +160,9 @@ class Numerics:
     cells
         number of finite-volume cells in depth.
     regularisation
-        the μ(I) stress near γ̇ = 0: one of :data:`heaptransient.rheology.REGULARISATIONS`.
+        the μ(I) stress near γ̇ = 0: one of :data:`heaptransient.rheology.REGULARISATIONS`,
+        or ``"exact"``: the yield threshold and the wall friction treated exactly
+        (:mod:`heaptransient.exact`; backward Euler, ``eps`` then only seeds each step).
     eps
         its shear-rate scale γ̇ε (in √(g/d)); the steady error it causes is ≈ 50 eps in q.
     wall_eps
@@ -193,7 +195,7 @@ class Numerics:
         if isinstance(self.cells, (bool, np.bool_)) or not isinstance(self.cells, numbers.Integral) or self.cells < 4:
             _fail("numerics.cells", self.cells, "must be an integer ≥ 4")
         _freeze(self, "cells", int(self.cells))
-        _choice("numerics.regularisation", self.regularisation, REGULARISATIONS)
+        _choice("numerics.regularisation", self.regularisation, (*REGULARISATIONS, "exact"))
         _freeze(self, "eps", _number("numerics.eps", self.eps, lo=0))
         _freeze(self, "wall_eps", _number("numerics.wall_eps", self.wall_eps, lo=0, optional=True))
         _choice("numerics.method", self.method, ("trbdf2", "euler"))

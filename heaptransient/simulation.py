@@ -152,9 +152,15 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     stop = diag.SteadyStop(eq, run.steady_tol, interrupts())
     tracker_list = [storage.tracker(interrupts()), diagnostics_tracker, *trackers, stop]
     start = time.perf_counter()
+    if eq.exact:
+        from . import exact_solver as _  # noqa: F401,F811  (registers "heap-exact")
+
+        options = {"solver": "heap-exact"}
+    else:
+        options = {"solver": "heap-implicit", "method": num.method}
     final, info = eq.solve(
-        state, t_range=(t_start, run.t_end), dt=1e-4, solver="heap-implicit", tracker=tracker_list,
-        ret_info=True, method=num.method, rtol=num.rtol, atol=num.atol,
+        state, t_range=(t_start, run.t_end), dt=1e-4, tracker=tracker_list,
+        ret_info=True, rtol=num.rtol, atol=num.atol, **options,
     )
     wall = time.perf_counter() - start
     solver_info = info["solver"]
@@ -163,6 +169,10 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     u = np.array([f.data for f in storage]) if len(storage) else final.data[None, :]
     result = Result(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
     _decide_status(result, stop)
+    if info.get("controller", {}).get("stop_reason") == "User interrupted simulation":
+        # py-pde's controller catches Ctrl-C, finalises the trackers and returns what it has
+        result.status = "interrupted"
+        result.notes.append(f"interrupted by the user at t* = {float(times[-1]) if len(times) else t_start:.6g}")
     return result
 
 

@@ -1,0 +1,113 @@
+"""The py-pde solver of the exact-yield mode (``regularisation = "exact"``).
+
+Adaptive backward Euler whose every step is the exact minimiser of the incremental
+energy (:class:`heaptransient.exact.ExactStep`). The active sets of a step are
+seeded by a regularised Newton step (the scene's γ̇ε, the predictor only); the
+local error is estimated from the second difference of successive states,
+:math:`\\tfrac12\\,|\\Delta u_n - (h_n/h_{n-1})\\Delta u_{n-1}|`. Backward Euler of a
+convex energy is unconditionally stable and, with the drive off, never raises the
+kinetic energy, for any step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pde.solvers.base import ConvergenceError, SolverBase
+
+from .exact import ExactStep
+from .solver import ImplicitHeapSolver
+
+
+class ExactHeapSolver(SolverBase):
+    """Adaptive exact-yield backward Euler for :class:`~heaptransient.model.HeapFlowPDE` (``solver="heap-exact"``)."""
+
+    name = "heap-exact"
+
+    def __init__(self, pde, *, backend="numpy", adaptive=True, rtol=1e-4, atol=1e-6, dt_min=1e-12,
+                 dt_max=math.inf, method="euler"):
+        super().__init__(pde, backend="numpy")
+        if not hasattr(pde, "rate_and_jacobian"):
+            raise TypeError("solver 'heap-exact' needs a heaptransient.HeapFlowPDE")
+        self.adaptive, self.rtol, self.atol = adaptive, rtol, atol
+        self.dt_min, self.dt_max = dt_min, dt_max
+        self.exact = ExactStep(pde)
+        self.predictor = ImplicitHeapSolver(pde, method="euler", rtol=rtol, atol=atol)
+        num = pde.scene.numerics
+        wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
+        self.tol_gamma, self.tol_u = 10.0 * num.eps, 10.0 * wall_eps
+
+    def _predict(self, u0, t, dt, sc):
+        self.predictor.info.update(self.info)
+        out = self.predictor._newton(u0.copy(), t + dt, self.pde.mass * u0, dt, sc)
+        for key in ("rhs_evaluations", "jacobian_evaluations", "newton_iterations"):
+            self.info[key] = self.predictor.info[key]
+        return u0 if out is None else out[0]
+
+    def make_stepper(self, state, dt=None):
+        dt = 1e-3 if dt is None else dt
+        info = self.info
+        info.update(
+            dt=float(dt), dt_next=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
+            rhs_evaluations=0, jacobian_evaluations=0, active_set_passes=0, dt_adaptive=self.adaptive,
+            method="exact-euler", order=1, stochastic=False, backend="numpy", history_t=[],
+            history_residual=[], dt_last=float(dt), dt_max_accepted=0.0,
+        )
+        pde = self.pde
+        memory = {"t": None, "du": None, "dt": None}
+        force_scale = pde._force_scale
+
+        def stepper(state, t_start, t_end):
+            u = state.data
+            t = t_start
+            dt_next = info["dt_next"]
+            if memory["t"] != t:
+                memory.update(du=None, dt=None)
+            while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                dt = min(dt_next, self.dt_max, t_end - t)
+                last = dt >= t_end - t
+                sc = self.atol * pde.velocity_scale + self.rtol * np.abs(u)
+                guess = self._predict(u, t, dt, sc)
+                passes = self.exact.passes
+                u1 = self.exact.step(u, dt, t + dt, guess, self.tol_gamma, self.tol_u)
+                info["active_set_passes"] += self.exact.passes - passes
+                if u1 is None or not np.all(np.isfinite(u1)):
+                    info["newton_failures"] += 1
+                    dt_next = dt * 0.25
+                    if not self.adaptive or dt_next < self.dt_min:
+                        raise ConvergenceError(
+                            f"heap-exact: the exact step did not converge at t = {t:.6g} with dt = {dt:.3g}; "
+                            "try a smaller initial dt or the regularised mode (regularisation='sqrt')"
+                        )
+                    continue
+                du = u1 - u
+                err = 0.0
+                if self.adaptive and memory["du"] is not None:
+                    est = 0.5 * (du - (dt / memory["dt"]) * memory["du"])
+                    scale = self.atol * pde.velocity_scale + self.rtol * np.maximum(np.abs(u), np.abs(u1))
+                    err = math.sqrt(np.mean((est / scale) ** 2))
+                    if err > 1.0:
+                        info["rejected"] += 1
+                        dt_next = dt * max(0.2, 0.9 * err**-0.5)
+                        if dt_next < self.dt_min:
+                            raise ConvergenceError(f"heap-exact: step size fell below dt_min at t = {t:.6g}")
+                        continue
+                u = u1
+                t = t_end if last else t + dt
+                memory.update(du=du, dt=dt)
+                info["steps"] += 1
+                residual = float(np.max(np.abs(pde.scene.material.phi * du / dt)) / force_scale)
+                pde.step_residual = residual
+                info["history_t"].append(t)
+                info["history_residual"].append(residual)
+                grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**-0.5))
+                dt_next = max(dt_next, dt * grow) if last else dt * grow
+                info["dt_last"] = dt
+                info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
+            state.data[...] = u
+            info["dt_next"] = dt_next
+            memory["t"] = t
+            return t
+
+        return stepper
