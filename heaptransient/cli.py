@@ -104,9 +104,9 @@ def _run(args):
     from .output import RunInterrupted
 
     scenes = commands.run_scenes(args)
-    for i, scene in enumerate(scenes):
+    for scene in scenes:
         try:  # each run writes its directory (heaptransient.output)
-            summary = commands.run_scene(scene, args, commands.run_out_dir(args, scene, i, len(scenes)))
+            summary = commands.run_scene(scene, args, commands.run_out_dir(args, scene, len(scenes)))
         except RunInterrupted as err:
             print(f"heaptransient: {err}", file=sys.stderr)
             return 130

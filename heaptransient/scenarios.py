@@ -29,10 +29,26 @@ def parse_overrides(items):
     return out
 
 
+SCENARIO_DIRS = (Path("scenarios"), Path(__file__).resolve().parent.parent / "scenarios")
+"""Where scenario names are looked up: ./scenarios, then the scenarios/ beside the package (a source checkout)."""
+
+
+def _scenario_dirs():
+    seen, out = set(), []
+    for d in SCENARIO_DIRS:
+        key = d.resolve()
+        if key not in seen and d.is_dir():
+            seen.add(key)
+            out.append(d)
+    return out
+
+
 def find_scenario(spec):
-    """Path of scenario ``spec``: a file path, or a name in ./scenarios/."""
+    """Path of scenario ``spec``: a file path, or a name in :data:`SCENARIO_DIRS`."""
     path = Path(spec)
-    candidates = [path, Path("scenarios") / path, Path("scenarios") / f"{spec}.py"]
+    candidates = [path]
+    for d in _scenario_dirs() or [Path("scenarios")]:
+        candidates += [d / path, d / f"{spec}.py"]
     for candidate in candidates:
         if candidate.is_file():
             return candidate
@@ -56,3 +72,18 @@ def load_scene(spec=None, overrides=()):
         spec = None
     base = DEFAULT_SCENE if spec is None else load_module(find_scenario(spec)).SCENE
     return base.with_overrides(**parse_overrides(items))
+
+
+def list_scenarios():
+    """``(name, first docstring line, path)`` of every scenario file, read without running it."""
+    import ast
+
+    entries, names = [], set()
+    for d in _scenario_dirs():
+        for path in sorted(d.glob("*.py")):
+            if path.stem.startswith("_") or path.stem in names:
+                continue
+            doc = ast.get_docstring(ast.parse(path.read_text(encoding="utf-8"))) or ""
+            names.add(path.stem)
+            entries.append((path.stem, (doc.strip().splitlines() or [""])[0], path))
+    return entries

@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from heaptransient import simulate
+from heaptransient.diagnostics import front_depth
 from heaptransient.model import HeapFlowPDE
 from heaptransient.scene import Scene
 
@@ -25,12 +26,20 @@ def test_static_zone_is_exactly_at_rest_and_the_layer_above_flows():
     assert abs(result.errors()["h"]) < 1e-5
 
 
-def test_steady_profile_converges_with_discretisation_error_only():
+def test_steady_profile_and_yield_front_converge_with_discretisation_error_only():
     cells = np.array([50, 100, 200])
-    errors = np.array([simulate(exact(cells=int(n), steady_tol=1e-9)).errors()["profile"] for n in cells])
+    results = [simulate(exact(cells=int(n), steady_tol=1e-9)) for n in cells]
+    errors = np.array([r.errors()["profile"] for r in results])
     order = -np.polyfit(np.log(cells), np.log(errors), 1)[0]
     assert order >= 1.8
     assert errors[-1] < 6e-5
+    # the yield depth of the stress (|τ|/P = μs) is exact to the steady tolerance;
+    # the kinematic front (first exactly static cell) converges at first order
+    h = results[0].closed_form.yield_depth
+    assert all(abs(r.final["h"] / h - 1) < 1e-7 for r in results)
+    fronts = np.array([abs(front_depth(r.pde, r.u[-1]) / h - 1) for r in results])
+    assert -np.polyfit(np.log(cells), np.log(fronts), 1)[0] >= 0.9
+    assert fronts[-1] < 2e-3
 
 
 def test_no_dependence_on_how_deep_the_grid_reaches():

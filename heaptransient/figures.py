@@ -1,0 +1,400 @@
+r"""The paper's figures, regenerated from transient simulations (``heaptransient figures``).
+
+Every simulated point comes from a run started from rest that reached steady
+state (status ``steady``; a run that did not is an error), and is drawn over the
+paper's closed-form curves (:mod:`heaptransient.steady`):
+
+fig. 7
+    the μ(I) law. Simulated points are :math:`(I, |\tau|/P)` on the faces of the
+    steady runs: :math:`I = |\partial_z u|/\sqrt P` from the simulated profile, and
+    τ the stress that the momentum balance requires there,
+    :math:`\tau(z) = -\int_0^z (\phi\sin\theta - 2\mu_w P/W\,\mathrm{sgn}\,u)\,dz'`.
+    The two agree with μ(I) only if the run really is steady.
+fig. 9
+    the profiles V*(z*) for Q* = 31.5 at W* = 19, 57, 283 (eq. formulv3).
+figs. 10–12
+    :math:`\tan\theta`, :math:`V^*_{surf}/W^{*3/2}` and :math:`h^*/W^*` against
+    :math:`X = Q^*/W^{*5/2}` for the five widths at :data:`PAPER_FLUXES`: the
+    scaling functions f1, f2(0, ·), f3 (eq. scaling), log axes with a lin-lin inset.
+fig. 13
+    :math:`h^*/W^*` against :math:`\tan\theta`: the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta).
+fig. 14
+    θ = 25°, W* = 57: no bottom, a bottom below the yield depth (z_b > h), a bottom
+    above it (z_b < h, a plane flow: V(z) − V(z_b), §6.2).
+fig. 16
+    the heap lines :math:`h/d = W^*(\tan\theta - \mu_s)/\mu_w` of the five widths with
+    the simulated points, and the plane's flow threshold (Forterre & Pouliquen 2003)
+    :math:`h_{stop}/d = (L_0/d)(\mu_2 - \tan\theta)/(\tan\theta - \mu_s)`, :math:`L_0/d = 1.65`.
+
+Floor: each simulated point of figs. 10–13 lies within :data:`TOLERANCE` (relative)
+of the closed-form curve at the simulated abscissa; :func:`check_scaling_points`
+asserts it. The runs go through :func:`heaptransient.sweep.run_sweep`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .scene import Scene
+from .sweep import flat_summary, run_sweep
+
+PAPER_WIDTHS = (19.0, 57.0, 142.0, 283.0, 570.0)
+"""Channel widths W* of the experiment (§2.1)."""
+
+PAPER_FLUXES = (1.0, 2.0, 4.0, 8.0, 16.0, 31.5, 63.0, 89.0)
+r"""Fluxes Q* per width: 1–89, the span of the experiment's flow rates (its figures quote Q* = 16.5, 31.5, 89)."""
+
+FIG9_WIDTHS = (19.0, 57.0, 283.0)
+FIG9_FLUX = 31.5
+FIG14_ANGLE, FIG14_WIDTH = 25.0, 57.0
+FIG14_BOTTOMS = (None, 35.0, 15.0)  # h(25°, W* = 57) = 26.2: no bottom, z_b > h, z_b < h
+L0_OVER_D = 1.65
+TOLERANCE = 1e-3
+MARKERS = {19.0: "o", 57.0: "s", 142.0: "D", 283.0: "v", 570.0: "^"}  # the paper's symbols
+DPI = 100
+
+
+class FigureCheckError(RuntimeError):
+    """A simulated point is farther from the closed form than :data:`TOLERANCE`, or a run was not steady."""
+
+
+# ----------------------------------------------------------------- the runs
+def scaling_scenes():
+    """The five widths at :data:`PAPER_FLUXES`, from rest (figs. 7, 9–13, 16)."""
+    return [Scene(name=f"W{w:g}-Q{q:g}").with_overrides(width=w, flux=q) for w in PAPER_WIDTHS for q in PAPER_FLUXES]
+
+
+def transition_scenes():
+    """Fig. 14: θ = 25°, W* = 57 with no bottom, z_b > h and z_b < h."""
+    names = ("no-bottom", "bottom-below-h", "bottom-above-h")
+    return [Scene(name=f"fig14-{n}").with_overrides(width=FIG14_WIDTH, angle=FIG14_ANGLE, bottom=b)
+            for n, b in zip(names, FIG14_BOTTOMS)]
+
+
+def figure_row(scene, samples=14):
+    """Simulate ``scene``; its summary row plus the final profile, the closed form and μ(I) samples."""
+    from .simulation import simulate
+
+    return row_from_result(simulate(scene), samples)
+
+
+def row_from_result(result, samples=14):
+    """The figure row of a finished run (see :func:`figure_row`)."""
+    scene = result.scene
+    row = flat_summary(result.summary(), scene)
+    eq, u = result.pde, result.u[-1]
+    row["z"], row["u"] = result.z, u
+    row["u_cf"] = eq.closed_form() if eq.steady.regime in ("pile", "plane") else None
+    row["i_samples"], row["mu_samples"] = _mu_samples(eq, u, row["h"], samples)
+    return row
+
+
+def _mu_samples(eq, u, h, samples):
+    """(I, |τ_balance|/P) on faces of the flowing layer, ``samples`` of them spread evenly in log I."""
+    gamma, _, _ = eq.stress.face_stress(u)
+    pressure = eq.stress.pressure
+    other = np.zeros_like(u)
+    for effect in eq.effects:
+        if effect is not eq.stress:
+            effect.add(u, 0.0, other)
+    tau_balance = -np.cumsum(other)  # τ on faces 1..N: Σ_{i≤j} (τ_{i+1} − τ_i) = −Σ_{i≤j} F_other
+    inertial = np.abs(gamma) / np.sqrt(pressure)
+    faces = eq.grid.faces[1:]
+    ok = np.nonzero((faces < 0.95 * h) & (inertial > 1e-3))[0]
+    if ok.size == 0:
+        return np.array([]), np.array([])
+    targets = np.geomspace(inertial[ok].min(), inertial[ok].max(), samples)
+    pick = np.unique([ok[np.argmin(np.abs(np.log(inertial[ok]) - math.log(x)))] for x in targets])
+    return inertial[pick], np.abs(tau_balance[pick]) / pressure[pick]
+
+
+# ------------------------------------------------------------------ checks
+def scaling_deviations(row, material):
+    """Relative distance of one run's points on figs. 10–13 to the closed-form curves at X = q*/W*^{5/2}."""
+    from .steady import f1, f2, f3
+
+    w = row["width"]
+    x = row["q"] / w**2.5
+    return {
+        "fig10_tan_theta": row["tan_theta"] / f1(x, material) - 1.0,
+        "fig11_v_surf": (row["v_surf"] / w**1.5) / float(f2(0.0, x, material)) - 1.0,
+        "fig12_h": (row["h"] / w) / f3(x, material) - 1.0,
+        "fig13_h_vs_tan": (row["h"] / w) / ((row["tan_theta"] - material.mu_s) / material.mu_w) - 1.0,
+    }
+
+
+def check_steady(rows):
+    bad = [f"{r['scene']} ({r['status']}{': ' + r['error'] if r.get('error') else ''})" for r in rows
+           if r["status"] != "steady"]
+    if bad:
+        raise FigureCheckError(f"figure runs that did not reach steady state: {', '.join(bad)}")
+
+
+def check_scaling_points(rows, material=None, tolerance=TOLERANCE):
+    """Largest |relative deviation| per figure; raises :class:`FigureCheckError` above ``tolerance``."""
+    material = material or Scene().material
+    check_steady(rows)
+    worst = {}
+    for row in rows:
+        for key, dev in scaling_deviations(row, material).items():
+            if abs(dev) > tolerance:
+                raise FigureCheckError(
+                    f"{key}: run {row['scene']} lies {dev:+.3e} (relative) from the closed form, beyond {tolerance:g}")
+            worst[key] = max(worst.get(key, 0.0), abs(dev))
+    return worst
+
+
+def mu_deviation(rows, material=None):
+    """Largest |μ_balance/μ(I) − 1| over the fig. 7 samples."""
+    from .rheology import friction
+
+    m = material or Scene().material
+    devs = [np.max(np.abs(r["mu_samples"] / friction(r["i_samples"], m.mu_s, m.mu_2, m.i0) - 1.0))
+            for r in rows if len(r["i_samples"])]
+    return float(max(devs)) if devs else math.nan
+
+
+# ---------------------------------------------------------------- drawing
+def _pyplot():
+    from .plotting import _pyplot as get
+
+    return get()
+
+
+def _save(fig, path):
+    plt = _pyplot()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _even_in_depth(z, zmax, n=22):
+    """Indices of the cells nearest to n depths evenly spaced over [0, zmax] (the grid clusters at the surface)."""
+    return np.unique([int(np.argmin(np.abs(z - x))) for x in np.linspace(z[0], zmax, n)])
+
+
+def _by_width(rows):
+    out = {}
+    for r in rows:
+        out.setdefault(r["width"], []).append(r)
+    return out
+
+
+def fig7(rows, path, material):
+    from .rheology import friction
+
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    i = np.geomspace(1e-3, 5, 300)
+    ax.plot(i, friction(i, m.mu_s, m.mu_2, m.i0), "k-", lw=1.5, label="μ(I) law")
+    ax.axhline(m.mu_s, color="k", ls=":", lw=0.8)
+    ax.axhline(m.mu_2, color="k", ls=":", lw=0.8)
+    ax.text(0.5, m.mu_s - 0.014, "μs", fontsize=8)
+    ax.text(3.5e-3, m.mu_2 - 0.018, "μ2", fontsize=8)
+    for w, group in _by_width(rows).items():
+        ii = np.concatenate([r["i_samples"] for r in group])
+        mu = np.concatenate([r["mu_samples"] for r in group])
+        ax.plot(ii, mu, MARKERS.get(w, "o"), mfc="none", ms=4, label=f"W* = {w:g}")
+    ax.set_xscale("log")
+    ax.set_ylim(m.mu_s - 0.025, m.mu_2 + 0.015)
+    ax.set_xlabel("I")
+    ax.set_ylabel("μ = |τ|/P")
+    ax.set_title("fig. 7: friction law, from steady runs", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 0.06))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig9(rows, path):
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(4.6, 4.0))
+    styles = {19.0: "--", 57.0: ":", 283.0: "-"}  # the paper's dashed, dotted, solid
+    hmax = 0.0
+    for r in sorted(rows, key=lambda r: r["width"]):
+        w = r["width"]
+        colour = f"C{FIG9_WIDTHS.index(w)}"
+        ax.plot(r["u_cf"], r["z"], styles[w], color=colour, lw=1.5, label=f"W* = {w:g}, closed form")
+        k = _even_in_depth(r["z"], 1.1 * r["h_cf"])
+        ax.plot(r["u"][k], r["z"][k], MARKERS[w], mfc="none", ms=4, color=colour, label="simulation")
+        hmax = max(hmax, r["h_cf"])
+    ax.set_ylim(1.15 * hmax, 0)
+    ax.set_xlim(left=0)
+    ax.set_xlabel("$V^*$")
+    ax.set_ylabel("$z^*$")
+    ax.set_title(f"fig. 9: profiles at Q* = {FIG9_FLUX:g}", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc):
+    from .steady import max_flux
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 4.0))
+    x_max = max_flux(1.0, material)
+    x = np.geomspace(5e-8, x_max, 200)
+    y = np.array([curve(xx) for xx in x])
+    inset = ax.inset_axes(inset_loc)
+    for axis in (ax, inset):
+        axis.plot(x, y, "k-", lw=1.3, label="closed form (eq. scaling)")
+    for w, group in _by_width(rows).items():
+        xs = np.array([r["q"] / w**2.5 for r in group])
+        ys = np.array([value(r) for r in group])
+        for axis, ms in ((ax, 5), (inset, 3)):
+            axis.plot(xs, ys, MARKERS.get(w, "o"), mfc="none", ms=ms, label=f"W* = {w:g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    if "tan" in ylabel:  # less than a decade: plain numbers on the log axis
+        from matplotlib.ticker import FormatStrFormatter, MultipleLocator
+
+        ax.yaxis.set_major_locator(MultipleLocator(0.05))
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%.2f"))
+        ax.yaxis.set_minor_formatter(FormatStrFormatter(""))
+    ax.set_xlabel("$Q^*/W^{*5/2}$")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    xs_all = np.array([r["q"] / r["width"] ** 2.5 for r in rows])
+    ys_all = np.array([value(r) for r in rows])
+    inset.set_xlim(0, 1.1 * xs_all.max())
+    inset.set_ylim(0.95 * ys_all.min() if "tan" in ylabel else 0, 1.1 * ys_all.max())
+    inset.tick_params(labelsize=6)
+    inset.set_title("lin-lin", fontsize=6, pad=2)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig10(rows, path, material):
+    from .steady import f1
+
+    return _scaling_figure(rows, path, material, "tan θ", "fig. 10: slope against scaled flux",
+                           lambda r: r["tan_theta"], lambda x: f1(x, material), [0.1, 0.55, 0.35, 0.35])
+
+
+def fig11(rows, path, material):
+    from .steady import f2
+
+    return _scaling_figure(rows, path, material, "$V^*_{surf}/W^{*3/2}$", "fig. 11: surface velocity",
+                           lambda r: r["v_surf"] / r["width"] ** 1.5, lambda x: float(f2(0.0, x, material)),
+                           [0.1, 0.55, 0.35, 0.35])
+
+
+def fig12(rows, path, material):
+    from .steady import f3
+
+    return _scaling_figure(rows, path, material, "$h^*/W^*$", "fig. 12: flowing thickness",
+                           lambda r: r["h"] / r["width"], lambda x: f3(x, material), [0.1, 0.55, 0.35, 0.35])
+
+
+def fig13(rows, path, material):
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(5.0, 3.8))
+    tan = np.linspace(m.mu_s, max(r["tan_theta"] for r in rows) * 1.02, 50)
+    ax.plot(tan, (tan - m.mu_s) / m.mu_w, "k-", lw=1.3, label="(tan θ − μs)/μw (eq. htheta)")
+    for w, group in _by_width(rows).items():
+        ax.plot([r["tan_theta"] for r in group], [r["h"] / w for r in group], MARKERS.get(w, "o"),
+                mfc="none", ms=5, label=f"W* = {w:g}")
+    ax.set_xlabel("tan θ")
+    ax.set_ylabel("h* / W*")
+    ax.set_xlim(m.mu_s - 0.005, None)
+    ax.set_ylim(bottom=0)
+    ax.set_title("fig. 13: thickness against slope", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig14(rows, path):
+    plt = _pyplot()
+    from .steady import velocity_profile
+
+    m = Scene().material
+    tan = math.tan(math.radians(FIG14_ANGLE))
+    fig, axes = plt.subplots(1, 3, figsize=(8.0, 3.6), sharey=True)
+    titles = ("(a) no bottom", "(b) z_b > h", "(c) z_b < h")
+    depth = 1.3 * max(r["z"][-1] for r in rows)
+    for ax, r, title in zip(axes, rows, titles):
+        z_fine = np.linspace(0, depth, 300)
+        pile = velocity_profile(z_fine, tan, FIG14_WIDTH, m)
+        if r["bottom"] is not None:
+            ax.plot(pile, z_fine, "k--", lw=1, label="semi-infinite pile")
+            ax.axhspan(r["bottom"], depth, color="0.85", hatch="//", ec="0.5", lw=0)
+            ax.axhline(r["bottom"], color="k", lw=1.5)
+        ax.plot(r["u_cf"], r["z"], "-", color="C0", lw=1.5, label="closed form")
+        k = _even_in_depth(r["z"], r["z"][-1])
+        ax.plot(r["u"][k], r["z"][k], "o", color="C1", mfc="none", ms=4, label="simulation")
+        ax.set_title(f"{title}  ({r['regime']})", fontsize=9)
+        ax.set_xlabel("V*")
+        ax.set_xlim(left=0)
+    axes[0].set_ylim(depth, 0)
+    axes[0].set_ylabel("z*")
+    axes[0].legend(fontsize=7, loc="lower right")
+    axes[2].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"fig. 14: plane versus pile, θ = {FIG14_ANGLE:g}°, W* = {FIG14_WIDTH:g}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig16(rows, path, material):
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(6.8, 4.0))
+    tan = np.linspace(m.mu_s + 1e-4, m.mu_2 - 1e-4, 400)
+    h_stop = L0_OVER_D * (m.mu_2 - tan) / (tan - m.mu_s)
+    ax.plot(tan, h_stop, "k--", lw=1.3, label="$h_{stop}/d$, $L_0/d$ = 1.65\n(inclined plane)")
+    for i, (w, group) in enumerate(_by_width(rows).items()):
+        ax.plot(tan, w * (tan - m.mu_s) / m.mu_w, "-", color=f"C{i}", lw=1)
+        ax.plot([r["tan_theta"] for r in group], [r["h"] for r in group], MARKERS.get(w, "o"), color=f"C{i}",
+                mfc="none", ms=5, label=f"heap, W* = {w:g}")
+    ax.set_yscale("log")
+    ax.set_xlim(m.mu_s - 0.005, 0.56)
+    ax.set_ylim(0.5, 2000)
+    ax.set_xlabel("tan θ")
+    ax.set_ylabel("h / d")
+    ax.set_title("fig. 16: heap lines and the plane's h_stop", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+# ------------------------------------------------------------------ driver
+def make_figures(out_dir="docs/figures", *, scheduler=None, workers=None):
+    """Run the figure sweep and write every figure into ``out_dir``; returns a report dict.
+
+    The report holds the PNG paths, the largest relative deviation per figure
+    (figs. 10–13 are asserted below :data:`TOLERANCE`), the number of runs and the wall time.
+    """
+    start = time.perf_counter()
+    material = Scene().material
+    scaling, transition = scaling_scenes(), transition_scenes()
+    rows = run_sweep([*scaling, *transition], figure_row, scheduler=scheduler, workers=workers)
+    scaling_rows, transition_rows = rows[: len(scaling)], rows[len(scaling):]
+    worst = check_scaling_points(scaling_rows, material)
+    check_steady(transition_rows)
+    sweep_time = time.perf_counter() - start
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig9_rows = [r for r in scaling_rows if r["width"] in FIG9_WIDTHS and r["flux_in"] == FIG9_FLUX]
+    paths = [
+        fig7(scaling_rows, out / "fig07_mu_of_I.png", material),
+        fig9(fig9_rows, out / "fig09_profiles.png"),
+        fig10(scaling_rows, out / "fig10_tan_theta.png", material),
+        fig11(scaling_rows, out / "fig11_surface_velocity.png", material),
+        fig12(scaling_rows, out / "fig12_thickness.png", material),
+        fig13(scaling_rows, out / "fig13_thickness_vs_slope.png", material),
+        fig14(transition_rows, out / "fig14_plane_vs_pile.png"),
+        fig16(scaling_rows, out / "fig16_hstop.png", material),
+    ]
+    profile_err = max(r["err_profile"] for r in [*fig9_rows, *transition_rows])
+    return {
+        "paths": [str(p) for p in paths], "runs": len(rows), "max_deviation": worst,
+        "fig7_mu_deviation": mu_deviation(scaling_rows, material), "fig9_fig14_profile_error": profile_err,
+        "sweep_seconds": sweep_time, "seconds": time.perf_counter() - start,
+    }

@@ -1,0 +1,386 @@
+"""Run output: one directory per run, written while the run goes.
+
+:func:`run_to_directory` runs a scene through :func:`~heaptransient.simulation.simulate`
+and leaves::
+
+    RUN_DIR/
+      scene.json        the scene (Scene.to_dict()), written before the run starts
+      states.h5         py-pde FileStorage: every stored u at its time t*; the HDF5
+                        attributes hold the depths z of the cells, the closed-form
+                        profile and the scene
+      diagnostics.csv   one row per stored time: t, v_surf, q, h, kinetic_energy, ...
+      summary.json      Result.summary() and the scene (status "interrupted" if stopped)
+      profile.png  timeseries.png  kymograph.png
+      animation.mp4     (with animate=True; animation.gif where ffmpeg is unavailable)
+
+Nothing is lost when a run is interrupted: the storage is opened with
+``keep_opened=False``, so the HDF5 file is closed and consistent after every
+stored state, and the diagnostics row of that state is flushed to the CSV at the
+same moment. Ctrl-C (or SIGTERM, turned into the same KeyboardInterrupt) ends
+the run — py-pde's controller catches it inside its loop and finalises the
+storage; simulate() then reports status ``interrupted`` — and this writes
+``summary.json`` with that status and the time reached, then raises
+:class:`RunInterrupted` (the CLI exits 130).
+
+:func:`load_run` reads a directory back into a :class:`RunData`, the one input of
+the plots (:mod:`heaptransient.plotting`) and animations (:mod:`heaptransient.animate`);
+:meth:`RunData.from_result` builds the same from an in-memory Result.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+import math
+import signal
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import diagnostics as diag
+
+STATES = "states.h5"
+DIAGNOSTICS = "diagnostics.csv"
+SUMMARY = "summary.json"
+SCENE = "scene.json"
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """A run stopped by Ctrl-C or SIGTERM; ``run_dir`` holds everything stored until then."""
+
+    def __init__(self, run_dir, t_reached):
+        super().__init__(f"interrupted at t* = {t_reached:.6g}; partial output kept in {run_dir}")
+        self.run_dir = Path(run_dir)
+        self.t_reached = t_reached
+
+
+# ------------------------------------------------------------------ helpers
+def jsonable(obj):
+    """Plain JSON types: numpy scalars unwrapped, non-finite floats as None / "inf"."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
+    return obj
+
+
+def _write_json(path, obj):
+    tmp = Path(path).with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(jsonable(obj), indent=2) + "\n")
+    tmp.replace(path)  # atomic: a reader never sees half a file
+
+
+def default_run_dir(scene, root="runs"):
+    """A new folder ``root/<scene name>-<YYYYmmdd-HHMMSS>`` (suffixed -2, -3 … if taken)."""
+    stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = Path(root) / f"{scene.name}-{stamp}"
+    path, n = base, 1
+    while path.exists():
+        n += 1
+        path = base.with_name(f"{base.name}-{n}")
+    return path
+
+
+def _file_storage(path, info):
+    """A py-pde FileStorage that closes the file after every state.
+
+    ``keep_opened=False`` keeps the HDF5 file consistent between writes (an
+    interrupted or killed run leaves a readable file). py-pde 0.59's
+    ``end_writing`` then finds the file closed and fails, so it is reopened first.
+    A file left by an earlier run is removed: py-pde would otherwise take its
+    stored length over and write after it.
+    """
+    import pde
+
+    class FlushedFileStorage(pde.FileStorage):
+        def end_writing(self):
+            if self._is_writing and self._file is None:
+                self._open("appending")
+            super().end_writing()
+
+    path = Path(path)
+    if path.exists():
+        path.unlink()
+    return FlushedFileStorage(path, info=info, write_mode="truncate_once", keep_opened=False)
+
+
+# ----------------------------------------------------------------- trackers
+def _tracker_base():
+    from pde.trackers.base import TrackerBase
+
+    return TrackerBase
+
+
+class CsvDiagnostics(_tracker_base()):
+    """Writes :func:`heaptransient.diagnostics.diagnose` of each stored state as a CSV row, flushed at once."""
+
+    def __init__(self, eq, path, interrupts):
+        super().__init__(interrupts=interrupts)
+        self.eq, self.path = eq, Path(path)
+        self._file = None
+        self._writer = None
+        self.last_time = 0.0
+
+    def initialize(self, field, info=None):
+        self._file = self.path.open("w", newline="")
+        self._writer = csv.writer(self._file)
+        self._writer.writerow(["t", *diag.FIELDS])
+        return super().initialize(field, info)
+
+    def handle(self, field, t):
+        values = diag.diagnose(self.eq, field.data, t)
+        self._writer.writerow([repr(float(t)), *(repr(float(values[k])) for k in diag.FIELDS)])
+        self._file.flush()
+        self.last_time = float(t)
+
+    def finalize(self, info=None):
+        super().finalize(info)
+        self.close()
+
+    def close(self):
+        if self._file is not None:
+            self._file.close()
+            self._file = None
+
+
+class ProgressBar(_tracker_base()):
+    """A tqdm bar (on stderr) of the way to steady state, updated in simulation time.
+
+    Progress is the larger of t/t_end and the fraction of the way, in
+    log(residual), from the first residual down to ``run.steady_tol``.
+    """
+
+    def __init__(self, eq, interrupts):
+        super().__init__(interrupts=interrupts)
+        self.eq = eq
+        self.bar = None
+        self._r0 = None
+
+    def initialize(self, field, info=None):
+        from tqdm.auto import tqdm
+
+        self.bar = tqdm(total=1000, desc=self.eq.scene.name, unit="‰", leave=True,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]")
+        return super().initialize(field, info)
+
+    def handle(self, field, t):
+        run = self.eq.scene.run
+        res = self.eq.residual(field.data, t)
+        frac = t / run.t_end if run.t_end > 0 else 1.0
+        if math.isfinite(res) and res > 0:
+            if self._r0 is None:
+                self._r0 = max(res, 10 * run.steady_tol)
+            span = math.log(self._r0 / run.steady_tol)
+            frac = max(frac, math.log(self._r0 / max(res, run.steady_tol)) / span)
+        self.bar.n = int(1000 * min(frac, 1.0))
+        self.bar.set_postfix_str(f"t*={t:.4g} residual={res:.2e}", refresh=False)
+        self.bar.refresh()
+
+    def finalize(self, info=None):
+        super().finalize(info)
+        self.close()
+
+    def close(self):
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+
+
+@contextmanager
+def _sigterm_as_interrupt():
+    """Inside the block SIGTERM raises KeyboardInterrupt, so it stops a run like Ctrl-C."""
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread: leave signals alone
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+# --------------------------------------------------------------------- run
+def storage_info(eq):
+    """What the HDF5 attributes record besides the states: the depths, the closed form, the scene."""
+    steady = eq.steady
+    has_cf = steady.regime in ("pile", "plane")
+    return jsonable({
+        "z": eq.grid.centres,
+        "z_faces": eq.grid.faces,
+        "closed_form_u": eq.closed_form() if has_cf else None,
+        "closed_form": {"regime": steady.regime, "v_surf": steady.v_surf, "q": steady.q,
+                        "h": steady.h, "yield_depth": steady.yield_depth, "theta_deg": steady.theta_deg,
+                        "accel_depth": steady.accel_depth},
+        "scene": eq.scene.to_dict(),
+    })
+
+
+def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs"):
+    """Run ``scene`` and write its directory (see the module docstring); returns ``(result, run_dir)``.
+
+    ``out_dir`` defaults to :func:`default_run_dir`. Raises :class:`RunInterrupted`
+    after writing the partial summary when stopped by Ctrl-C or SIGTERM.
+    """
+    from pde.trackers.interrupts import FixedInterrupts
+
+    from .model import HeapFlowPDE
+    from .simulation import simulate
+
+    eq = HeapFlowPDE(scene)  # fails on a bad scene before any file is made
+    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scene, root)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _write_json(run_dir / SCENE, scene.to_dict())
+    for stale in (SUMMARY, "animation.mp4", "animation.gif"):
+        (run_dir / stale).unlink(missing_ok=True)
+    storage = _file_storage(run_dir / STATES, storage_info(eq))
+    times = scene.run.store_times()
+    csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times))
+    trackers = [csv_tracker]
+    if progress:
+        trackers.append(ProgressBar(eq, FixedInterrupts(times)))
+    try:
+        with _sigterm_as_interrupt():
+            result = simulate(scene, storage=storage, trackers=trackers, eq=eq)
+    except KeyboardInterrupt:  # outside py-pde's loop (its controller catches the ones inside)
+        for tracker in trackers:
+            tracker.close()
+        try:
+            storage.end_writing()
+        finally:
+            storage.close()
+        t = csv_tracker.last_time
+        _write_json(run_dir / SUMMARY, {
+            "scene": scene.name, "status": "interrupted", "t_reached": t,
+            "states_stored": _stored_length(run_dir / STATES), "scene_fields": scene.to_dict(),
+        })
+        raise RunInterrupted(run_dir, t) from None
+    summary = result.summary()
+    summary["run_dir"] = str(run_dir)
+    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE}
+    summary["scene_fields"] = scene.to_dict()
+    if result.status == "interrupted":  # py-pde caught the interrupt and finalised the storage
+        summary["t_reached"] = csv_tracker.last_time
+        summary["states_stored"] = _stored_length(run_dir / STATES)
+    _write_json(run_dir / SUMMARY, summary)
+    result.storage.close()
+    if result.status == "interrupted":
+        raise RunInterrupted(run_dir, csv_tracker.last_time)
+    if plots:
+        from .plotting import plot_run
+
+        plot_run(RunData.from_result(result), run_dir)
+    if animate:
+        from .animate import animate_run
+
+        animate_run(run_dir)
+    return result, run_dir
+
+
+def _stored_length(path):
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            return int(f["times"].shape[0])
+    except (OSError, KeyError):
+        return 0
+
+
+# -------------------------------------------------------------- reading back
+@dataclass
+class RunData:
+    """A stored run as plain arrays: what plots and animations need."""
+
+    name: str
+    times: np.ndarray
+    z: np.ndarray
+    u: np.ndarray  # (len(times), len(z))
+    diagnostics: dict
+    closed_form_u: np.ndarray | None
+    closed_form: dict
+    summary: dict = field(default_factory=dict)
+    scene: dict = field(default_factory=dict)
+
+    @property
+    def status(self):
+        return self.summary.get("status", "unfinished")
+
+    def status_at(self, t):
+        """The regime shown at time t: the final status from the time it was reached, else relaxing."""
+        s = self.summary
+        for status, key in (("steady", "t_steady"), ("arrested", "t_arrest"), ("accelerating", "t_accel")):
+            when = s.get(key)
+            if s.get("status") == status and when is not None and t >= when:
+                return status
+        return "interrupted" if s.get("status") == "interrupted" and t >= self.times[-1] else "relaxing"
+
+    @classmethod
+    def from_result(cls, result):
+        info = storage_info(result.pde)
+        return cls(
+            name=result.scene.name, times=np.asarray(result.times), z=np.asarray(result.z),
+            u=np.asarray(result.u), diagnostics={k: np.asarray(v) for k, v in result.diagnostics.items()},
+            closed_form_u=None if info["closed_form_u"] is None else np.asarray(info["closed_form_u"]),
+            closed_form=info["closed_form"], summary=jsonable(result.summary()), scene=info["scene"],
+        )
+
+
+def load_run(run_dir):
+    """Read a run directory (complete or interrupted) into a :class:`RunData`."""
+    import pde
+
+    run_dir = Path(run_dir)
+    path = run_dir / STATES
+    if not path.is_file():
+        raise FileNotFoundError(f"run directory {run_dir} has no {STATES}: not a heaptransient run directory")
+    storage = pde.FileStorage(path, write_mode="readonly")
+    try:
+        n = len(storage)
+        if n == 0:
+            raise ValueError(f"{path} holds no stored states yet")
+        times = np.array(storage.times[:n])
+        u = np.array(storage.data[:n])
+        info = dict(storage.info)
+    finally:
+        storage.close()
+    diagnostics = read_diagnostics(run_dir / DIAGNOSTICS)
+    # keep the states and the rows that both files hold (an interrupt may fall between the two writes)
+    m = min(n, len(diagnostics.get("t", [])))
+    if m:
+        times, u = times[:m], u[:m]
+        diagnostics = {k: v[:m] for k, v in diagnostics.items()}
+    diagnostics.pop("t", None)
+    summary = json.loads((run_dir / SUMMARY).read_text()) if (run_dir / SUMMARY).is_file() else {}
+    cf_u = info.get("closed_form_u")
+    return RunData(
+        name=info.get("scene", {}).get("name", run_dir.name), times=times, z=np.asarray(info["z"]), u=u,
+        diagnostics=diagnostics, closed_form_u=None if cf_u is None else np.asarray(cf_u),
+        closed_form=info.get("closed_form", {}), summary=summary, scene=info.get("scene", {}),
+    )
+
+
+def read_diagnostics(path):
+    """The diagnostics CSV as a dict of float arrays keyed by column (empty if absent)."""
+    path = Path(path)
+    if not path.is_file():
+        return {}
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    if not rows:
+        return {}
+    header, body = rows[0], [r for r in rows[1:] if len(r) == len(rows[0])]
+    data = np.array(body, dtype=float).reshape(len(body), len(header))
+    return {name: data[:, i] for i, name in enumerate(header)}

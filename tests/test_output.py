@@ -1,0 +1,145 @@
+"""Run directories: contents, the HDF5 storage read back by py-pde, plots, and interrupted runs."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pde
+import pytest
+
+from heaptransient import Scene
+from heaptransient.cli import main
+from heaptransient.output import RunInterrupted, load_run, read_diagnostics, run_to_directory
+
+QUICK = Scene(name="quick").with_overrides(width=19, flux=1, cells=60)
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "quick"
+    result, run_dir = run_to_directory(QUICK, out)
+    return result, run_dir
+
+
+def test_run_directory_holds_storage_summary_diagnostics_and_plots(quick_run):
+    result, run_dir = quick_run
+    names = {p.name for p in run_dir.iterdir()}
+    assert {"states.h5", "summary.json", "scene.json", "diagnostics.csv",
+            "profile.png", "timeseries.png", "kymograph.png"} <= names
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["status"] == "steady" == result.status
+    assert summary["scene_fields"] == json.loads((run_dir / "scene.json").read_text())
+    assert summary["scene_fields"]["channel"]["width"] == 19.0
+    for png in ("profile.png", "timeseries.png", "kymograph.png"):
+        assert (run_dir / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_hdf5_opens_with_pde_filestorage_and_holds_every_state(quick_run):
+    result, run_dir = quick_run
+    storage = pde.FileStorage(run_dir / "states.h5", write_mode="readonly")
+    try:
+        assert len(storage) == len(result.times) == result.u.shape[0]
+        np.testing.assert_array_equal(np.array(storage.times), result.times)
+        np.testing.assert_array_equal(storage[-1].data, result.u[-1])
+        np.testing.assert_allclose(storage.info["z"], result.z, rtol=0, atol=0)
+        np.testing.assert_allclose(storage.info["closed_form_u"], result.pde.closed_form(), rtol=1e-15)
+    finally:
+        storage.close()
+
+
+def test_diagnostics_csv_is_the_result_time_series(quick_run):
+    result, run_dir = quick_run
+    table = read_diagnostics(run_dir / "diagnostics.csv")
+    np.testing.assert_array_equal(table["t"], result.times)
+    for key in ("v_surf", "q", "h", "residual"):
+        np.testing.assert_allclose(table[key], result.diagnostics[key], rtol=1e-15, atol=0)
+
+
+def test_load_run_round_trip(quick_run):
+    result, run_dir = quick_run
+    data = load_run(run_dir)
+    np.testing.assert_array_equal(data.u, result.u)
+    assert data.status == "steady" and data.status_at(0.0) == "relaxing" and data.status_at(data.times[-1]) == "steady"
+    assert data.closed_form["q"] == pytest.approx(1.0)
+
+
+def test_bad_scene_makes_no_directory(tmp_path):
+    with pytest.raises(ValueError, match="numerics.depth"):
+        run_to_directory(Scene().with_overrides(angle=20), tmp_path / "never")
+    assert not (tmp_path / "never").exists()
+
+
+def test_cli_run_writes_default_directory_under_runs(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "width=19", "flux=1", "cells=40", "--no-plots"]) == 0
+    out = capsys.readouterr().out
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    assert run_dir.name.startswith("default-")
+    assert f"output        {Path('runs') / run_dir.name}" in out
+    assert (run_dir / "states.h5").is_file()
+
+
+def test_json_mode_prints_one_object_and_no_progress(tmp_path, capsys):
+    assert main(["run", "width=19", "flux=1", "cells=40", "--no-plots", "--json", "--progress",
+                 "--out", str(tmp_path / "r")]) == 0
+    out, err = capsys.readouterr()
+    assert err == ""
+    assert json.loads(out)["run_dir"] == str(tmp_path / "r")
+
+
+def test_progress_bar_on_request(tmp_path, capsys):
+    assert main(["run", "width=19", "flux=1", "cells=40", "--no-plots", "--progress", "--out", str(tmp_path / "r")]) == 0
+    err = capsys.readouterr().err
+    assert "default" in err and "100%" in err
+
+
+def test_keyboard_interrupt_keeps_what_was_written(tmp_path, monkeypatch):
+    """An interrupt mid-run leaves a readable HDF5, the CSV rows and a summary saying 'interrupted'."""
+    from heaptransient import output
+
+    calls = {"n": 0}
+    original = output.CsvDiagnostics.handle
+
+    def handle(self, field, t):
+        original(self, field, t)
+        calls["n"] += 1
+        if calls["n"] == 40:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(output.CsvDiagnostics, "handle", handle)
+    with pytest.raises(RunInterrupted) as info:
+        run_to_directory(QUICK, tmp_path / "cut")
+    summary = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    assert summary["t_reached"] == info.value.t_reached > 0
+    data = load_run(tmp_path / "cut")
+    assert len(data.times) == 40 == summary["states_stored"]
+    assert data.times[-1] == summary["t_reached"]
+    assert np.all(np.isfinite(data.u))
+
+
+def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
+    out = tmp_path / "term"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "heaptransient.cli", "run", "width=570", "flux=1", "cells=2000", "t_store=0.25",
+         "steady_tol=1e-12", "--out", str(out), "--no-plots"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not (out / "diagnostics.csv").is_file():
+        time.sleep(0.05)
+    time.sleep(1.0)
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "interrupted at t*" in err and "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "interrupted"
+    data = load_run(out)
+    assert len(data.times) >= 2 and data.times[-1] == summary["t_reached"]

@@ -1,0 +1,129 @@
+"""Scenario scripts (scenarios/*.py): each is listed, loads, and runs green from the command line.
+
+Every file in scenarios/ is picked up automatically (a new scene — e.g. the fed
+heaps — is tested without editing this file). The command-line runs are real
+subprocesses, as a user types them; the slow ones are marked.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from heaptransient import Scene
+from heaptransient.cli import main
+from heaptransient.scenarios import find_scenario, list_scenarios, load_module
+
+ROOT = Path(__file__).resolve().parent.parent
+FILES = sorted(p for p in (ROOT / "scenarios").glob("*.py") if not p.stem.startswith("_"))
+NAMES = [p.stem for p in FILES]
+
+# Expected status of each scenario and a short t_end for the fast command-line run
+# (None: the scene's own t_end, run in the slow set). Unknown new files run slow only.
+EXPECTED = {
+    "default_pile": "steady",
+    "paper_widths": "steady",
+    "fig9_profiles": "steady",
+    "relaxation_from_rest": "steady",
+    "arrest_below_theta_s": "arrested",
+    "acceleration_above_theta_2": "accelerating",
+    "plane_vs_pile": "steady",
+}
+FAST = {"default_pile", "arrest_below_theta_s", "plane_vs_pile"}
+
+
+def test_the_issue_scenarios_exist():
+    assert set(EXPECTED) <= set(NAMES)
+
+
+@pytest.mark.parametrize("path", FILES, ids=NAMES)
+def test_scenario_file_shape(path):
+    """Docstring with physics, expected outcome and run time; SCENE named after the file; main()."""
+    doc = ast.get_docstring(ast.parse(path.read_text()))
+    assert doc, path
+    assert "Expected" in doc and "Run time" in doc
+    module = load_module(path)
+    assert isinstance(module.SCENE, Scene)
+    assert module.SCENE.name == path.stem
+    assert callable(module.main)
+    for scene in getattr(module, "SCENES", []):
+        assert isinstance(scene, Scene)
+    assert len({s.name for s in getattr(module, "SCENES", [])}) == len(getattr(module, "SCENES", []))
+    assert find_scenario(path.stem).resolve() == path.resolve()
+
+
+def test_scenarios_command_lists_every_file_with_its_first_docstring_line(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    listed = {line.split()[0]: line for line in out}
+    assert set(listed) == set(NAMES)
+    for name, first, _ in list_scenarios():
+        assert first and first in listed[name]
+
+
+def test_main_returns_the_result_with_overrides():
+    module = load_module(ROOT / "scenarios" / "default_pile.py")
+    result = module.main(width=19, flux=1, cells=80)
+    assert result.status == "steady"
+    assert result.scene.width == 19 and result.scene.numerics.cells == 80
+    assert abs(result.errors()["q"]) < 1e-3
+
+
+def _cli(args, tmp_path, *, script=True):
+    cmd = [sys.executable, *args] if script else [sys.executable, "-m", "heaptransient.cli", *args]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=ROOT)
+
+
+def _check(proc, name, run_dir):
+    assert proc.returncode == 0, proc.stderr
+    assert "Traceback" not in proc.stderr
+    summary = json.loads(proc.stdout.strip().splitlines()[-1])
+    assert summary["status"] == EXPECTED.get(name, summary["status"]), summary
+    assert summary["status"] in ("steady", "arrested", "accelerating")
+    assert (run_dir / "states.h5").is_file() and (run_dir / "summary.json").is_file()
+    return summary
+
+
+@pytest.mark.parametrize("name", sorted(FAST))
+def test_fast_scenarios_run_green_as_python_scripts(name, tmp_path):
+    proc = _cli([f"scenarios/{name}.py", "cells=100", "--out", str(tmp_path / name), "--json", "--no-plots"], tmp_path)
+    summary = _check(proc, name, tmp_path / name)
+    assert summary["solver"]["cells"] == 100
+
+
+def test_a_scenario_runs_by_name_through_heaptransient_run(tmp_path):
+    proc = _cli(["run", "plane_vs_pile", "bottom=20", "cells=80", "--out", str(tmp_path / "r"), "--json",
+                 "--no-plots"], tmp_path, script=False)
+    summary = _check(proc, "plane_vs_pile", tmp_path / "r")
+    assert summary["bottom"] == 20.0 and summary["regime"] == "plane"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_every_scenario_runs_green_through_heaptransient_run(name, tmp_path):
+    proc = _cli(["run", f"scenarios/{name}.py", "--out", str(tmp_path / name), "--json"], tmp_path, script=False)
+    summary = _check(proc, name, tmp_path / name)
+    if summary["status"] == "steady":
+        for key in ("v_surf", "q", "h", "profile"):
+            assert abs(summary["errors"][key]) < 1e-3, (key, summary["errors"])
+    assert (tmp_path / name / "profile.png").is_file()
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in NAMES if hasattr(load_module(ROOT / "scenarios" / f"{n}.py"), "SCENES")])
+def test_all_scenes_of_a_scenario(name, tmp_path):
+    module = load_module(ROOT / "scenarios" / f"{name}.py")
+    if len(module.SCENES) > 5:
+        pytest.skip("large SCENES lists are covered by the figure tests")
+    proc = _cli(["run", name, "--all", "--out", str(tmp_path), "--json", "--no-plots"], tmp_path, script=False)
+    assert proc.returncode == 0, proc.stderr
+    summaries = [json.loads(line) for line in proc.stdout.strip().splitlines()]
+    assert [s["scene"] for s in summaries] == [s.name for s in module.SCENES]
+    assert all(s["status"] == EXPECTED[name] for s in summaries)
+    for s in module.SCENES:
+        assert (tmp_path / s.name / "states.h5").is_file()
