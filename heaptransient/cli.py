@@ -103,6 +103,10 @@ def _steady(args):
 def _run(args):
     from .output import RunInterrupted
 
+    if args.resume is not None:
+        if args.scenario is not None or args.overrides or args.all:
+            raise UsageError("--resume RUN_DIR continues a run as it was: give no scenario or overrides")
+        return _resume(args)
     scenes = commands.run_scenes(args)
     for scene in scenes:
         try:  # each run writes its directory (heaptransient.output)
@@ -129,6 +133,30 @@ def _bench(args):
     print(f"wrote {args.out}/runs.csv, targets.csv, summary.json in {summary['wall_s']:.1f} s")
     if speedup is not None:
         print(f"stepping time to V_surf within 1e-3: heaptransient {speedup:.3g}x faster than py-pde's fastest here")
+    return 0
+
+
+def _resume(args):
+    import sys as _sys
+
+    from .output import RunInterrupted, resume_run
+
+    progress = args.progress if args.progress is not None else _sys.stderr.isatty()
+    try:
+        result, run_dir = resume_run(args.resume, progress=progress and not args.json, plots=not args.no_plots,
+                                     animate=args.animate)
+    except FileNotFoundError as err:
+        raise UsageError(str(err)) from None
+    except RunInterrupted as err:
+        print(f"heaptransient: {err}", file=sys.stderr)
+        return 130
+    summary = result.summary()
+    summary["run_dir"] = str(run_dir)
+    if args.json:
+        print(json.dumps(_jsonable(summary)))
+    else:
+        _print_summary(summary)
+        print(f"output        {summary['run_dir']}")
     return 0
 
 

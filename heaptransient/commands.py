@@ -27,6 +27,8 @@ import sys
 def add_run_options(run):
     """Options of ``heaptransient run`` for its output directory."""
     run.add_argument("--out", default=None, metavar="DIR", help="run directory (default: runs/<scene>-<timestamp>/)")
+    run.add_argument("--resume", default=None, metavar="RUN_DIR",
+                     help="continue an interrupted run from its last stored state (no scenario or overrides)")
     run.add_argument("--animate", action="store_true", help="also write animation.mp4 (GIF without ffmpeg)")
     run.add_argument("--all", action="store_true", help="run every scene in the scenario's SCENES (into DIR/<name>/)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")

@@ -16,6 +16,7 @@ import math
 import numpy as np
 from pde.solvers.base import ConvergenceError, SolverBase
 
+from . import interrupt
 from .exact import ExactStep
 from .solver import ImplicitHeapSolver
 
@@ -26,7 +27,7 @@ class ExactHeapSolver(SolverBase):
     name = "heap-exact"
 
     def __init__(self, pde, *, backend="numpy", adaptive=True, rtol=1e-4, atol=1e-6, dt_min=1e-12,
-                 dt_max=math.inf, method="euler"):
+                 dt_max=math.inf, method="euler", resume_state=None):
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian"):
             raise TypeError("solver 'heap-exact' needs a heaptransient.HeapFlowPDE")
@@ -37,6 +38,7 @@ class ExactHeapSolver(SolverBase):
         num = pde.scene.numerics
         wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
         self.tol_gamma, self.tol_u = 10.0 * num.eps, 10.0 * wall_eps
+        self.resume_state = resume_state
 
     def _predict(self, u0, t, dt, sc):
         self.predictor.info.update(self.info)
@@ -56,6 +58,11 @@ class ExactHeapSolver(SolverBase):
         )
         pde = self.pde
         memory = {"t": None, "du": None, "dt": None}
+        if self.resume_state:
+            rs = self.resume_state
+            info["dt_next"] = float(rs["dt_next"])
+            if rs.get("du") is not None:
+                memory.update(t=float(rs["t"]), du=np.asarray(rs["du"], dtype=float), dt=float(rs["dt_prev"]))
         force_scale = pde._force_scale
 
         def stepper(state, t_start, t_end):
@@ -65,6 +72,7 @@ class ExactHeapSolver(SolverBase):
             if memory["t"] != t:
                 memory.update(du=None, dt=None)
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                interrupt.check()  # a requested stop happens here, between steps
                 dt = min(dt_next, self.dt_max, t_end - t)
                 last = dt >= t_end - t
                 sc = self.atol * pde.velocity_scale + self.rtol * np.abs(u)
@@ -108,6 +116,7 @@ class ExactHeapSolver(SolverBase):
             state.data[...] = u
             info["dt_next"] = dt_next
             memory["t"] = t
+            pde.solver_state = {"t": t, "dt_next": dt_next, "du": memory["du"], "dt_prev": memory["dt"]}
             return t
 
         return stepper

@@ -10,15 +10,18 @@ and leaves::
                         profile and the scene
       diagnostics.csv   one row per stored time: t, v_surf, q, h, kinetic_energy, ...
       summary.json      Result.summary() and the scene (status "interrupted" if stopped)
+      checkpoint.npz    the last stored state with its time and the solver's step state
+                        (``heaptransient run --resume RUN_DIR`` continues from it)
       profile.png  timeseries.png  kymograph.png
       animation.mp4     (with animate=True; animation.gif where ffmpeg is unavailable)
 
 Nothing is lost when a run is interrupted: the storage is opened with
 ``keep_opened=False``, so the HDF5 file is closed and consistent after every
 stored state, and the diagnostics row of that state is flushed to the CSV at the
-same moment. Ctrl-C (or SIGTERM, turned into the same KeyboardInterrupt) ends
-the run — py-pde's controller catches it inside its loop and finalises the
-storage; simulate() then reports status ``interrupted`` — and this writes
+same moment. Ctrl-C or SIGTERM ends the run between two time steps
+(:mod:`heaptransient.interrupt`: never inside a write) — py-pde's controller catches
+it inside its loop and finalises the storage; simulate() then reports status
+``interrupted`` — and this writes
 ``summary.json`` with that status and the time reached, then raises
 :class:`RunInterrupted` (the CLI exits 130).
 
@@ -33,19 +36,19 @@ import csv
 import datetime as _dt
 import json
 import math
-import signal
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import diagnostics as diag
+from . import interrupt
 
 STATES = "states.h5"
 DIAGNOSTICS = "diagnostics.csv"
 SUMMARY = "summary.json"
 SCENE = "scene.json"
+CHECKPOINT = "checkpoint.npz"
 
 
 class RunInterrupted(KeyboardInterrupt):
@@ -90,7 +93,7 @@ def default_run_dir(scene, root="runs"):
     return path
 
 
-def _file_storage(path, info):
+def _file_storage(path, info, *, append=False):
     """A py-pde FileStorage that closes the file after every state.
 
     ``keep_opened=False`` keeps the HDF5 file consistent between writes (an
@@ -108,6 +111,8 @@ def _file_storage(path, info):
             super().end_writing()
 
     path = Path(path)
+    if append:  # resume: write after the states already there
+        return FlushedFileStorage(path, info=info, write_mode="append", keep_opened=False)
     if path.exists():
         path.unlink()
     return FlushedFileStorage(path, info=info, write_mode="truncate_once", keep_opened=False)
@@ -123,17 +128,19 @@ def _tracker_base():
 class CsvDiagnostics(_tracker_base()):
     """Writes :func:`heaptransient.diagnostics.diagnose` of each stored state as a CSV row, flushed at once."""
 
-    def __init__(self, eq, path, interrupts):
+    def __init__(self, eq, path, interrupts, *, append=False, last_time=0.0):
         super().__init__(interrupts=interrupts)
         self.eq, self.path = eq, Path(path)
         self._file = None
         self._writer = None
-        self.last_time = 0.0
+        self.append = append
+        self.last_time = last_time
 
     def initialize(self, field, info=None):
-        self._file = self.path.open("w", newline="")
+        self._file = self.path.open("a" if self.append else "w", newline="")
         self._writer = csv.writer(self._file)
-        self._writer.writerow(["t", *diag.FIELDS])
+        if not self.append:
+            self._writer.writerow(["t", *diag.FIELDS])
         return super().initialize(field, info)
 
     def handle(self, field, t):
@@ -195,21 +202,41 @@ class ProgressBar(_tracker_base()):
             self.bar = None
 
 
-@contextmanager
-def _sigterm_as_interrupt():
-    """Inside the block SIGTERM raises KeyboardInterrupt, so it stops a run like Ctrl-C."""
-    def handler(signum, frame):
-        raise KeyboardInterrupt
+class Checkpoint(_tracker_base()):
+    """Writes ``checkpoint.npz`` at every stored time: the state, its time and the solver's step state.
 
-    try:
-        previous = signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread: leave signals alone
-        yield
-        return
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    Written to a temporary file and renamed, so a kill at any moment leaves the
+    previous or the new checkpoint, never half of one. ``--resume`` restarts from it
+    with the step size (and, in the exact mode, the previous increment) of the
+    interrupted run, so the continued run takes exactly the steps it would have taken.
+    """
+
+    def __init__(self, eq, path, interrupts):
+        super().__init__(interrupts=interrupts)
+        self.eq, self.path = eq, Path(path)
+
+    def handle(self, field, t):
+        state = getattr(self.eq, "solver_state", None) or {}
+        du = state.get("du")
+        tmp = self.path.with_name(self.path.stem + ".tmp.npz")
+        np.savez(tmp, t=float(t), u=field.data, dt_next=float(state.get("dt_next", math.nan)),
+                 du=np.array([]) if du is None else du, dt_prev=float(state.get("dt_prev") or math.nan))
+        tmp.replace(self.path)
+
+    def close(self):
+        pass
+
+
+def read_checkpoint(path):
+    """(t, u, solver_state) from a ``checkpoint.npz``."""
+    with np.load(path) as ck:
+        t, u = float(ck["t"]), np.array(ck["u"])
+        state = {"t": t, "dt_next": float(ck["dt_next"])}
+        if ck["du"].size:
+            state.update(du=np.array(ck["du"]), dt_prev=float(ck["dt_prev"]))
+    if not math.isfinite(state["dt_next"]):
+        state = None  # stored before the first step
+    return t, u, state
 
 
 # --------------------------------------------------------------------- run
@@ -237,23 +264,83 @@ def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate
     from pde.trackers.interrupts import FixedInterrupts
 
     from .model import HeapFlowPDE
-    from .simulation import simulate
 
     eq = HeapFlowPDE(scene)  # fails on a bad scene before any file is made
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scene, root)
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_json(run_dir / SCENE, scene.to_dict())
-    for stale in (SUMMARY, "animation.mp4", "animation.gif"):
+    for stale in (SUMMARY, CHECKPOINT, "animation.mp4", "animation.gif"):
         (run_dir / stale).unlink(missing_ok=True)
     storage = _file_storage(run_dir / STATES, storage_info(eq))
     times = scene.run.store_times()
     csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times))
-    trackers = [csv_tracker]
+    return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
+                    animate=animate)
+
+
+def resume_run(run_dir, *, progress=False, plots=True, animate=False):
+    """Continue an interrupted run in ``run_dir`` from its last checkpoint; returns ``(result, run_dir)``.
+
+    The states and diagnostics after the checkpoint (an interrupt may fall between
+    writes) are dropped, the solver restarts with the checkpoint's step state, and
+    the run goes on writing into the same files: it ends as the uninterrupted run
+    would have.
+    """
+    import h5py
+    from pde.trackers.interrupts import FixedInterrupts
+
+    from .model import HeapFlowPDE
+    from .scene import Scene
+
+    run_dir = Path(run_dir)
+    for name in (SCENE, STATES, CHECKPOINT):
+        if not (run_dir / name).is_file():
+            raise FileNotFoundError(f"--resume {run_dir}: no {name}; not an interrupted heaptransient run directory")
+    if (run_dir / SUMMARY).is_file():
+        status = json.loads((run_dir / SUMMARY).read_text()).get("status")
+        if status != "interrupted":
+            raise ValueError(f"--resume {run_dir}: the run ended with status {status!r}; nothing to resume")
+    scene = Scene.from_dict(json.loads((run_dir / SCENE).read_text()))
+    t0, u0, solver_state = read_checkpoint(run_dir / CHECKPOINT)
+    eq = HeapFlowPDE(scene)
+    with h5py.File(run_dir / STATES, "a") as f:  # keep the states up to the checkpoint
+        keep = int(np.searchsorted(f["times"][:], t0, side="right"))
+        for name in ("times", "data"):
+            f[name].resize(keep, axis=0)
+        prev_u = np.array(f["data"][:keep])
+    rows = read_diagnostics(run_dir / DIAGNOSTICS)
+    mask = rows["t"] <= t0 if rows else np.array([], dtype=bool)
+    prev_times = rows["t"][mask] if rows else np.array([])
+    prev = {k: rows[k][mask] for k in diag.FIELDS} if rows else {k: np.array([]) for k in diag.FIELDS}
+    with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:  # rewrite without rows past t0
+        writer = csv.writer(fh)
+        writer.writerow(["t", *diag.FIELDS])
+        for i, t in enumerate(prev_times):
+            writer.writerow([repr(float(t)), *(repr(float(prev[k][i])) for k in diag.FIELDS)])
+    (run_dir / SUMMARY).unlink(missing_ok=True)
+    storage = _file_storage(run_dir / STATES, storage_info(eq), append=True)
+    times = scene.run.store_times(t0)
+    times = times[times > t0]
+    csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times), append=True, last_time=t0)
+    n = min(len(prev_times), prev_u.shape[0])
+    history = (prev_times[:n], {k: v[:n] for k, v in prev.items()}, prev_u[:n])
+    return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
+                    animate=animate, state=eq.make_state(u0), t_start=t0, solver_state=solver_state,
+                    history=history)
+
+
+def _execute(scene, eq, run_dir, storage, csv_tracker, times, *, progress, plots, animate, **resume):
+    """Run with the file trackers, then write the summary, plots and animation."""
+    from pde.trackers.interrupts import FixedInterrupts
+
+    from .simulation import simulate
+
+    trackers = [csv_tracker, Checkpoint(eq, run_dir / CHECKPOINT, FixedInterrupts(times))]
     if progress:
         trackers.append(ProgressBar(eq, FixedInterrupts(times)))
     try:
-        with _sigterm_as_interrupt():
-            result = simulate(scene, storage=storage, trackers=trackers, eq=eq)
+        with interrupt.graceful():
+            result = simulate(scene, storage=storage, trackers=trackers, eq=eq, **resume)
     except KeyboardInterrupt:  # outside py-pde's loop (its controller catches the ones inside)
         for tracker in trackers:
             tracker.close()
@@ -269,7 +356,7 @@ def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate
         raise RunInterrupted(run_dir, t) from None
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
-    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE}
+    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE, "checkpoint": CHECKPOINT}
     summary["scene_fields"] = scene.to_dict()
     if result.status == "interrupted":  # py-pde caught the interrupt and finalised the storage
         summary["t_reached"] = csv_tracker.last_time

@@ -256,6 +256,111 @@ class Run:
         return np.unique(np.append(times, self.t_end))
 
 
+FEED_KINDS = ("constant", "step", "ramp", "table")
+
+
+def _table(path, value):
+    """A tuple of floats from a sequence or a comma-separated string (command line)."""
+    if value is None:
+        return None
+    if isinstance(value, str):
+        try:
+            value = [float(x) for x in value.replace(";", ",").split(",") if x.strip()]
+        except ValueError:
+            _fail(path, value, "must be comma-separated numbers, e.g. 0,1000,5000")
+    if isinstance(value, numbers.Real):
+        value = [value]
+    try:
+        items = [_number(path, x, lo=0, lo_incl=True) for x in value]
+    except TypeError:
+        _fail(path, value, "must be a sequence of numbers")
+    if not items:
+        _fail(path, value, "must hold at least one number")
+    return tuple(items)
+
+
+@dataclass(frozen=True)
+class Feed:
+    """A flux Q_in(t) fed into a channel segment: the free surface moves (docs/model.md, "Feeding the heap").
+
+    A scene with a feed is driven by it: its ``drive`` is not used, the surface
+    angle is part of the solution. Fluxes are Q* (per unit width, in d √(gd)),
+    times in √(d/g), lengths in grain diameters.
+
+    flux
+        Q_in at t = 0 (for ``table``: set to the table's first value).
+    kind
+        ``constant``; ``step`` to ``flux_to`` at ``time``; ``ramp`` from ``flux`` at
+        ``time`` linearly to ``flux_to`` at ``time + duration``; ``table`` of
+        ``times``/``values`` (linear interpolation, constant outside). ``None``:
+        inferred (a table if ``times`` is given, else a ramp if ``duration`` > 0 and
+        ``flux_to`` is given, else a step if ``flux_to`` is given, else constant).
+    length
+        L, the length of the fed segment: the stored volume per unit width is
+        L²/2 · tan θ on a heap, L·H on an incline.
+    position
+        X, the column's distance from the lip (heap) or from the downstream end of
+        the pile (incline); ``None`` = L/2.
+    incline
+        θ_b in degrees: a rough incline without end plate, the surface parallel to the
+        bottom while the whole layer flows (``bottom.depth`` is then the initial depth
+        H(0)); ``None`` = a heap with an end plate (the experiment).
+    """
+
+    flux: float = 31.5
+    kind: str | None = None
+    flux_to: float | None = None
+    time: float = 0.0
+    duration: float = 0.0
+    times: tuple | str | None = None
+    values: tuple | str | None = None
+    length: float = 2000.0
+    position: float | None = None
+    incline: float | None = None
+
+    def __post_init__(self):
+        times, values = _table("feed.times", self.times), _table("feed.values", self.values)
+        _freeze(self, "times", times)
+        _freeze(self, "values", values)
+        kind = self.kind
+        if kind is None:
+            kind = ("table" if times is not None else "ramp" if self.flux_to is not None and self.duration
+                    else "step" if self.flux_to is not None else "constant")
+        _choice("feed.kind", kind, FEED_KINDS)
+        _freeze(self, "kind", kind)
+        if kind == "table":
+            if times is None or values is None or len(times) != len(values):
+                _fail("feed.times", times, "a table feed needs feed.times and feed.values of the same length")
+            if any(b <= a for a, b in zip(times, times[1:])):
+                _fail("feed.times", times, "must increase strictly")
+            _freeze(self, "flux", values[0])
+        elif times is not None or values is not None:
+            _fail("feed.times", times, f"only a table feed has times and values (feed.kind = {kind!r})")
+        _freeze(self, "flux", _number("feed.flux", self.flux, lo=0, lo_incl=True))
+        flux_to = _number("feed.flux_to", self.flux_to, lo=0, lo_incl=True, optional=True)
+        if kind in ("step", "ramp") and flux_to is None:
+            _fail("feed.flux_to", None, f"a {kind} feed needs the flux it goes to (feed_to=Q*)")
+        if kind in ("constant", "table") and flux_to is not None:
+            _fail("feed.flux_to", flux_to, f"only a step or a ramp goes to a flux (feed.kind = {kind!r})")
+        _freeze(self, "flux_to", flux_to)
+        _freeze(self, "time", _number("feed.time", self.time, lo=0, lo_incl=True))
+        duration = _number("feed.duration", self.duration, lo=0, lo_incl=True)
+        if kind == "ramp" and duration == 0:
+            _fail("feed.duration", duration, "a ramp needs a duration > 0 (feed_duration=…); use a step for a jump")
+        if kind != "ramp" and duration != 0:
+            _fail("feed.duration", duration, f"only a ramp has a duration (feed.kind = {kind!r})")
+        _freeze(self, "duration", duration)
+        length = _number("feed.length", self.length, lo=0)
+        _freeze(self, "length", length)
+        _freeze(self, "position", _number("feed.position", self.position, lo=0, hi=length, hi_incl=True, optional=True))
+        _freeze(self, "incline", _number("feed.incline", self.incline, lo=0, hi=90, optional=True))
+
+    @property
+    def column_position(self):
+        """X: the column's distance from the lip (L/2 unless set)."""
+        return 0.5 * self.length if self.position is None else self.position
+
+
 # flat override name -> (section, field)
 OVERRIDES = {
     "mu_s": ("material", "mu_s"),
@@ -287,6 +392,21 @@ OVERRIDES = {
 }
 """Names accepted by :meth:`Scene.with_overrides` and on the command line."""
 
+FEED_OVERRIDES = {
+    "feed": "flux",
+    "feed_kind": "kind",
+    "feed_to": "flux_to",
+    "feed_time": "time",
+    "feed_duration": "duration",
+    "feed_times": "times",
+    "feed_values": "values",
+    "length": "length",
+    "position": "position",
+    "incline": "incline",
+}
+"""Flat names of the :class:`Feed` fields. ``feed=Q`` gives a scene a feed (``feed=none`` removes it);
+the others change the feed and need one (``feed_times`` and ``feed_values`` together make a table)."""
+
 DIMENSIONAL = {
     "width_cm": "channel width in cm (sets width = W/d)",
     "flux_m2s": "flux per unit width in m²/s (sets flux = Q*)",
@@ -306,6 +426,7 @@ class Scene:
     numerics: Numerics = field(default_factory=Numerics)
     run: Run = field(default_factory=Run)
     name: str = "scene"
+    feed: Feed | None = None
 
     def __post_init__(self):
         for part, cls in (
@@ -314,12 +435,24 @@ class Scene:
         ):
             if not isinstance(getattr(self, part), cls):
                 _fail(part, getattr(self, part), f"must be a heaptransient.{cls.__name__}")
+        if self.feed is not None:
+            self._check_feed()
         if self.channel.width is None and self.bottom.depth is None:
             _fail(
                 "bottom.depth", None,
                 "a channel without side walls (width=None) has no steady state on a "
                 "semi-infinite pile; give a rigid bottom depth (e.g. bottom=20)",
             )
+
+    def _check_feed(self):
+        if not isinstance(self.feed, Feed):
+            _fail("feed", self.feed, "must be a heaptransient.Feed or None")
+        if self.feed.incline is None and self.channel.width is None:
+            _fail("channel.width", None, "a fed heap needs side walls: without them a pile has no steady state "
+                  "(give width=…, or feed.incline for a rough incline)")
+        if self.feed.incline is None and self.bottom.depth is not None:
+            _fail("bottom.depth", self.bottom.depth, "a fed heap rests on its own static bed, its surface moves: "
+                  "set bottom=none (or give feed.incline: on an incline bottom.depth is the initial depth H(0))")
 
     # ------------------------------------------------------------ derived
     @property
@@ -330,6 +463,10 @@ class Scene:
         """The paper's closed-form steady state for this scene (:class:`heaptransient.steady.SteadyState`)."""
         from .steady import steady_state
 
+        if self.feed is not None:  # the feed's final value sets it (heaptransient.fed_steady)
+            from .fed_steady import fed_steady_state
+
+            return fed_steady_state(self)
         if self.drive.angle is not None:
             return steady_state(self.material, self.width, tan_theta=math.tan(math.radians(self.drive.angle)),
                                 bottom=self.bottom.depth)
@@ -350,13 +487,17 @@ class Scene:
         sections = {name: getattr(self, name) for name in ("material", "channel", "drive", "bottom", "numerics", "run")}
         changes = {name: {} for name in sections}
         name = overrides.pop("name", self.name)
-        dimensional = {}
+        dimensional, feed_changes = {}, {}
         for key, raw in overrides.items():
             if key in DIMENSIONAL:
                 dimensional[key] = _parse(key, raw, float)
                 continue
+            if key in FEED_OVERRIDES:
+                fname = FEED_OVERRIDES[key]
+                feed_changes[fname] = _parse(key, raw, {f.name: f.type for f in dataclasses.fields(Feed)}[fname])
+                continue
             if key not in OVERRIDES:
-                valid = sorted([*OVERRIDES, *DIMENSIONAL])
+                valid = sorted([*OVERRIDES, *DIMENSIONAL, *FEED_OVERRIDES])
                 close = difflib.get_close_matches(key, valid, n=1)
                 hint = f" Did you mean {close[0]!r}?" if close else ""
                 raise SceneError(f"unknown scene field {key!r}.{hint} Valid names: {', '.join(valid)}")
@@ -390,11 +531,60 @@ class Scene:
         built = {"material": material}
         for section in ("channel", "drive", "bottom", "numerics", "run"):
             built[section] = dataclasses.replace(sections[section], **changes[section])
-        return Scene(name=name, **built)
+        feed = _changed_feed(self.feed, feed_changes)
+        if feed is not None:
+            drive_keys = [k for k in ("angle", "flux", "flux_m2s", "mass_flow") if k in overrides]
+            if drive_keys:
+                raise SceneError(f"{', '.join(drive_keys)} set the drive, which a fed scene does not use: "
+                                 "change the feed (feed=Q*, feed_to=…), or remove it with feed=none")
+        return Scene(name=name, feed=feed, **built)
 
     def to_dict(self):
         """Nested plain dict of all fields (JSON-ready)."""
         return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data):
+        """The inverse of :meth:`to_dict` (e.g. a run directory's scene.json); unknown keys are errors."""
+        sections = {"material": Material, "channel": Channel, "drive": Drive, "bottom": Bottom,
+                    "numerics": Numerics, "run": Run}
+        unknown = set(data) - set(sections) - {"name", "feed"}
+        if unknown:
+            raise SceneError(f"unknown scene section(s) {sorted(unknown)}; valid: {sorted(sections)} and 'name'")
+        built = {}
+        for name, kind in sections.items():
+            fields = {f.name for f in dataclasses.fields(kind)}
+            part = dict(data.get(name, {}))
+            extra = set(part) - fields
+            if extra:
+                raise SceneError(f"unknown field(s) {sorted(extra)} in {name}; valid: {sorted(fields)}")
+            built[name] = kind(**part)
+        feed = data.get("feed")
+        if feed is not None:
+            extra = set(feed) - {f.name for f in dataclasses.fields(Feed)}
+            if extra:
+                raise SceneError(f"unknown field(s) {sorted(extra)} in feed")
+            feed = Feed(**feed)
+        return cls(name=data.get("name", "scene"), feed=feed, **built)
+
+
+def _changed_feed(feed, changes):
+    """The feed after flat-name ``changes`` (FEED_OVERRIDES): ``flux=None`` removes it."""
+    if not changes:
+        return feed
+    if "flux" in changes and changes["flux"] is None:
+        if len(changes) > 1:
+            raise SceneError("feed=none removes the feed: give no other feed fields with it")
+        return None
+    if feed is None:
+        if "flux" not in changes and not ("times" in changes and "values" in changes):
+            names = ", ".join(k for k, v in FEED_OVERRIDES.items() if v in changes)
+            raise SceneError(f"{names}: {'these change' if len(changes) > 1 else 'this changes'} a feed and the scene "
+                             "has none: set feed=Q* too (e.g. feed=31.5), "
+                             "or feed_times=… feed_values=… for a table")
+        return Feed(**changes)
+    changes.setdefault("kind", None)  # re-inferred from the new fields
+    return dataclasses.replace(feed, **changes)
 
 
 def _parse(key, raw, kind):

@@ -123,7 +123,8 @@ class Result:
         }
 
 
-def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0):
+def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0, solver_state=None,
+             history=None):
     """Run ``scene`` from its initial condition to steady state or ``run.t_end``.
 
     Parameters
@@ -131,7 +132,10 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     storage : pde storage, optional
         where states go (default: a :class:`pde.MemoryStorage`).
     trackers : extra py-pde trackers (e.g. a progress bar).
-    eq, state : a prebuilt :class:`HeapFlowPDE` and initial field (for resuming).
+    eq, state, t_start : a prebuilt :class:`HeapFlowPDE`, the state and its time (for resuming).
+    solver_state : the ``eq.solver_state`` recorded with that state: the resumed run then
+        takes exactly the steps the uninterrupted one would have taken.
+    history : ``(times, diagnostics, u)`` stored before ``t_start``, prepended to the result.
     """
     import pde
 
@@ -144,6 +148,8 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     from pde.trackers.interrupts import FixedInterrupts
 
     times = run.store_times(t_start)
+    if t_start > 0:
+        times = times[times > t_start]  # the state at t_start is stored already
 
     def interrupts():  # one stateful interrupt object per tracker
         return FixedInterrupts(times)
@@ -160,13 +166,22 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
         options = {"solver": "heap-implicit", "method": num.method}
     final, info = eq.solve(
         state, t_range=(t_start, run.t_end), dt=1e-4, tracker=tracker_list,
-        ret_info=True, rtol=num.rtol, atol=num.atol, **options,
+        ret_info=True, rtol=num.rtol, atol=num.atol, resume_state=solver_state, **options,
     )
     wall = time.perf_counter() - start
     solver_info = info["solver"]
     times, series = diagnostics_tracker.arrays()
     z = eq.grid.centres
-    u = np.array([f.data for f in storage]) if len(storage) else final.data[None, :]
+    if t_start > 0:
+        # a storage appended to after a resume holds the earlier states too
+        u = np.array([f.data for t, f in storage.items() if t > t_start]).reshape(-1, z.size)
+    else:
+        u = np.array([f.data for f in storage]) if len(storage) else final.data[None, :]
+    if history is not None:
+        h_times, h_series, h_u = history
+        times = np.concatenate([h_times, times])
+        series = {k: np.concatenate([np.asarray(h_series[k]), v]) for k, v in series.items()}
+        u = np.concatenate([np.asarray(h_u).reshape(-1, z.size), u])
     result = Result(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
     _decide_status(result, stop)
     if info.get("controller", {}).get("stop_reason") == "User interrupted simulation":

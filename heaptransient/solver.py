@@ -40,6 +40,8 @@ import numpy as np
 from pde.solvers.base import ConvergenceError, SolverBase
 from scipy.linalg.lapack import dgtsv
 
+from . import interrupt
+
 GAMMA = 2.0 - math.sqrt(2.0)
 D = GAMMA / 2.0
 W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
@@ -80,6 +82,7 @@ class ImplicitHeapSolver(SolverBase):
         dt_max=math.inf,
         newton_tol=1e-3,
         newton_max_iter=25,
+        resume_state=None,
     ):
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian"):
@@ -95,6 +98,7 @@ class ImplicitHeapSolver(SolverBase):
         self.rtol, self.atol = rtol, atol
         self.dt_min, self.dt_max = dt_min, dt_max
         self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
+        self.resume_state = resume_state  # solver_state of an interrupted run, to continue it exactly
 
     # -------------------------------------------------------------- Newton
     def _newton(self, u, t, const, scale, sc):
@@ -207,6 +211,8 @@ class ImplicitHeapSolver(SolverBase):
             method=self.method, order=self.order, stochastic=False, backend="numpy",
             history_t=[], history_residual=[], dt_last=float(dt), dt_next=float(dt), dt_max_accepted=0.0,
         )
+        if self.resume_state:
+            info["dt_next"] = float(self.resume_state["dt_next"])
         pde = self.pde
         exponent = -1.0 / (self.order + 1)
         cache = {"t": None, "f": None}
@@ -223,6 +229,7 @@ class ImplicitHeapSolver(SolverBase):
                 f = pde.rate(u, t)
                 info["rhs_evaluations"] += 1
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                interrupt.check()  # a requested stop happens here, between steps
                 dt = min(dt_next, self.dt_max, t_end - t)
                 last = dt >= t_end - t
                 out = self._step(u, f, t, dt)
@@ -261,6 +268,8 @@ class ImplicitHeapSolver(SolverBase):
                 info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
             state.data[...] = u
             info["dt_next"] = dt_next
+            # what a resumed run needs to take exactly the steps this one would have taken
+            pde.solver_state = {"t": t, "dt_next": dt_next}
             cache["t"], cache["f"] = t, f
             return t
 
