@@ -63,7 +63,6 @@ class ExactHeapSolver(SolverBase):
             info["dt_next"] = float(rs["dt_next"])
             if rs.get("du") is not None:
                 memory.update(t=float(rs["t"]), du=np.asarray(rs["du"], dtype=float), dt=float(rs["dt_prev"]))
-        force_scale = pde._force_scale
 
         def stepper(state, t_start, t_end):
             u = state.data
@@ -105,7 +104,7 @@ class ExactHeapSolver(SolverBase):
                 t = t_end if last else t + dt
                 memory.update(du=du, dt=dt)
                 info["steps"] += 1
-                residual = float(np.max(np.abs(pde.scene.material.phi * du / dt)) / force_scale)
+                residual = pde.force_residual(pde.mass * du / dt)
                 pde.step_residual = residual
                 info["history_t"].append(t)
                 info["history_residual"].append(residual)

@@ -38,8 +38,16 @@ def grid_depth(scene, steady=None):
     ``numerics.depth_factor`` times the deepest yield depth the run will meet (of the
     scene and of the initial profile).
     """
-    if scene.bottom.depth is not None:
-        return scene.bottom.depth
+    bottom = scene.bottom.depth
+    if bottom is not None:
+        steady = steady or scene.steady()
+        if steady.regime == "plane" or scene.run.initial_angle is not None or not math.isfinite(steady.yield_depth):
+            return bottom
+        # a bottom far below the yield depth changes nothing (§6.2): stop the grid at
+        # the static bed a pile would have, where the no-slip condition holds as well
+        if scene.numerics.depth is None and bottom > 2.0 * scene.numerics.depth_factor * steady.yield_depth > 0:
+            return _pile_depth(scene, steady.yield_depth)
+        return bottom
     if scene.numerics.depth is not None:
         steady = steady or scene.steady()
         need = steady.yield_depth
@@ -59,16 +67,23 @@ def grid_depth(scene, steady=None):
             f"numerics.depth is needed: the scene (θ = {steady.theta_deg:.4g}°) has no flowing "
             "layer to size a pile's grid from; give numerics.depth (grid_depth=…) in grain diameters"
         )
-    num = scene.numerics
     deepest = max(finite)
     if deepest != steady.yield_depth:
-        return num.depth_factor * deepest
-    # Put the steady yield depth on a cell face: the profile's second derivative
-    # jumps there, and a face-aligned front keeps the error smooth in N.
+        return scene.numerics.depth_factor * deepest
+    return _pile_depth(scene, deepest)
+
+
+def _pile_depth(scene, h):
+    """About depth_factor·h, adjusted so that the yield depth h falls exactly on a cell face.
+
+    The profile's second derivative jumps at h; with h on a face the discretisation
+    error is a smooth function of N (clean second order) instead of oscillating.
+    """
+    num = scene.numerics
     mapping = MAPPINGS[num.grid]
     xi_front = round(_inverse_mapping(num.grid, 1.0 / num.depth_factor) * num.cells)
     xi_front = min(max(xi_front, 1), num.cells - 1) / num.cells
-    return deepest / mapping(xi_front)
+    return h / mapping(xi_front)
 
 
 def _inverse_mapping(name, value):
@@ -124,9 +139,12 @@ class HeapFlowPDE(PDEBase):
         self.explicit_time_dependence = any(not e.depends_on_u and e.name == "forcing" for e in self.effects)
         self._jacobian_effects = tuple(e for e in self.effects if e.depends_on_u)
         self._force_scale = m.phi * self.sin_theta
-        self.velocity_scale = self.steady.v_surf if (self.steady.v_surf or 0) > 0 else 1.0
-        if not math.isfinite(self.velocity_scale):
-            self.velocity_scale = 1.0
+        v_ref = self.steady.v_surf if (self.steady.v_surf or 0) > 0 and math.isfinite(self.steady.v_surf) else 1.0
+        if not self.exact:
+            # a regularised bed creeps at ~ eps D + wall_eps: no tolerance can ask for less
+            wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
+            v_ref = max(v_ref, 10.0 * (num.eps * self.grid.depth + wall_eps))
+        self.velocity_scale = v_ref
 
     # ------------------------------------------------------------ py-pde API
     @property
@@ -162,14 +180,23 @@ class HeapFlowPDE(PDEBase):
         return out, jac
 
     def residual(self, u, t=0.0):
-        r"""Relative residual of the steady equation, :math:`\max_i |F_i/\Delta z_i| / (\phi\sin\theta)`.
+        r"""Relative residual of the steady equation (:meth:`force_residual` of F(u)).
 
         In the exact mode F is multivalued; the residual is then :math:`\max_i\phi|\dot u_i|/(\phi\sin\theta)`
         of the last exact step, which the solver records.
         """
         if self.exact:
             return self.step_residual
-        return float(np.max(np.abs(self.rate(u, t) / self.grid.widths)) / self._force_scale)
+        return self.force_residual(self.rate(u, t))
+
+    def force_residual(self, rate):
+        r"""Force imbalance relative to the weight: :math:`\sqrt{\sum_i F_i^2/\Delta z_i \,/\, D}\,/\,(\phi\sin\theta)`.
+
+        The depth-weighted RMS of the force density F_i/Δz_i: the roundoff of F in the
+        tiny cells at the surface of a fine grid does not dominate it.
+        """
+        density = np.dot(rate * rate, 1.0 / self.grid.widths) / self.grid.depth
+        return float(math.sqrt(density) / self._force_scale)
 
     def explicit_dt_limit(self, u, t=0.0):
         r"""Largest stable explicit-Euler step at ``u``: :math:`2/

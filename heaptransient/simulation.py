@@ -136,7 +136,16 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     solver_state : the ``eq.solver_state`` recorded with that state: the resumed run then
         takes exactly the steps the uninterrupted one would have taken.
     history : ``(times, diagnostics, u)`` stored before ``t_start``, prepended to the result.
+
+    A scene with a feed (``scene.feed``) runs :func:`heaptransient.fed_simulation.simulate_fed`
+    instead (its surface moves) and returns a :class:`~heaptransient.fed_simulation.FedResult`.
     """
+    if scene.feed is not None:
+        from .fed_simulation import simulate_fed
+
+        if eq is not None or state is not None or t_start or solver_state is not None or history is not None:
+            raise ValueError("a fed scene (feed=…) cannot be resumed or run with a prebuilt HeapFlowPDE")
+        return simulate_fed(scene, storage=storage, trackers=trackers)
     import pde
 
     from . import solver as _  # noqa: F401  (registers "heap-implicit")
@@ -217,6 +226,13 @@ def _decide_status(result, stop):
     if peak[-1] <= creep:
         result.status = "arrested"
         result.t_arrest = diag.first_time(times, peak <= creep)
+        cf = eq.steady
+        if cf.regime in ("pile", "plane"):
+            result.notes.append(
+                f"the closed form flows (V_surf = {cf.v_surf:.3g}) slower than the creep of the "
+                f"regularised bed ({creep:.3g}): the regularisation hides this flow; use "
+                "regularisation='exact' (or a much smaller eps)"
+            )
         return
     if result.t_steady is not None:
         result.status = "steady"

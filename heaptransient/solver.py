@@ -257,9 +257,7 @@ class ImplicitHeapSolver(SolverBase):
                 t = t_end if last else t + dt
                 info["steps"] += 1
                 info["history_t"].append(t)
-                info["history_residual"].append(
-                    float(np.max(np.abs(f / pde.grid.widths)) / pde._force_scale)
-                )
+                info["history_residual"].append(pde.force_residual(f))
                 if self.adaptive:
                     grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**exponent))
                     # a step clipped to t_end says nothing about the next one

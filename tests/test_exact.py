@@ -44,8 +44,8 @@ def test_steady_profile_and_yield_front_converge_with_discretisation_error_only(
 
 def test_no_dependence_on_how_deep_the_grid_reaches():
     """Same cell size in the flowing layer, grids reaching 1.25 h and 3 h: the same answer."""
-    shallow = simulate(exact(grid="uniform", depth_factor=1.25, cells=50))
-    deep = simulate(exact(grid="uniform", depth_factor=3.0, cells=120))
+    shallow = simulate(exact(grid="uniform", depth_factor=1.25, cells=50, steady_tol=1e-10))
+    deep = simulate(exact(grid="uniform", depth_factor=3.0, cells=120, steady_tol=1e-10))
     for key in ("v_surf", "q"):
         assert deep.final[key] == pytest.approx(shallow.final[key], rel=1e-6)
 

@@ -1,0 +1,134 @@
+"""Hard cases: each stays finite and ends with a truthful status, checked against what 'correct' means.
+
+See docs/robustness.md for the matrix. Heavy cases are marked slow (`pytest -m slow`).
+"""
+
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
+
+from heaptransient import simulate
+from heaptransient.model import HeapFlowPDE, ShallowGridError
+from heaptransient.scene import Scene
+
+M = Scene().material
+
+
+def _ok(result, tol=1e-3):
+    assert np.all(np.isfinite(result.u))
+    assert result.status == "steady"
+    errors = result.errors()
+    for key in ("v_surf", "q", "h"):
+        assert abs(errors[key]) < tol, (key, errors)
+
+
+def test_narrow_channel_two_grains_wide():
+    _ok(simulate(Scene().with_overrides(width=2, flux=0.05)))
+
+
+def test_bottom_half_a_grain_below_the_surface_is_a_plane_flow():
+    result = simulate(Scene().with_overrides(angle=25, bottom=0.5))
+    assert result.closed_form.regime == "plane"
+    _ok(result)
+
+
+def test_bottom_far_below_the_flowing_layer_is_a_pile():
+    result = simulate(Scene().with_overrides(angle=25, bottom=1000))
+    assert result.closed_form.regime == "pile"
+    assert result.pde.grid.depth < 100  # the static bed below h is not meshed
+    _ok(result)
+
+
+def test_regularisation_a_thousand_times_stiffer():
+    _ok(simulate(Scene().with_overrides(eps=1e-10)))
+
+
+def test_eight_cells_stay_finite_and_within_the_second_order_bound():
+    coarse = simulate(Scene().with_overrides(cells=8))
+    fine = simulate(Scene())
+    assert coarse.status == "steady"
+    bound = 1.5 * fine.errors()["profile"] * (200 / 8) ** 2
+    assert coarse.errors()["profile"] < bound
+
+
+@pytest.mark.slow
+def test_ten_thousand_cells():
+    _ok(simulate(Scene().with_overrides(cells=10000)), tol=2e-5)
+
+
+def test_impulsive_start_ten_times_faster_than_steady():
+    result = simulate(Scene().with_overrides(initial=10.0))
+    _ok(result)
+    ke = result.diagnostics["kinetic_energy"]
+    assert ke[0] > 50 * ke[-1]  # friction takes the excess out
+
+
+def test_steps_far_above_the_explicit_limit_are_stable():
+    eq = HeapFlowPDE(Scene())
+    u = eq.closed_form()
+    limit = eq.explicit_dt_limit(u)
+    state = eq.make_state(u)
+    out = eq.solve(state, t_range=(0, 1e4 * limit * 50), dt=1e4 * limit, solver="heap-implicit", tracker=None,
+                   method="euler", adaptive=False)
+    assert np.all(np.isfinite(out.data))
+    assert np.max(np.abs(out.data - u)) < 1e-3 * u.max()  # the steady state stays put
+
+
+def test_just_above_theta_s_the_regularised_run_says_the_flow_is_below_its_creep():
+    result = simulate(Scene().with_overrides(angle=M.theta_s_deg + 1e-4))
+    assert result.closed_form.regime == "pile" and result.closed_form.h < 1e-2
+    assert np.all(np.isfinite(result.u))
+    assert result.status == "arrested"
+    assert any("regularisation='exact'" in note for note in result.notes)
+
+
+@pytest.mark.slow
+def test_just_below_theta_2_the_deep_layer_reaches_steady_state():
+    result = simulate(Scene().with_overrides(angle=M.theta_2_deg - 1e-3, t_end=3e5))
+    assert result.closed_form.yield_depth == pytest.approx(1.4 * 57, rel=0.05)
+    _ok(result)
+
+
+@pytest.mark.parametrize("angle", [M.theta_2_deg + 2.0, 60.0])
+def test_accelerating_runs_continue_to_t_end_finite_and_flagged(angle):
+    result = simulate(Scene().with_overrides(angle=angle, t_end=200))
+    assert result.status == "accelerating"
+    assert result.times[-1] == pytest.approx(200)
+    assert np.all(np.isfinite(result.u))
+
+
+def test_grid_too_shallow_is_reported_with_the_depth_it_needs():
+    with pytest.raises(ShallowGridError, match=r"numerics.depth = 10 is invalid: .*h = 26.2.*grid_depth=32"):
+        HeapFlowPDE(Scene().with_overrides(grid_depth=10))
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(width=st.floats(5, 600), offset=st.floats(0.05, 0.95), cells=st.integers(40, 200))
+@example(width=570.0, offset=0.05, cells=40)
+def test_random_steady_scenes_are_finite_and_consistent_with_the_closed_form(width, offset, cells):
+    """Within the steady range the status is 'steady' and the answer near the closed form."""
+    angle = M.theta_s_deg + 0.3 + offset * (M.theta_2_deg - M.theta_s_deg - 0.8)
+    scene = Scene().with_overrides(width=width, angle=angle, cells=cells, t_end=2e5)
+    result = simulate(scene)
+    assert result.closed_form.regime == "pile"
+    assert np.all(np.isfinite(result.u))
+    assert result.status == "steady"
+    assert abs(result.errors()["q"]) < 2e-2  # coarse grids allowed: a bound, not the floor
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(kind=st.sampled_from(["arrest", "accelerate"]), width=st.floats(10, 300), excess=st.floats(0.5, 10))
+def test_random_scenes_outside_the_steady_range_get_the_predicted_status(kind, width, excess):
+    if kind == "arrest":
+        scene = Scene().with_overrides(width=width, angle=M.theta_s_deg - excess / 5, initial_angle=M.theta_s_deg + 2,
+                                       t_end=3000)
+        expected = "arrested"
+    else:
+        scene = Scene().with_overrides(width=width, angle=M.theta_2_deg + excess, t_end=300)
+        expected = "accelerating"
+    result = simulate(scene)
+    assert np.all(np.isfinite(result.u))
+    assert result.closed_form.regime == ("arrested" if kind == "arrest" else "accelerating")
+    assert result.status == expected
