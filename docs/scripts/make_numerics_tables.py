@@ -30,13 +30,15 @@ def fmt(x):
     return "—" if x is None else f"{x:+.2e}"
 
 
-def grid_table(lines, label, **scene):
-    lines += [f"\n### Grid refinement, {label} (γ̇ε = 1e-10, steady_tol = 1e-10)\n",
+def grid_table(lines, label, cells=(25, 50, 100, 200, 400, 800), **scene):
+    mode = "exact yield" if scene.get("regularisation") == "exact" else "γ̇ε = 1e-10"
+    lines += [f"\n### Grid refinement, {label} ({mode}, steady_tol = 1e-10)\n",
               "| cells | V_surf | q | h | profile (max) | observed order | steps | solver s |",
               "|---:|---:|---:|---:|---:|---:|---:|---:|"]
     prev = None
-    for n in (25, 50, 100, 200, 400, 800):
-        r = simulate(Scene().with_overrides(cells=n, eps=1e-10, steady_tol=1e-10, **scene))
+    for n in cells:
+        scene.setdefault("eps", 1e-10)
+        r = simulate(Scene().with_overrides(cells=n, steady_tol=1e-10, **scene))
         e, s = row(r)
         order = "" if prev is None else f"{math.log2(prev / e['profile']):.2f}"
         prev = e["profile"]
@@ -52,6 +54,9 @@ def eps_table(lines):
             r = simulate(Scene().with_overrides(regularisation=kind, eps=eps))
             e, s = row(r)
             lines.append(f"| {kind} | {eps:.0e} | {fmt(e['v_surf'])} | {fmt(e['q'])} | {fmt(e['h'])} | {e['profile']:.2e} | {s['steps']} | {s['mean_newton_per_step']:.1f} | {r.wall_time:.3f} |")
+    r = simulate(Scene().with_overrides(regularisation="exact"))
+    e, s = row(r)
+    lines.append(f"| exact | — | {fmt(e['v_surf'])} | {fmt(e['q'])} | {fmt(e['h'])} | {e['profile']:.2e} | {s['steps']} | {s['mean_newton_per_step']:.1f} | {r.wall_time:.3f} |")
 
 
 def floor_table(lines):
@@ -78,6 +83,7 @@ def main():
     floor_table(lines)
     grid_table(lines, "pile W* = 57, Q* = 31.5", width=57, flux=31.5)
     grid_table(lines, "plane W* = 57, θ = 25°, z_b = 15", width=57, angle=25, bottom=15)
+    grid_table(lines, "pile W* = 57, Q* = 31.5", cells=(25, 50, 100, 200, 400), width=57, flux=31.5, regularisation="exact", eps=1e-7)
     eps_table(lines)
     lines.append(f"\n(total {time.perf_counter() - start:.0f} s)")
     OUT.write_text("\n".join(lines) + "\n")
