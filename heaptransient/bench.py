@@ -1,0 +1,770 @@
+r"""What accuracy costs: work–precision benchmarks of heaptransient against py-pde's stock solvers.
+
+Everything runs in one process, side by side, on the same scenes and the same
+semi-discrete equation :math:`M\dot u = F(u)` (:class:`~heaptransient.model.HeapFlowPDE`;
+the stock solvers get its compiled twin :class:`~heaptransient.stock_rhs.StockHeapFlowPDE`).
+
+Solvers (:data:`SOLVERS`)
+    ``heap-trbdf2``, ``heap-euler``: :class:`~heaptransient.solver.ImplicitHeapSolver`;
+    ``pde-euler``, ``pde-rk45``: py-pde's explicit adaptive solvers (``"explicit"`` with
+    ``adaptive=True``, scheme Euler or Runge–Kutta–Fehlberg; py-pde 0.59 names them
+    ``"euler"`` and ``"runge-kutta"``); ``pde-implicit``: py-pde's backward Euler
+    (fixed step, fixed-point iteration, so its step is set to 0.4 × the explicit
+    stability limit at rest, the largest for which the iteration converges);
+    ``pde-scipy``: ``"scipy"`` with ``method="BDF"`` (solve_ivp, dense
+    finite-difference Jacobian), ``pde-scipy-sparse``: the same with the
+    tridiagonal ``jac_sparsity`` a careful user would pass.
+
+One measurement (:func:`run_config`) of a configuration (scene, solver,
+regularisation, cells, eps, rtol):
+
+1. **set-up**: building the PDE and the stepper (py-pde compiles here; for
+   ``scipy`` the right-hand side compiles on its first call, so a warm-up call is
+   part of the set-up), wall (``time.perf_counter``) and CPU (``time.process_time``);
+2. **tracked pass**: the stepper runs from rest through :data:`CHECKPOINTS_PER_DECADE`
+   geometrically spaced times per decade, stopping once steady (residual of the
+   steady equation < ``steady_tol``) or at ``t_end``; the state is diagnosed at each
+   checkpoint (not timed). This locates, for each tolerance, the time the run
+   meets each accuracy target of :data:`QUANTITIES` (``v_surf``: V_surf first
+   within tol of the closed form, as the issue defines it; ``v_surf_stays`` and
+   ``all_stays``: V_surf, resp. V_surf, q and h, within tol from then on). A run
+   whose stepping time passes ``limit`` stops and is reported as ``> limit``;
+3. **clean passes**: ``repeats`` fresh runs stopping only at those target times
+   (so the stepper is not restarted at every checkpoint, which would penalise
+   ``scipy``); the medians of their stepping times are the reported costs.
+
+Outputs (:func:`write_outputs`): ``runs.csv`` (one row per configuration),
+``targets.csv`` (one row per configuration, quantity and tolerance), ``summary.json``.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import diagnostics as diag
+from .scene import Scene
+
+SOLVERS = {
+    "heap-trbdf2": {"family": "heap", "method": "trbdf2", "label": "heaptransient TR-BDF2"},
+    "heap-euler": {"family": "heap", "method": "euler", "label": "heaptransient backward Euler"},
+    "pde-euler": {"family": "pde", "name": "euler", "label": "py-pde explicit Euler (adaptive)"},
+    "pde-rk45": {"family": "pde", "name": "runge-kutta", "label": "py-pde explicit RKF45 (adaptive)"},
+    "pde-implicit": {"family": "pde", "name": "implicit", "label": "py-pde implicit (fixed step)"},
+    "pde-scipy": {"family": "pde", "name": "scipy", "label": "py-pde scipy BDF"},
+    "pde-scipy-sparse": {"family": "pde", "name": "scipy", "sparse": True, "label": "py-pde scipy BDF + jac_sparsity"},
+}
+"""Benchmarked solvers: name -> how to build it."""
+
+SCENES = {
+    "pile": {"description": "pile, W* = 57, Q* = 31.5, from rest (the default scene)", "overrides": {}},
+    "plane": {
+        "description": "rigid-bottom plane, W* = 57, θ = 25°, z_b* = 15, from rest",
+        "overrides": {"angle": 25.0, "bottom": 15.0},
+    },
+}
+"""Benchmark scenes: overrides of the default :class:`~heaptransient.scene.Scene`."""
+
+TOLERANCES = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
+"""Accuracy targets: relative distance to the closed form."""
+
+CHECKPOINTS_PER_DECADE = 16
+STEADY_TOL = 1e-7
+ATOL = 1e-6
+
+RUN_FIELDS = (
+    "sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol", "status", "note",
+    "setup_wall_s", "setup_cpu_s", "t_stop", "t_steady", "stepping_wall_s", "stepping_cpu_s",
+    "steps", "rejected", "newton_iterations", "rhs_evaluations", "time_per_step_s",
+    "err_v_surf", "err_q", "err_h", "err_profile", "repeats", "limit_s",
+)
+TARGET_FIELDS = (
+    "sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol", "quantity", "tol", "status",
+    "t_target", "stepping_wall_s", "stepping_cpu_s", "steps", "rhs_evaluations", "newton_iterations",
+    "err_v_surf", "err_q", "err_h", "err_profile", "repeats",
+)
+
+
+@dataclass(frozen=True)
+class Config:
+    """One benchmarked configuration."""
+
+    scene: str = "pile"
+    solver: str = "heap-trbdf2"
+    regularisation: str = "sqrt"
+    cells: int = 200
+    eps: float = 1e-6
+    rtol: float = 1e-4
+    sweep: str = "solvers"
+
+    def scene_object(self, t_end):
+        over = dict(SCENES[self.scene]["overrides"])
+        over.update(cells=self.cells, eps=self.eps, regularisation=self.regularisation, rtol=self.rtol,
+                    t_end=t_end, steady_tol=STEADY_TOL, atol=ATOL)
+        if SOLVERS[self.solver]["family"] == "heap":
+            over["method"] = SOLVERS[self.solver]["method"]
+        return Scene().with_overrides(**over)
+
+
+# ----------------------------------------------------------------- measuring
+def errors(eq, u):
+    """Relative errors of profile ``u`` against the closed form: v_surf, q, h, profile (max norm / V_surf)."""
+    cf = eq.steady
+    v = eq.grid.surface_value(u)
+    q = eq.grid.integrate(u)
+    h = diag.yield_depth(eq, u)
+    h_ref = cf.yield_depth if cf.regime == "pile" else cf.h
+    prof = float(np.max(np.abs(u - eq.closed_form())) / cf.v_surf)
+    return {
+        "err_v_surf": abs(v / cf.v_surf - 1.0), "err_q": abs(q / cf.q - 1.0),
+        "err_h": abs(h / h_ref - 1.0), "err_profile": prof,
+    }
+
+
+class _Clock:
+    """Accumulates wall and CPU time of the blocks it times."""
+
+    def __init__(self):
+        self.wall = self.cpu = 0.0
+
+    def __enter__(self):
+        self._w, self._c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc):
+        self.wall += time.perf_counter() - self._w
+        self.cpu += time.process_time() - self._c
+
+
+class _Runner:
+    """Builds one solver on one PDE and exposes ``stepper``, ``reset`` and ``counters``."""
+
+    def __init__(self, config, scene):
+        spec = SOLVERS[config.solver]
+        self.spec = spec
+        self.config = config
+        if spec["family"] == "heap":
+            from .model import HeapFlowPDE
+
+            self.eq = HeapFlowPDE(scene)
+        else:
+            from .stock_rhs import StockHeapFlowPDE
+
+            self.eq = StockHeapFlowPDE(scene)
+        self.u0 = self.eq.initial_velocity()
+        self.state = self.eq.make_state(self.u0)
+        self._build()
+
+    # solver construction -------------------------------------------------
+    def _build(self):
+        spec, c, eq = self.spec, self.config, self.eq
+        v = eq.velocity_scale
+        if spec["family"] == "heap":
+            from .solver import ImplicitHeapSolver
+
+            self.solver = ImplicitHeapSolver(eq, method=spec["method"], rtol=c.rtol, atol=ATOL)
+            self.dt0 = 1e-4
+            self.stepper = self.solver.make_stepper(self.state, self.dt0)
+            return
+        from pde.solvers.base import SolverBase
+
+        name = spec["name"]
+        if name in ("euler", "runge-kutta"):
+            self.dt0 = 1e-4
+            kwargs = {"adaptive": True, "tolerance": c.rtol * v}
+        elif name == "implicit":
+            self.dt0 = 0.4 * eq.explicit_dt_limit(np.zeros(c.cells))
+            kwargs = {"maxerror": c.rtol * v, "maxiter": 100}
+        else:
+            self.dt0 = None
+            kwargs = {"method": "BDF", "rtol": c.rtol, "atol": ATOL * v}
+            if spec.get("sparse"):
+                kwargs["jac_sparsity"] = tridiagonal_pattern(c.cells)
+        self.solver = SolverBase.from_name(name, pde=eq, backend="numba", **kwargs)
+        self.stepper = self.solver.make_stepper(self.state, self.dt0)
+        if name == "scipy":  # compile the (lazily jitted) right-hand side now, not while stepping
+            probe = self.state.copy()
+            self.stepper(probe, 0.0, 1e-12)
+
+    def reset(self):
+        """Back to rest at t = 0 with fresh counters (heap: a new stepper, which compiles nothing)."""
+        self.state.data[...] = self.u0
+        if self.spec["family"] == "heap":
+            self.stepper = self.solver.make_stepper(self.state, self.dt0)
+            return
+        self.eq.rhs_calls[0] = 0
+        self.solver.info["steps"] = 0
+        if self.dt0 is not None:
+            self.solver.info["dt"] = float(self.dt0)
+
+    def counters(self):
+        info = self.solver.info
+        if self.spec["family"] == "heap":
+            return {
+                "steps": info["steps"], "rejected": info["rejected"],
+                "newton_iterations": info["newton_iterations"], "rhs_evaluations": info["rhs_evaluations"],
+            }
+        steps = None if self.spec["name"] == "scipy" else info.get("steps")  # py-pde stores nfev as "steps"
+        return {"steps": steps, "rejected": None, "newton_iterations": None,
+                "rhs_evaluations": int(self.eq.rhs_calls[0])}
+
+
+def tridiagonal_pattern(n):
+    """Sparsity pattern of a tridiagonal Jacobian (for solve_ivp's ``jac_sparsity``)."""
+    from scipy.sparse import csr_matrix
+
+    rows = np.concatenate([np.arange(n), np.arange(n - 1), np.arange(1, n)])
+    cols = np.concatenate([np.arange(n), np.arange(1, n), np.arange(n - 1)])
+    return csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
+
+
+def checkpoints(t_end, per_decade=CHECKPOINTS_PER_DECADE, t_first=0.1):
+    """Geometric checkpoint times from ``t_first`` to ``t_end`` (inclusive)."""
+    n = max(2, int(math.ceil(per_decade * math.log10(t_end / t_first))) + 1)
+    return np.unique(np.append(np.geomspace(t_first, t_end, n), t_end))
+
+
+def _first(times, mask):
+    """First time at which ``mask`` holds (None if never)."""
+    idx = np.nonzero(mask)[0]
+    return None if idx.size == 0 else float(times[idx[0]])
+
+
+def _first_to_stay(times, mask):
+    """First time from which ``mask`` holds at every later time of the run (None if it does not hold at the end)."""
+    mask = np.asarray(mask, dtype=bool)
+    if mask.size == 0 or not mask[-1]:
+        return None
+    bad = np.nonzero(~mask)[0]
+    return float(times[0] if bad.size == 0 else times[bad[-1] + 1])
+
+
+QUANTITIES = {
+    "v_surf": "V_surf first within tol of the closed form (the issue's definition; a regularised run "
+              "whose steady V_surf misses by more than tol can still cross the closed-form value on its way)",
+    "v_surf_stays": "V_surf within tol from then on until steady state",
+    "all_stays": "V_surf, q and h all within tol from then on until steady state",
+}
+"""Accuracy targets: which errors must be within the tolerance, and whether they must stay there."""
+
+
+def _target_series(ser, worst):
+    return (("v_surf", ser["err_v_surf"], False), ("v_surf_stays", ser["err_v_surf"], True),
+            ("all_stays", worst, True))
+
+
+def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
+    """Measure ``config``; returns ``(run_row, target_rows, series)`` (see the module docstring)."""
+    base = {k: getattr(config, k) for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")}
+    row = dict.fromkeys(RUN_FIELDS)
+    row.update(base, limit_s=limit, repeats=0, note="")
+    scene = config.scene_object(t_end)
+    with _Clock() as setup:
+        try:
+            runner = _Runner(config, scene)
+        except Exception as err:  # noqa: BLE001  (a solver that cannot start is a result)
+            row.update(status="failed", note=f"set-up: {type(err).__name__}: {err}"[:300])
+            return row, [], {}
+    row.update(setup_wall_s=setup.wall, setup_cpu_s=setup.cpu)
+    eq = runner.eq
+
+    # --- tracked pass
+    times = checkpoints(t_end)
+    series = {"t": [], "wall": [], "err_v_surf": [], "err_q": [], "err_h": [], "err_profile": [], "residual": []}
+    clock = _Clock()
+    t = 0.0
+    status, note, t_steady = "ok", "", None
+    for t_next in times:
+        try:
+            with clock:
+                t = runner.stepper(runner.state, t, float(t_next))
+        except Exception as err:  # noqa: BLE001
+            status, note = "failed", f"t = {t:.4g}: {type(err).__name__}: {err}"[:300]
+            break
+        u = runner.state.data
+        if not np.all(np.isfinite(u)):
+            status, note = "failed", f"non-finite state at t = {t:.4g}"
+            break
+        e = errors(eq, u)
+        series["t"].append(t)
+        series["wall"].append(clock.wall)
+        for k, val in e.items():
+            series[k].append(val)
+        series["residual"].append(eq.residual(u, t))
+        if series["residual"][-1] < STEADY_TOL:
+            t_steady = t
+            break
+        # stop before the next interval would carry the run far past the limit
+        n = len(series["t"])
+        rate = clock.wall / max(t, 1e-300) if n < 2 else (
+            (series["wall"][-1] - series["wall"][-2]) / max(series["t"][-1] - series["t"][-2], 1e-300))
+        nxt = times[min(np.searchsorted(times, t, side="right"), times.size - 1)]
+        if clock.wall > limit or clock.wall + rate * (nxt - t) > 1.5 * limit:
+            status = "capped"
+            note = f"stepping passed {limit:g} s at t = {t:.4g} (of {t_end:g})"
+            break
+    ser = {k: np.array(v) for k, v in series.items()}
+    row.update(status=status, note=note, t_steady=t_steady, t_stop=t if series["t"] else 0.0)
+    if series["t"]:
+        row.update({k: float(ser[k][-1]) for k in ("err_v_surf", "err_q", "err_h", "err_profile")})
+    row.update(runner.counters())
+    row.update(stepping_wall_s=clock.wall, stepping_cpu_s=clock.cpu)
+
+    # --- target times from the tracked pass
+    targets = []
+    if series["t"]:
+        worst = np.maximum.reduce([ser["err_v_surf"], ser["err_q"], ser["err_h"]])
+        for quantity, err, stay in _target_series(ser, worst):
+            for tol in tolerances:
+                t_hit = (_first_to_stay if stay else _first)(ser["t"], err <= tol)
+                targets.append({"quantity": quantity, "tol": tol, "t_target": t_hit})
+    stops = sorted({tg["t_target"] for tg in targets if tg["t_target"] is not None} | {row["t_stop"]})
+
+    # --- clean passes (only for runs that finished within the limit)
+    if status == "ok" and stops and stops[-1] > 0:
+        n_rep = repeats if clock.wall < 5.0 else 1
+        samples = []
+        for _ in range(n_rep):
+            runner.reset()
+            rec = {}
+            clean = _Clock()
+            t = 0.0
+            for stop in stops:
+                with clean:
+                    t = runner.stepper(runner.state, t, stop)
+                rec[stop] = {"wall": clean.wall, "cpu": clean.cpu, **runner.counters(), **errors(eq, runner.state.data)}
+            samples.append(rec)
+        row["repeats"] = n_rep
+        last = row["t_stop"]
+        row.update(
+            stepping_wall_s=statistics.median(s[last]["wall"] for s in samples),
+            stepping_cpu_s=statistics.median(s[last]["cpu"] for s in samples),
+        )
+        row.update({k: samples[-1][last][k] for k in ("steps", "rejected", "newton_iterations", "rhs_evaluations")})
+        row.update({k: samples[-1][last][k] for k in ("err_v_surf", "err_q", "err_h", "err_profile")})
+        for tg in targets:
+            if tg["t_target"] is None:
+                continue
+            recs = [s[tg["t_target"]] for s in samples]
+            tg.update(
+                stepping_wall_s=statistics.median(r["wall"] for r in recs),
+                stepping_cpu_s=statistics.median(r["cpu"] for r in recs),
+                **{k: recs[-1][k] for k in ("steps", "rhs_evaluations", "newton_iterations",
+                                            "err_v_surf", "err_q", "err_h", "err_profile")},
+                repeats=n_rep,
+            )
+    if row["steps"]:
+        row["time_per_step_s"] = row["stepping_wall_s"] / row["steps"]
+    for tg in targets:
+        verify_target(tg)
+    target_rows = []
+    for tg in targets:
+        out = dict.fromkeys(TARGET_FIELDS)
+        out.update(base)
+        out.update(tg)
+        if tg["t_target"] is None:
+            out["status"] = {"ok": "never", "capped": f"> {limit:g} s"}.get(status, status)
+        elif tg.get("status"):
+            pass  # set by verify_target
+        else:
+            out["status"] = "reached" if "stepping_wall_s" in tg else "reached (tracked only)"
+            if "stepping_wall_s" not in tg:  # capped or failed later: the tracked time is all we have
+                i = int(np.nonzero(ser["t"] == tg["t_target"])[0][0])
+                out["stepping_wall_s"] = float(ser["wall"][i])
+        target_rows.append(out)
+    if status == "capped":
+        # targets not reached before the cap are "> limit", not "never"
+        for out in target_rows:
+            if out["t_target"] is None:
+                out["status"] = f"> {limit:g} s"
+    return row, target_rows, {k: v.tolist() for k, v in ser.items()}
+
+
+def target_error(row):
+    """The error a target row's quantity refers to, as measured at the end of the clean run."""
+    keys = ("err_v_surf",) if str(row["quantity"]).startswith("v_surf") else ("err_v_surf", "err_q", "err_h")
+    vals = [row.get(k) for k in keys]
+    return None if any(v is None or v == "" for v in vals) else max(float(v) for v in vals)
+
+
+def verify_target(row):
+    """Mark a target whose clean re-run missed it (its trajectory differs slightly from the tracked run's).
+
+    The clean run stops at the time the tracked run met the target; if its own error there
+    exceeds the tolerance, the target's status becomes ``"missed in clean run"`` and it is left
+    out of the comparisons (:func:`fastest`).
+    """
+    err = target_error(row)
+    if row.get("t_target") not in (None, "") and row.get("stepping_wall_s") not in (None, "") and err is not None:
+        if err > float(row["tol"]) and str(row.get("status", "")) in ("", "None", "reached"):
+            row["status"] = "missed in clean run"
+    return row
+
+
+# ------------------------------------------------------------------- sweeps
+def reference_t_end(scene_name, factor=2.0):
+    """Simulation time to run a scene: ``factor`` × the time the default solver takes to reach steady state."""
+    from .simulation import simulate
+
+    over = dict(SCENES[scene_name]["overrides"], cells=200, eps=1e-7, rtol=1e-5, steady_tol=STEADY_TOL)
+    res = simulate(Scene().with_overrides(**over))
+    if res.t_steady is None:
+        raise RuntimeError(f"reference run of scene {scene_name!r} did not reach steady state")
+    return factor * res.t_steady
+
+
+STOCK = ("pde-euler", "pde-rk45", "pde-implicit", "pde-scipy", "pde-scipy-sparse")
+HEAP = ("heap-trbdf2", "heap-euler")
+
+
+def plan(mode):
+    """Configurations of a benchmark ``mode`` ("quick" or "full"), in run order."""
+    C = Config
+    if mode == "quick":
+        return [C("pile", s, "sqrt", 50, 1e-5, 1e-4, "quick") for s in ("heap-trbdf2", "heap-euler", "pde-scipy-sparse")]
+    out = []
+    # 1. solvers side by side, pile: grid size x regularisation strength
+    for s in HEAP + STOCK:
+        # the explicit and fixed-point solvers are hopeless below 1e-4; solve_ivp's BDF is not
+        eps_list = (1e-1, 1e-2, 1e-3, 1e-4) if s in STOCK[:3] else (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8)
+        for n in (25, 50, 100, 200, 400):
+            for eps in eps_list:
+                out.append(C("pile", s, "sqrt", n, eps, 1e-4, "solvers"))
+    # 2. plane (rigid bottom): fewer points
+    for s in HEAP + ("pde-euler", "pde-scipy", "pde-scipy-sparse"):
+        for n in (50, 100, 200):
+            for eps in ((1e-2, 1e-3) if s.startswith("pde") else (1e-2, 1e-4, 1e-6)):
+                out.append(C("plane", s, "sqrt", n, eps, 1e-4, "plane"))
+    # 3. regularisations x strengths (heaptransient, N = 200)
+    for reg in ("sqrt", "capped", "papanastasiou"):
+        for s in HEAP:
+            for eps in (1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+                out.append(C("pile", s, reg, 200, eps, 1e-4, "regularisation"))
+    # 4. tolerances
+    for s in HEAP:
+        for rtol in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7):
+            out.append(C("pile", s, "sqrt", 200, 1e-6, rtol, "tolerance"))
+    for s in ("pde-euler", "pde-scipy-sparse"):
+        for rtol in (1e-2, 1e-3, 1e-4, 1e-5, 1e-6):
+            out.append(C("pile", s, "sqrt", 50, 1e-2, rtol, "tolerance"))
+    # 5. cost scaling in N
+    for s in HEAP:
+        for n in (25, 50, 100, 200, 400, 800, 1600, 3200):
+            out.append(C("pile", s, "sqrt", n, 1e-6, 1e-4, "scaling"))
+    for n in (25, 50, 100, 200, 400, 800):
+        out.append(C("pile", "pde-scipy-sparse", "sqrt", n, 1e-2, 1e-4, "scaling"))
+    # 6. equal footing at high accuracy: solve_ivp and heaptransient over the same tolerances, grids and eps
+    for s in HEAP + ("pde-scipy", "pde-scipy-sparse"):
+        for n in (100, 200, 400):
+            for eps in (1e-5, 1e-6):
+                for rtol in (1e-2, 1e-3, 1e-4):
+                    out.append(C("pile", s, "sqrt", n, eps, rtol, "fair"))
+    # 7. the fastest route to 1e-4 in V_surf, q and h
+    for reg in ("sqrt", "capped", "papanastasiou"):
+        for s in HEAP:
+            for n in (50, 100, 150, 200):
+                for eps in (1e-5, 3e-6, 1e-6, 3e-7, 1e-7):
+                    for rtol in (1e-3, 3e-4, 1e-4):
+                        out.append(C("pile", s, reg, n, eps, rtol, "best"))
+    return out
+
+
+def _hopeless(config, capped):
+    """A configuration at least as costly as one that already hit the limit (finer grid, smaller eps, tighter rtol)."""
+    for c in capped:
+        if (c.scene, c.solver, c.regularisation) != (config.scene, config.solver, config.regularisation):
+            continue
+        if config.cells >= c.cells and config.eps <= c.eps and config.rtol <= c.rtol:
+            return c
+    return None
+
+
+def run_plan(configs, *, limit, repeats, log=print, t_ends=None):
+    """Run ``configs``; configurations dominated by a capped one are not run but reported as ``> limit``."""
+    t_ends = dict(t_ends or {})
+    runs, targets, series = [], [], {}
+    capped = []
+    for i, c in enumerate(configs):
+        if c.scene not in t_ends:
+            t_ends[c.scene] = reference_t_end(c.scene)
+            log(f"scene {c.scene}: t_end = {t_ends[c.scene]:.4g}")
+        dominated = _hopeless(c, capped) if SOLVERS[c.solver]["family"] == "pde" else None
+        if dominated is not None:
+            row = dict.fromkeys(RUN_FIELDS)
+            row.update({k: getattr(c, k) for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")})
+            row.update(status="skipped", limit_s=limit, repeats=0,
+                       note=f"> {limit:g} s: costlier than cells={dominated.cells}, eps={dominated.eps:g}, "
+                            f"rtol={dominated.rtol:g}, which passed the limit")
+            runs.append(row)
+            for quantity in QUANTITIES:
+                for tol in TOLERANCES:
+                    out = dict.fromkeys(TARGET_FIELDS)
+                    out.update({k: row[k] for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")})
+                    out.update(quantity=quantity, tol=tol, status=f"> {limit:g} s")
+                    targets.append(out)
+            log(f"[{i + 1}/{len(configs)}] {c.solver} N={c.cells} eps={c.eps:g} rtol={c.rtol:g}: skipped (> limit)")
+            continue
+        row, trows, ser = run_config(c, t_end=t_ends[c.scene], limit=limit, repeats=repeats)
+        if row["status"] == "capped":
+            capped.append(c)
+        runs.append(row)
+        targets.extend(trows)
+        series[_key(c)] = ser
+        log(
+            f"[{i + 1}/{len(configs)}] {c.sweep}/{c.scene} {c.solver} {c.regularisation} N={c.cells} eps={c.eps:g} "
+            f"rtol={c.rtol:g}: {row['status']} setup {_fmt(row['setup_wall_s'])} s, stepping "
+            f"{_fmt(row['stepping_wall_s'])} s, err V {_fmt(row['err_v_surf'])} q {_fmt(row['err_q'])} "
+            f"h {_fmt(row['err_h'])} {row['note']}"
+        )
+    return runs, targets, series, t_ends
+
+
+def _key(c):
+    return f"{c.sweep}|{c.scene}|{c.solver}|{c.regularisation}|{c.cells}|{c.eps:g}|{c.rtol:g}"
+
+
+def _fmt(x):
+    return "-" if x is None else (f"{x:.3g}" if isinstance(x, float) else str(x))
+
+
+# ------------------------------------------------------------ physical time
+def physical_times(widths=(19, 57, 142, 283, 570), scaled_fluxes=(1e-4, 1e-3, 1e-2), log=print, t_end=1e6):
+    """Time to steady state of heaptransient's default run, in √(d/g) and in seconds (d = 0.53 mm)."""
+    from .simulation import simulate
+    from .units import time_scale
+
+    rows = []
+    for w in widths:
+        for x in scaled_fluxes:
+            q = x * w**2.5
+            scene = Scene().with_overrides(width=w, flux=q, t_end=t_end)
+            start = time.perf_counter()
+            res = simulate(scene)
+            wall = time.perf_counter() - start
+            ts = time_scale(scene.material.d_mm)
+            times, v = res.times, res.diagnostics["v_surf"]
+            within = {tol: _first(times, np.abs(v / res.closed_form.v_surf - 1) <= tol) for tol in (1e-2, 1e-3)}
+            row = {
+                "width": w, "scaled_flux": x, "flux": q, "theta_deg": res.closed_form.theta_deg,
+                "h": res.closed_form.h, "v_surf": res.closed_form.v_surf, "status": res.status,
+                "t_steady": res.t_steady, "t_steady_s": None if res.t_steady is None else res.t_steady * ts,
+                "t_v1e-2": within[1e-2], "t_v1e-2_s": None if within[1e-2] is None else within[1e-2] * ts,
+                "t_v1e-3": within[1e-3], "t_v1e-3_s": None if within[1e-3] is None else within[1e-3] * ts,
+                "wall_s": wall, "steps": res.solver_info["steps"],
+            }
+            rows.append(row)
+            log(f"W*={w} Q*/W*^2.5={x:g}: {res.status} t_steady*={_fmt(res.t_steady)} ({_fmt(row['t_steady_s'])} s), wall {wall:.3f} s")
+    return rows
+
+
+# ---------------------------------------------------------- process-level
+E2E_SOLVERS = ("heap-trbdf2", "heap-euler", "pde-euler", "pde-rk45", "pde-scipy", "pde-scipy-sparse", "pde-implicit")
+
+
+def e2e_child(argv):
+    """Child of :func:`end_to_end`: import, build, solve to ``t_end``, print one JSON line (the user's whole process)."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="heaptransient.bench e2e")
+    p.add_argument("--solver", required=True, choices=E2E_SOLVERS)
+    p.add_argument("--scene", default="pile", choices=sorted(SCENES))
+    p.add_argument("--cells", type=int, required=True)
+    p.add_argument("--eps", type=float, required=True)
+    p.add_argument("--rtol", type=float, required=True)
+    p.add_argument("--regularisation", default="sqrt")
+    p.add_argument("--t-end", type=float, required=True)
+    a = p.parse_args(argv)
+    c = Config(a.scene, a.solver, a.regularisation, a.cells, a.eps, a.rtol, "e2e")
+    runner = _Runner(c, c.scene_object(a.t_end))
+    t = runner.stepper(runner.state, 0.0, a.t_end)
+    print(json.dumps({"t": t, **errors(runner.eq, runner.state.data)}))
+    return 0
+
+
+def end_to_end(config, t_end, repeats=3):
+    """Wall time of a fresh Python process that imports, builds and solves ``config`` to ``t_end`` (median of ``repeats``)."""
+    cmd = [sys.executable, "-m", "heaptransient.bench", "e2e", "--solver", config.solver, "--scene", config.scene,
+           "--cells", str(config.cells), "--eps", repr(config.eps), "--rtol", repr(config.rtol),
+           "--regularisation", config.regularisation, "--t-end", repr(t_end)]
+    walls, out = [], None
+    for _ in range(repeats):
+        start = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True, check=False)
+        walls.append(time.perf_counter() - start)
+        if proc.returncode != 0:
+            raise RuntimeError(f"end-to-end child failed: {proc.stderr[-500:]}")
+        out = json.loads(proc.stdout.strip().splitlines()[-1])
+    return {"wall_s": statistics.median(walls), "walls_s": walls, **out}
+
+
+FIRST_STEP_CHILD = r"""
+import sys, time
+t_launch = float(sys.argv[1])
+from heaptransient import solver as _solver
+_orig = _solver.ImplicitHeapSolver._step
+def _step(self, *a, **k):
+    if not hasattr(_solver, "_first"):
+        _solver._first = time.time()
+        sys.stderr.write(f"FIRST_STEP {_solver._first - t_launch}\n")
+    return _orig(self, *a, **k)
+_solver.ImplicitHeapSolver._step = _step
+from heaptransient.cli import main
+rc = main(["run", *sys.argv[2:]])
+sys.stderr.write(f"DONE {time.time() - t_launch}\n")
+sys.exit(rc)
+"""
+
+
+def cold_start(repeats=5, run_args=(), extra_runs=(("--no-plots",), ("--no-plots", "--json"))):
+    """Wall times of fresh processes: ``heaptransient steady``, ``heaptransient run``, the import of the CLI, and launch → first step.
+
+    The processes run in a scratch directory, so that the run directories they write are thrown away.
+    """
+    import tempfile
+
+    exe = [sys.executable, "-m", "heaptransient.cli"]
+    commands = {
+        "python -c pass": [sys.executable, "-c", "pass"],
+        "import heaptransient.cli": [sys.executable, "-c", "import heaptransient.cli"],
+        "heaptransient steady": [*exe, "steady"],
+        "heaptransient run": [*exe, "run", *run_args],
+    }
+    for extra in extra_runs:
+        commands[f"heaptransient run {' '.join(extra)}"] = [*exe, "run", *run_args, *extra]
+    out = {}
+    scratch = tempfile.TemporaryDirectory(prefix="heaptransient-coldstart-")
+    for name, cmd in commands.items():
+        walls = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            subprocess.run(cmd, capture_output=True, check=True, cwd=scratch.name)
+            walls.append(time.perf_counter() - start)
+        out[name] = {"median_s": statistics.median(walls), "min_s": min(walls), "walls_s": walls}
+    first, done = [], []
+    for _ in range(repeats):
+        proc = subprocess.run([sys.executable, "-c", FIRST_STEP_CHILD, repr(time.time()), *run_args],
+                              capture_output=True, text=True, check=True, cwd=scratch.name)
+        for line in proc.stderr.splitlines():
+            if line.startswith("FIRST_STEP"):
+                first.append(float(line.split()[1]))
+            if line.startswith("DONE"):
+                done.append(float(line.split()[1]))
+    scratch.cleanup()
+    out["heaptransient run: launch to first step"] = {"median_s": statistics.median(first), "min_s": min(first),
+                                                      "walls_s": first}
+    out["heaptransient run: launch to exit (same child)"] = {"median_s": statistics.median(done), "min_s": min(done),
+                                                             "walls_s": done}
+    return out
+
+
+# ------------------------------------------------------------------- output
+def machine_info():
+    """The machine and the software versions (for docs/performance.md)."""
+    import numba
+    import pde
+    import scipy
+
+    cpu = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    info = {
+        "nproc": os.cpu_count(), "cpu": cpu, "platform": platform.platform(),
+        "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
+        "py-pde": pde.__version__, "numba": numba.__version__,
+        "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
+        "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
+    }
+    try:
+        from threadpoolctl import threadpool_info
+
+        info["blas"] = [{k: p.get(k) for k in ("internal_api", "version", "architecture", "num_threads")}
+                        for p in threadpool_info()]
+    except ImportError:
+        info["blas"] = None
+    return info
+
+
+def write_csv(path, rows, fields):
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in fields})
+
+
+def jsonable(obj):
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if hasattr(obj, "item"):
+        return jsonable(obj.item())
+    return obj
+
+
+def write_outputs(out_dir, runs, targets, summary, series=None):
+    """``runs.csv``, ``targets.csv``, ``summary.json`` (and ``series.json``) in ``out_dir``."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    write_csv(out_dir / "runs.csv", runs, RUN_FIELDS)
+    write_csv(out_dir / "targets.csv", targets, TARGET_FIELDS)
+    (out_dir / "summary.json").write_text(json.dumps(jsonable(summary), indent=1))
+    if series is not None:
+        (out_dir / "series.json").write_text(json.dumps(jsonable(series)))
+    return out_dir
+
+
+def fastest(targets, quantity, tol, solvers, scene="pile"):
+    """Fastest reached target row (by stepping wall time) among ``solvers``."""
+    rows = [r for r in targets if r["scene"] == scene and r["quantity"] == quantity and r["tol"] == tol
+            and r["solver"] in solvers and r["status"] == "reached" and r["stepping_wall_s"] is not None]
+    return min(rows, key=lambda r: r["stepping_wall_s"]) if rows else None
+
+
+def quick(out_dir, log=print, limit=10.0):
+    """The quick mode: a handful of small runs (< 30 s), CSV + JSON into ``out_dir``."""
+    start = time.perf_counter()
+    runs, targets, _, t_ends = run_plan(plan("quick"), limit=limit, repeats=1, log=log)
+    best_heap = fastest(targets, "v_surf_stays", 1e-3, HEAP)
+    best_stock = fastest(targets, "v_surf_stays", 1e-3, STOCK)
+    summary = {
+        "mode": "quick", "machine": machine_info(), "t_end": t_ends, "limit_s": limit,
+        "fastest_to_1e-3": {"heaptransient": best_heap, "py-pde": best_stock},
+        "stepping_speedup_1e-3": (best_stock["stepping_wall_s"] / best_heap["stepping_wall_s"]
+                                  if best_heap and best_stock and best_heap["stepping_wall_s"] else None),
+        "wall_s": time.perf_counter() - start,
+    }
+    write_outputs(out_dir, runs, targets, summary)
+    return summary
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv and argv[0] == "e2e":
+        return e2e_child(argv[1:])
+    print("use benchmarks/work_precision.py (or `heaptransient bench` for the quick mode)", file=sys.stderr)
+    return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
