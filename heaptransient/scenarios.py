@@ -87,3 +87,32 @@ def list_scenarios():
             names.add(path.stem)
             entries.append((path.stem, (doc.strip().splitlines() or [""])[0], path))
     return entries
+
+
+# ------------------------------------------------ pieces shared by the scripts
+def plot_result(result, out_dir):
+    """profile.png, timeseries.png, kymograph.png of one Result into ``out_dir`` (a scenario's ``plot``)."""
+    from .output import RunData
+    from .plotting import plot_run
+
+    return plot_run(RunData.from_result(result), out_dir)
+
+
+def plot_panel(results, out_dir, figure, filename):
+    """The paper panel ``figure`` (from :mod:`heaptransient.figures`) of several Results, or one Result's plots."""
+    from . import figures
+
+    if not isinstance(results, (list, tuple)):
+        return plot_result(results, out_dir)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    return [figure([figures.row_from_result(r) for r in results], out_dir / filename)]
+
+
+def script(path, argv=None):
+    """``python scenarios/NAME.py key=value …`` does what ``heaptransient run NAME key=value …`` does."""
+    import sys
+
+    from . import cli
+
+    return cli.main(["run", str(path), *(sys.argv[1:] if argv is None else argv)])

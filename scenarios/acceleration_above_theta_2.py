@@ -17,7 +17,8 @@ Run time: about 1.2 s of solving.
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 THETA_2 = Scene().material.theta_2_deg
 
@@ -29,13 +30,8 @@ def main(**overrides):
     return simulate(SCENE.with_overrides(**overrides))
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.output import RunData
-    from heaptransient.plotting import plot_run
-
-    return plot_run(RunData.from_result(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

@@ -16,7 +16,8 @@ Run time: about 3 s of solving (the creeping static bed takes many small steps).
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="arrest_below_theta_s").with_overrides(
     width=57, angle=20, initial_angle=25, grid_depth=40, t_end=2000)
@@ -27,13 +28,8 @@ def main(**overrides):
     return simulate(SCENE.with_overrides(**overrides))
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.output import RunData
-    from heaptransient.plotting import plot_run
-
-    return plot_run(RunData.from_result(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

@@ -17,7 +17,8 @@ Run time: about 0.3 s (W* = 19, 57) to 0.8 s (W* = 283) of solving per scene.
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_panel, script
 
 WIDTHS = (19, 57, 283)
 
@@ -38,17 +39,10 @@ def main_all(**overrides):
 
 def plot(results, out_dir):
     """The fig. 9 panel from a list of Results (or the single-run plots of one Result)."""
-    from pathlib import Path
-
     from heaptransient import figures
-    from heaptransient.output import RunData
-    from heaptransient.plotting import plot_run
 
-    if not isinstance(results, (list, tuple)):
-        return plot_run(RunData.from_result(results), out_dir)
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
-    return [figures.fig9([figures.row_from_result(r) for r in results], Path(out_dir) / "fig09_profiles.png")]
+    return plot_panel(results, out_dir, figures.fig9, "fig09_profiles.png")
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

@@ -19,7 +19,8 @@ Run time: 0.2–0.4 s of solving per scene; ``--all`` (40 scenes) ≈ 1–2 minu
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 from heaptransient.figures import PAPER_FLUXES, PAPER_WIDTHS
 
 SCENE = Scene(name="paper_widths").with_overrides(width=142, flux=16.5)
@@ -42,13 +43,8 @@ def main_all(**overrides):
     return run_sweep([s.with_overrides(**overrides) for s in SCENES])
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.output import RunData
-    from heaptransient.plotting import plot_run
-
-    return plot_run(RunData.from_result(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

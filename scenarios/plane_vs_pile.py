@@ -17,7 +17,8 @@ Run time: about 0.3 s of solving per scene.
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_panel, script
 
 BOTTOMS = {"no_bottom": None, "bottom_below_h": 35.0, "bottom_above_h": 15.0}
 
@@ -38,17 +39,10 @@ def main_all(**overrides):
 
 def plot(results, out_dir):
     """The fig. 14 panels from the three Results (or the single-run plots of one Result)."""
-    from pathlib import Path
-
     from heaptransient import figures
-    from heaptransient.output import RunData
-    from heaptransient.plotting import plot_run
 
-    if not isinstance(results, (list, tuple)):
-        return plot_run(RunData.from_result(results), out_dir)
-    Path(out_dir).mkdir(parents=True, exist_ok=True)
-    return [figures.fig14([figures.row_from_result(r) for r in results], Path(out_dir) / "fig14_plane_vs_pile.png")]
+    return plot_panel(results, out_dir, figures.fig14, "fig14_plane_vs_pile.png")
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

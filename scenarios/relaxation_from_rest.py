@@ -17,7 +17,8 @@ Run time: about 0.5 s of solving; 1–2 s more for the plots, ~5 s for the anima
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="relaxation_from_rest").with_overrides(width=283, flux=31.5, initial="rest", t_store=20)
 
@@ -27,13 +28,8 @@ def main(**overrides):
     return simulate(SCENE.with_overrides(**overrides))
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.output import RunData
-    from heaptransient.plotting import plot_run
-
-    return plot_run(RunData.from_result(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))
