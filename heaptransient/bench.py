@@ -59,6 +59,7 @@ from .scene import Scene
 SOLVERS = {
     "heap-trbdf2": {"family": "heap", "method": "trbdf2", "label": "heaptransient TR-BDF2"},
     "heap-euler": {"family": "heap", "method": "euler", "label": "heaptransient backward Euler"},
+    "heap-exact": {"family": "heap", "method": "exact", "label": "heaptransient exact yield (backward Euler)"},
     "pde-euler": {"family": "pde", "name": "euler", "label": "py-pde explicit Euler (adaptive)"},
     "pde-rk45": {"family": "pde", "name": "runge-kutta", "label": "py-pde explicit RKF45 (adaptive)"},
     "pde-implicit": {"family": "pde", "name": "implicit", "label": "py-pde implicit (fixed step)"},
@@ -113,7 +114,8 @@ class Config:
         over.update(cells=self.cells, eps=self.eps, regularisation=self.regularisation, rtol=self.rtol,
                     t_end=t_end, steady_tol=STEADY_TOL, atol=ATOL)
         if SOLVERS[self.solver]["family"] == "heap":
-            over["method"] = SOLVERS[self.solver]["method"]
+            method = SOLVERS[self.solver]["method"]
+            over["method"] = "euler" if method == "exact" else method  # exact mode steps with backward Euler
         return Scene().with_overrides(**over)
 
 
@@ -171,9 +173,13 @@ class _Runner:
         spec, c, eq = self.spec, self.config, self.eq
         v = eq.velocity_scale
         if spec["family"] == "heap":
+            from .exact_solver import ExactHeapSolver
             from .solver import ImplicitHeapSolver
 
-            self.solver = ImplicitHeapSolver(eq, method=spec["method"], rtol=c.rtol, atol=ATOL)
+            if spec["method"] == "exact":
+                self.solver = ExactHeapSolver(eq, rtol=c.rtol, atol=ATOL)
+            else:
+                self.solver = ImplicitHeapSolver(eq, method=spec["method"], rtol=c.rtol, atol=ATOL)
             self.dt0 = 1e-4
             self.stepper = self.solver.make_stepper(self.state, self.dt0)
             return
@@ -477,6 +483,11 @@ def plan(mode):
                 for eps in (1e-5, 3e-6, 1e-6, 3e-7, 1e-7):
                     for rtol in (1e-3, 3e-4, 1e-4):
                         out.append(C("pile", s, reg, n, eps, rtol, "best"))
+    # 8. the exact-yield mode beside them (eps only seeds its active sets)
+    for n in (50, 100, 150, 200, 400):
+        out.append(C("pile", "heap-exact", "exact", n, 1e-7, 1e-4, "regularisation"))
+        for rtol in (1e-2, 1e-3, 3e-4, 1e-4):
+            out.append(C("pile", "heap-exact", "exact", n, 1e-7, rtol, "best"))
     return out
 
 

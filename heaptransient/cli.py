@@ -109,8 +109,10 @@ def _run(args):
         return _resume(args)
     scenes = commands.run_scenes(args)
     for scene in scenes:
-        try:  # each run writes its directory (heaptransient.output)
-            summary = commands.run_scene(scene, args, commands.run_out_dir(args, scene, len(scenes)))
+        # each run writes its directory (heaptransient.output; a fed scene: heaptransient.fed_output)
+        run_scene = commands.run_scene if scene.feed is None else _fed_run_scene
+        try:
+            summary = run_scene(scene, args, commands.run_out_dir(args, scene, len(scenes)))
         except RunInterrupted as err:
             print(f"heaptransient: {err}", file=sys.stderr)
             return 130
@@ -160,6 +162,12 @@ def _resume(args):
     return 0
 
 
+def _fed_run_scene(scene, args, out_dir):
+    from .fed_output import run_scene
+
+    return run_scene(scene, args, out_dir)
+
+
 def _print_summary(s):
     cf, err = s["closed_form"], s["errors"]
 
@@ -173,6 +181,13 @@ def _print_summary(s):
     print(f"V_surf*       {s['v_surf']:.6g}{rel('v_surf')}")
     print(f"q*            {s['q']:.6g}{rel('q')}")
     print(f"h*            {s['h']:.6g}{rel('h')}")
+    if "mass_error" in s:  # a fed scene (heaptransient.fed_simulation)
+        print(f"fed           Q_in {s['feed']['q_in_final']:.6g}, H* at the column {s['feed']['surface']:.6g}, "
+              f"mass error {s['mass_error']:.2e}, closed-form θ {cf['theta_deg']:.6f} deg")
+        if s.get("nucleation"):
+            nuc = s["nucleation"]
+            print(f"nucleation    static layer at t* = {nuc['t']:.6g}, Q_in = {nuc['q']:.6g} "
+                  f"(Q(θ_b, W) = {nuc['q_threshold']:.6g})")
     sv = s["solver"]
     print(
         f"solver        {sv['method']}: {sv['steps']} steps, {sv['rejected']} rejected, "

@@ -1,0 +1,110 @@
+"""Run directories of fed scenes, in the layout of :mod:`heaptransient.output`.
+
+``heaptransient run feed=Q …`` lands here (see :func:`run_scene`)::
+
+    RUN_DIR/
+      scene.json        the scene, written before the run
+      states.h5         py-pde FileStorage: u on fixed depths z (the output grid of
+                        :func:`heaptransient.fed_setup.output_grid`; zero below the
+                        bottom of a thinner layer), attributes as heaptransient.output
+      diagnostics.csv   one row per stored time, flushed as it goes: t and
+                        heaptransient.fed_simulation.FIELDS (θ, H, q, mass balance …)
+      summary.json      FedResult.summary() (with mass_error and the nucleation)
+      profile.png  timeseries.png  kymograph.png
+
+:func:`load_run` and ``heaptransient animate`` read these directories like any other.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .output import DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, default_run_dir, jsonable
+
+
+def _closed_form(target):
+    return {"regime": target.regime, "v_surf": target.v_surf, "q": target.q, "h": target.h,
+            "yield_depth": target.yield_depth, "theta_deg": target.theta_deg, "accel_depth": target.accel_depth}
+
+
+def storage_info(scene, out_grid, target, profile):
+    """HDF5 attributes: the output depths, the closed form the feed leads to, the scene."""
+    return jsonable({"z": out_grid.centres, "z_faces": out_grid.faces, "closed_form_u": profile,
+                     "closed_form": _closed_form(target), "scene": scene.to_dict()})
+
+
+def _target_profile(scene, target, z):
+    from .steady import velocity_profile
+
+    if target.regime not in ("pile", "plane"):
+        return None
+    return velocity_profile(z, target.tan_theta, target.width, scene.material, target.bottom)
+
+
+def run_data(result):
+    """The :class:`heaptransient.output.RunData` of a :class:`~heaptransient.fed_result.FedResult`."""
+    profile = result.closed_form_profile()
+    return RunData(name=result.scene.name, times=np.asarray(result.times), z=np.asarray(result.z),
+                   u=np.asarray(result.u), diagnostics={k: np.asarray(v) for k, v in result.diagnostics.items()},
+                   closed_form_u=None if profile is None else np.asarray(profile),
+                   closed_form=jsonable(_closed_form(result.closed_form)), summary=jsonable(result.summary()),
+                   scene=jsonable(result.scene.to_dict()))
+
+
+def _write_json(path, obj):
+    tmp = Path(path).with_suffix(".json.tmp")
+    tmp.write_text(json.dumps(jsonable(obj), indent=2) + "\n")
+    tmp.replace(path)
+
+
+def run_fed_to_directory(scene, out_dir=None, *, plots=True, animate=False, root="runs"):
+    """Run the fed ``scene`` and write its directory (module docstring); returns ``(result, run_dir)``."""
+    import pde
+
+    from .fed_simulation import FIELDS, prepare, simulate_fed
+
+    prepared = prepare(scene)  # fails on a bad scene before any file is made
+    _, eq, out_grid = prepared
+    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scene, root)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    _write_json(run_dir / SCENE, scene.to_dict())
+    for stale in (SUMMARY, STATES, "animation.mp4", "animation.gif"):
+        (run_dir / stale).unlink(missing_ok=True)
+    info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
+    storage = pde.FileStorage(run_dir / STATES, info=info, write_mode="truncate_once")
+    with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["t", *FIELDS])
+
+        def on_record(t, values):
+            writer.writerow([repr(float(t)), *(repr(float(values.get(k, np.nan))) for k in FIELDS)])
+            fh.flush()
+
+        result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared)
+    storage.close()
+    summary = result.summary()
+    summary["run_dir"] = str(run_dir)
+    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE}
+    summary["scene_fields"] = scene.to_dict()
+    _write_json(run_dir / SUMMARY, summary)
+    if plots:
+        from .plotting import plot_run
+
+        plot_run(run_data(result), run_dir)
+    if animate:
+        from .animate import animate_run
+
+        animate_run(run_dir)
+    return result, run_dir
+
+
+def run_scene(scene, args, out_dir=None):
+    """``heaptransient run`` for a fed scene (as :func:`heaptransient.commands.run_scene`); returns the summary."""
+    result, run_dir = run_fed_to_directory(scene, out_dir, plots=not args.no_plots, animate=args.animate)
+    summary = result.summary()
+    summary["run_dir"] = str(run_dir)
+    return summary

@@ -1,0 +1,320 @@
+r"""Implicit solver for the fed column (:class:`~heaptransient.fed_model.FedColumnPDE`), registered with py-pde.
+
+The state is :math:`y = (v, s, A)`: N cell values, the surface variable and the
+outflux. The semi-discrete system :math:`M\dot y = F(y, t)` (M = diag(φΔζ, 1, 1))
+is stepped like :class:`heaptransient.solver.ImplicitHeapSolver` — TR-BDF2 or
+backward Euler, Newton on every implicit stage, the local error filtered through
+:math:`(M - dhJ)^{-1}M` — with two differences.
+
+The Newton matrix is bordered. With T tridiagonal, a = ∂F/∂ṡ, c = ∂F/∂s and the
+dense row :math:`r = \partial\dot s/\partial v = -\kappa w` (w the flux weights),
+
+.. math::
+
+    M - hJ = \begin{pmatrix} \tilde A - h\,a\,r^T & -h\,c & 0\\ -h\,r^T & 1 & 0\\ -h\,w^T & 0 & 1\end{pmatrix},
+    \qquad \tilde A = \mathrm{diag}(M_v) - hT .
+
+Block elimination (:meth:`BorderedJacobian.solve`): the s-row gives
+:math:`h\,r\cdot\delta v = \delta s - b_s`, so :math:`\tilde A\,\delta v = b_v - a b_s + (a + hc)\,\delta s`;
+with :math:`x_{1,2} = \tilde A^{-1}(b_v - a b_s,\ a + hc)` (one tridiagonal solve with two
+right-hand sides),
+
+.. math::  \delta s = \frac{b_s + h\,r\cdot x_1}{1 - h\,r\cdot x_2},\qquad
+           \delta v = x_1 + x_2\,\delta s,\qquad \delta A = b_A + h\,w\cdot\delta v,
+
+O(N) per Newton iteration.
+
+Mass is conserved to round-off. The rows of s and A are affine in y (q = w·v), so
+after every Newton update they are solved exactly for the current v, and then
+:math:`s/\kappa + A` changes over a stage by exactly :math:`h\sum Q_{in}` — for any v,
+converged or not. TR-BDF2 integrates a linear :math:`Q_{in}(t)` exactly, and every step
+ends on the schedule's knots (a step ending on a jump uses the value before it), so
+:math:`m_0 + s/\kappa + A - \int Q_{in}dt` stays at its initial value to round-off.
+Backward Euler, :math:`M(y_{n+1} - y_n) = h F(y_{n+1}, t_n + h/2)`, takes the feed at
+the step's midpoint, the exact mean of its linear piece (the feed is the system's
+only explicit time dependence): it books the exact fed mass too.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pde.solvers.base import ConvergenceError, SolverBase
+from pde.trackers.base import FinishedSimulation
+from scipy.linalg.lapack import dgtsv
+
+GAMMA = 2.0 - math.sqrt(2.0)
+D = GAMMA / 2.0
+W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
+W0 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
+C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
+METHODS = {"trbdf2": 2, "euler": 1}
+
+
+class BorderedJacobian:
+    r"""∂(F, ṡ, Ȧ)/∂(v, s, A) = [[T + a rᵀ, c, 0], [rᵀ, 0, 0], [wᵀ, 0, 0]] with r = −κ w."""
+
+    def __init__(self, tri, a, c, kappa, weights):
+        self.tri, self.a, self.c, self.kappa, self.weights = tri, a, c, kappa, weights
+
+    def dense(self):
+        """The full (N+2)² matrix (for tests)."""
+        n = self.tri.shape[1]
+        out = np.zeros((n + 2, n + 2))
+        out[:n, :n] = np.diag(self.tri[1]) + np.diag(self.tri[0, 1:], 1) + np.diag(self.tri[2, :-1], -1)
+        r = -self.kappa * self.weights
+        out[:n, :n] += np.outer(self.a, r)
+        out[:n, n] = self.c
+        out[n, :n] = r
+        out[n + 1, :n] = self.weights
+        return out
+
+    def solve(self, mass, scale, rhs):
+        """Solve (diag(mass) − scale·J) x = rhs in O(N); None if the tridiagonal block is singular."""
+        n = self.tri.shape[1]
+        h = scale
+        b_v, b_s, b_a = rhs[:n], rhs[n], rhs[n + 1]
+        diag = mass[:n] - h * self.tri[1]
+        upper = -h * self.tri[0, 1:]
+        lower = -h * self.tri[2, :-1]
+        two = np.empty((n, 2), order="F")
+        two[:, 0] = b_v - self.a * b_s
+        two[:, 1] = self.a + h * self.c
+        _, _, _, x, info = dgtsv(lower, diag, upper, two)
+        if info != 0:
+            return None
+        r = -self.kappa * self.weights
+        den = 1.0 - h * float(np.dot(r, x[:, 1]))
+        if den == 0.0 or not math.isfinite(den):
+            return None
+        ds = (b_s + h * float(np.dot(r, x[:, 0]))) / den
+        dv = x[:, 0] + x[:, 1] * ds
+        out = np.empty(n + 2)
+        out[:n] = dv
+        out[n] = ds
+        out[n + 1] = b_a + h * float(np.dot(self.weights, dv))
+        return out
+
+
+class FedHeapSolver(SolverBase):
+    """Adaptive Newton–TR-BDF2 / backward-Euler solver for :class:`~heaptransient.fed_model.FedColumnPDE`.
+
+    Use through py-pde: ``eq.solve(state, t_range, dt=..., solver="heap-fed")``. The
+    field holds u; the surface state (s, A) is ``eq.extra`` and is advanced with it.
+    Before a step is accepted ``eq.monitor(y0, t0, y1, t1)`` (if set) sees it: it may
+    return ``"refine"`` (an event lies inside the step and needs a shorter one: the
+    step is retried with a quarter of its size) or a reason to stop (the step is
+    accepted, the state written, ``info["stop"]`` set and the run ends there through
+    py-pde's :class:`~pde.trackers.base.FinishedSimulation`).
+    """
+
+    name = "heap-fed"
+
+    def __init__(self, pde, *, backend="numpy", method="trbdf2", adaptive=True, rtol=1e-4, atol=1e-6,
+                 dt_min=1e-12, dt_max=math.inf, newton_tol=1e-3, newton_max_iter=25):
+        super().__init__(pde, backend="numpy")
+        if not hasattr(pde, "rate_and_jacobian") or not hasattr(pde, "extra"):
+            raise TypeError("solver 'heap-fed' needs a heaptransient.fed_model.FedColumnPDE")
+        if method not in METHODS:
+            raise ValueError(f"method = {method!r} is not known; choose one of {', '.join(METHODS)}")
+        self.method, self.order = method, METHODS[method]
+        self.adaptive = adaptive
+        self.rtol, self.atol = rtol, atol
+        self.dt_min, self.dt_max = dt_min, dt_max
+        self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
+
+    # -------------------------------------------------------------- Newton
+    def _project(self, y, t, piece, const, scale):
+        """Solve the affine rows of s and A exactly for the current v (in place)."""
+        pde, n = self.pde, self.pde.cells
+        q = pde.flux(y)
+        y[n] = const[n] + scale * pde.kappa * (pde.schedule.value(t, piece) - q)
+        y[n + 1] = const[n + 1] + scale * q
+
+    def _newton(self, y, t, piece, const, scale, sc):
+        """Solve R(y) = M y − scale·F(y, t) − const = 0; returns (y, F, J) or None."""
+        pde, mass, info, n = self.pde, self.pde.mass, self.info, self.pde.cells
+        self._project(y, t, piece, const, scale)
+        rate, jac = pde.rate_and_jacobian(y, t, piece)
+        info["rhs_evaluations"] += 1
+        residual = mass * y - scale * rate - const
+        for _ in range(self.newton_max_iter):
+            delta = jac.solve(mass, scale, -residual)
+            info["newton_iterations"] += 1
+            if delta is None or not np.all(np.isfinite(delta)):
+                return None
+            g0 = float(np.dot(delta[:n], residual[:n]))
+            lam, y_new = 1.0, y + delta
+            self._project(y_new, t, piece, const, scale)
+            rate, jac = pde.rate_and_jacobian(y_new, t, piece)
+            info["rhs_evaluations"] += 1
+            res_new = mass * y_new - scale * rate - const
+            g1 = float(np.dot(delta[:n], res_new[:n]))
+            if g0 < 0 and g1 > 0.5 * abs(g0):
+                lam = self._line_search(y, delta, g0, g1, t, piece, const, scale)
+                y_new = y + lam * delta
+                self._project(y_new, t, piece, const, scale)
+                rate, jac = pde.rate_and_jacobian(y_new, t, piece)
+                info["rhs_evaluations"] += 1
+                res_new = mass * y_new - scale * rate - const
+            if not np.all(np.isfinite(res_new)):
+                return None
+            y, residual = y_new, res_new
+            step = lam * delta
+            if math.sqrt((np.sum((step[:n] / sc[:n]) ** 2) + (step[n] / sc[n]) ** 2) / (n + 1)) <= self.newton_tol:
+                return y, rate, jac
+        return None
+
+    def _line_search(self, y, delta, g0, g1, t, piece, const, scale, max_iter=30):
+        """λ in (0, 1) with |δ_v·R_v(y + λδ)| ≤ |g0|/2 (regula falsi, Illinois), as in heap-implicit."""
+        pde, mass, n = self.pde, self.pde.mass, self.pde.cells
+        lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
+        side, lam = 0, 0.5
+        for _ in range(max_iter):
+            lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+            lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+            trial = y + lam * delta
+            self._project(trial, t, piece, const, scale)
+            g = float(np.dot(delta[:n], (mass * trial - scale * pde.rate(trial, t, piece) - const)[:n]))
+            self.info["rhs_evaluations"] += 1
+            if abs(g) <= 0.5 * abs(g0):
+                return lam
+            if g < 0:
+                lo, g_lo = lam, g
+                if side == -1:
+                    g_hi *= 0.5
+                side = -1
+            else:
+                hi, g_hi = lam, g
+                if side == 1:
+                    g_lo *= 0.5
+                side = 1
+        return lam
+
+    # ---------------------------------------------------------------- step
+    def _scales(self, y0, y1=None):
+        pde, n = self.pde, self.pde.cells
+        mag = np.abs(y0) if y1 is None else np.maximum(np.abs(y0), np.abs(y1))
+        ell, _ = pde.geometry.scale(y0[n])
+        sc = np.empty_like(y0)
+        sc[:n] = self.atol * ell * pde.velocity_scale + self.rtol * mag[:n]
+        sc[n] = self.atol * pde.state_scale + self.rtol * mag[n]
+        sc[n + 1] = 1.0  # the outflux is not error-controlled (it follows q)
+        return sc
+
+    def _step(self, y0, f0, t, dt, piece):
+        """One step; returns (y1, f1, error_norm) or None if Newton failed."""
+        mass, n = self.pde.mass, self.pde.cells
+        sc = self._scales(y0)
+        if self.method == "euler":
+            # the feed at the step's midpoint: the exact mean of its linear piece
+            out = self._newton(y0.copy(), t + 0.5 * dt, piece, mass * y0, dt, sc)
+            if out is None:
+                return None
+            y1, f1, jac = out
+            filtered = jac.solve(mass, dt, 0.5 * dt * (f1 - f0))
+        else:
+            stage = self._newton(y0.copy(), t + GAMMA * dt, piece, mass * y0 + D * dt * f0, D * dt, sc)
+            if stage is None:
+                return None
+            yg, fg, _ = stage
+            out = self._newton(yg.copy(), t + dt, piece, mass * (W1 * yg - W0 * y0), D * dt, sc)
+            if out is None:
+                return None
+            y1, f1, jac = out
+            raw = 2.0 * C_ERR * dt * (f0 / GAMMA - fg / (GAMMA * (1.0 - GAMMA)) + f1 / (1.0 - GAMMA))
+            filtered = jac.solve(mass, D * dt, raw)
+        if filtered is None or not np.all(np.isfinite(filtered)):
+            return None
+        sc1 = self._scales(y0, y1)
+        err = math.sqrt((np.sum((filtered[:n] / sc1[:n]) ** 2) + (filtered[n] / sc1[n]) ** 2) / (n + 1))
+        return y1, f1, err
+
+    # ------------------------------------------------------- py-pde contract
+    def make_stepper(self, state, dt=None):
+        """Return ``stepper(state, t_start, t_end) -> t_end``; advances ``state.data`` and ``pde.extra``."""
+        dt = 1e-3 if dt is None else dt
+        info, pde = self.info, self.pde
+        info.update(
+            dt=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
+            rhs_evaluations=0, dt_adaptive=self.adaptive, method=self.method, order=self.order,
+            stochastic=False, backend="numpy", history_t=[], history_residual=[],
+            dt_last=float(dt), dt_next=float(dt), dt_max_accepted=0.0, stop=None, event_refinements=0,
+        )
+        exponent = -1.0 / (self.order + 1)
+        cache = {"t": None, "y": None, "f": None, "piece": None, "u": None}
+        schedule = pde.schedule
+
+        def stepper(state, t_start, t_end):
+            t = t_start
+            if cache["t"] == t and np.array_equal(cache["u"], state.data):
+                y = cache["y"]
+            else:
+                y = pde.pack(state.data)
+                cache["f"] = None
+            dt_next = info["dt_next"]
+            f, f_piece = cache["f"], cache["piece"]
+            while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                t_stop = min(t_end, schedule.next_breakpoint(t))
+                dt = min(dt_next, self.dt_max, t_stop - t)
+                last = dt >= (t_stop - t) * (1 - 1e-12)
+                if last:  # land exactly on the interrupt or the feed's knot: the fed mass is booked exactly
+                    dt = t_stop - t
+                piece = schedule.piece_of_step(t, t + dt)
+                if f is None or f_piece != piece:
+                    f = pde.rate(y, t, piece)
+                    f_piece = piece
+                    info["rhs_evaluations"] += 1
+                out = self._step(y, f, t, dt, piece)
+                if out is None:
+                    info["newton_failures"] += 1
+                    dt_next = dt * 0.25
+                    if not self.adaptive or dt_next < self.dt_min:
+                        raise ConvergenceError(
+                            f"heap-fed: Newton failed at t = {t:.6g} with dt = {dt:.3g}. Loosen the stress "
+                            "regularisation (numerics.eps), refine the grid (numerics.cells) or shorten "
+                            "feed changes (a ramp instead of a step)."
+                        )
+                    continue
+                y1, f1, err = out
+                if self.adaptive and err > 1.0:
+                    info["rejected"] += 1
+                    dt_next = dt * max(0.2, 0.9 * err**exponent)
+                    if dt_next < self.dt_min:
+                        raise ConvergenceError(
+                            f"heap-fed: step size fell below dt_min = {self.dt_min:g} at t = {t:.6g}; "
+                            "loosen numerics.rtol/atol or the regularisation numerics.eps"
+                        )
+                    continue
+                t1 = t_stop if last else t + dt
+                reason = pde.monitor(y, t, y1, t1) if pde.monitor is not None else None
+                if reason == "refine":  # an event inside the step: locate it with shorter steps
+                    info["event_refinements"] += 1
+                    dt_next = 0.25 * dt
+                    continue
+                y, f, t = y1, f1, t1
+                info["steps"] += 1
+                info["history_t"].append(t)
+                info["history_residual"].append(pde.residual(y, t, piece, rate=f))
+                if self.adaptive:
+                    grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**exponent))
+                    dt_next = max(dt_next, dt * grow) if last else dt * grow
+                info["dt_last"] = dt
+                info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
+                if reason:
+                    finish(state, t, y, f, f_piece, dt_next)
+                    info["stop"] = reason
+                    raise FinishedSimulation(f"{reason} at t = {t:.6g}")
+            finish(state, t, y, f, f_piece, dt_next)
+            return t
+
+        def finish(state, t, y, f, f_piece, dt_next):
+            u, extra = pde.unpack(y)
+            state.data[...] = u
+            pde.extra[...] = extra
+            info["dt_next"] = dt_next
+            info["t_reached"] = t
+            cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
+
+        return stepper
