@@ -116,12 +116,17 @@ def _run(args):
         except RunInterrupted as err:
             print(f"heaptransient: {err}", file=sys.stderr)
             return 130
-        if args.json:
-            print(json.dumps(_jsonable(summary)))
-        else:
-            _print_summary(summary)
-            print(f"output        {summary['run_dir']}")
+        _report(summary, args)
     return 0
+
+
+def _report(summary, args):
+    """Print a run's summary: one JSON object with --json, else the human-readable lines."""
+    if args.json:
+        print(json.dumps(_jsonable(summary)))
+    else:
+        _print_summary(summary)
+        print(f"output        {summary['run_dir']}")
 
 
 def _bench(args):
@@ -154,11 +159,7 @@ def _resume(args):
         return 130
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
-    if args.json:
-        print(json.dumps(_jsonable(summary)))
-    else:
-        _print_summary(summary)
-        print(f"output        {summary['run_dir']}")
+    _report(summary, args)
     return 0
 
 
