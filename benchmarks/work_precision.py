@@ -152,7 +152,7 @@ def _read(path):
 # ------------------------------------------------------------------ figures
 COLORS = {
     "heap-trbdf2": "C0", "heap-euler": "C9", "pde-euler": "C3", "pde-rk45": "C1",
-    "pde-implicit": "C5", "pde-scipy": "C2", "pde-scipy-sparse": "C4",
+    "pde-implicit": "C5", "pde-scipy": "C2", "pde-scipy-sparse": "C4", "heap-exact": "C6",
 }
 
 
