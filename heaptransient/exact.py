@@ -152,6 +152,7 @@ class ExactStep:
         gamma = self.shear_rates(guess)
         sheared = np.abs(gamma) > tol_gamma
         sigma = np.where(gamma >= 0, 1.0, -1.0)
+        prev_starts = prev_moving = prev_rho = None  # the plug states of the previous pass
         for passes in range(1, self.max_passes + 1):
             starts, stops = self._plugs(sheared)
             plug_u = np.add.reduceat(guess * self.mass, starts) / np.add.reduceat(self.mass, starts)

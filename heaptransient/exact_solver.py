@@ -14,11 +14,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pde.solvers.base import ConvergenceError, SolverBase
+from pde.solvers.base import SolverBase
 
 from . import interrupt
 from .exact import ExactStep
-from .solver import ImplicitHeapSolver
+from .solver import ImplicitHeapSolver, shrink_after_failure, shrink_after_rejection
 
 
 class ExactHeapSolver(SolverBase):
@@ -80,13 +80,8 @@ class ExactHeapSolver(SolverBase):
                 u1 = self.exact.step(u, dt, t + dt, guess, self.tol_gamma, self.tol_u)
                 info["active_set_passes"] += self.exact.passes - passes
                 if u1 is None or not np.all(np.isfinite(u1)):
-                    info["newton_failures"] += 1
-                    dt_next = dt * 0.25
-                    if not self.adaptive or dt_next < self.dt_min:
-                        raise ConvergenceError(
-                            f"heap-exact: the exact step did not converge at t = {t:.6g} with dt = {dt:.3g}; "
-                            "try a smaller initial dt or the regularised mode (regularisation='sqrt')"
-                        )
+                    dt_next = shrink_after_failure(
+                        self, dt, t, "Try a smaller initial dt or the regularised mode (regularisation='sqrt').")
                     continue
                 du = u1 - u
                 err = 0.0
@@ -95,10 +90,7 @@ class ExactHeapSolver(SolverBase):
                     scale = self.atol * pde.velocity_scale + self.rtol * np.maximum(np.abs(u), np.abs(u1))
                     err = math.sqrt(np.mean((est / scale) ** 2))
                     if err > 1.0:
-                        info["rejected"] += 1
-                        dt_next = dt * max(0.2, 0.9 * err**-0.5)
-                        if dt_next < self.dt_min:
-                            raise ConvergenceError(f"heap-exact: step size fell below dt_min at t = {t:.6g}")
+                        dt_next = shrink_after_rejection(self, dt, t, err, -0.5)
                         continue
                 u = u1
                 t = t_end if last else t + dt

@@ -40,9 +40,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pde.solvers.base import ConvergenceError, SolverBase
+from pde.solvers.base import SolverBase
 from pde.trackers.base import FinishedSimulation
 from scipy.linalg.lapack import dgtsv
+
+from .solver import shrink_after_failure, shrink_after_rejection
 
 GAMMA = 2.0 - math.sqrt(2.0)
 D = GAMMA / 2.0
@@ -268,24 +270,13 @@ class FedHeapSolver(SolverBase):
                     info["rhs_evaluations"] += 1
                 out = self._step(y, f, t, dt, piece)
                 if out is None:
-                    info["newton_failures"] += 1
-                    dt_next = dt * 0.25
-                    if not self.adaptive or dt_next < self.dt_min:
-                        raise ConvergenceError(
-                            f"heap-fed: Newton failed at t = {t:.6g} with dt = {dt:.3g}. Loosen the stress "
-                            "regularisation (numerics.eps), refine the grid (numerics.cells) or shorten "
-                            "feed changes (a ramp instead of a step)."
-                        )
+                    dt_next = shrink_after_failure(
+                        self, dt, t, "Loosen the stress regularisation (numerics.eps), refine the grid "
+                        "(numerics.cells) or shorten feed changes (a ramp instead of a step).")
                     continue
                 y1, f1, err = out
                 if self.adaptive and err > 1.0:
-                    info["rejected"] += 1
-                    dt_next = dt * max(0.2, 0.9 * err**exponent)
-                    if dt_next < self.dt_min:
-                        raise ConvergenceError(
-                            f"heap-fed: step size fell below dt_min = {self.dt_min:g} at t = {t:.6g}; "
-                            "loosen numerics.rtol/atol or the regularisation numerics.eps"
-                        )
+                    dt_next = shrink_after_rejection(self, dt, t, err, exponent)
                     continue
                 t1 = t_stop if last else t + dt
                 reason = pde.monitor(y, t, y1, t1) if pde.monitor is not None else None

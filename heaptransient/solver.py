@@ -50,6 +50,33 @@ C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
 METHODS = {"trbdf2": 2, "euler": 1}
 
 
+NEWTON_HINT = (
+    "Loosen the stress regularisation (increase numerics.eps), refine the grid (numerics.cells) "
+    "or start from a smoother initial profile."
+)
+
+
+def shrink_after_failure(solver, dt, t, hint=NEWTON_HINT):
+    """Step size after a failed implicit solve: a quarter, or ConvergenceError saying what to change."""
+    solver.info["newton_failures"] += 1
+    dt_next = dt * 0.25
+    if not solver.adaptive or dt_next < solver.dt_min:
+        raise ConvergenceError(f"{solver.name}: Newton failed at t = {t:.6g} with dt = {dt:.3g}. {hint}")
+    return dt_next
+
+
+def shrink_after_rejection(solver, dt, t, err, exponent):
+    """Step size after a step whose error estimate ``err`` exceeded 1 (or ConvergenceError below dt_min)."""
+    solver.info["rejected"] += 1
+    dt_next = dt * max(0.2, 0.9 * err**exponent)
+    if dt_next < solver.dt_min:
+        raise ConvergenceError(
+            f"{solver.name}: step size fell below dt_min = {solver.dt_min:g} at t = {t:.6g}; "
+            "loosen numerics.rtol/atol or the regularisation numerics.eps"
+        )
+    return dt_next
+
+
 def _solve(mass, scale, jac, rhs):
     """Solve (diag(mass) - scale·J) x = rhs for tridiagonal J in band layout."""
     diag = mass - scale * jac[1]
@@ -234,24 +261,11 @@ class ImplicitHeapSolver(SolverBase):
                 last = dt >= t_end - t
                 out = self._step(u, f, t, dt)
                 if out is None:
-                    info["newton_failures"] += 1
-                    dt_next = dt * 0.25
-                    if not self.adaptive or dt_next < self.dt_min:
-                        raise ConvergenceError(
-                            f"heap-implicit: Newton failed at t = {t:.6g} with dt = {dt:.3g}. "
-                            "Loosen the stress regularisation (increase numerics.eps), refine the "
-                            "grid (numerics.cells) or start from a smoother initial profile."
-                        )
+                    dt_next = shrink_after_failure(self, dt, t)
                     continue
                 u1, f1, err = out
                 if self.adaptive and err > 1.0:
-                    info["rejected"] += 1
-                    dt_next = dt * max(0.2, 0.9 * err**exponent)
-                    if dt_next < self.dt_min:
-                        raise ConvergenceError(
-                            f"heap-implicit: step size fell below dt_min = {self.dt_min:g} at t = {t:.6g}; "
-                            "loosen numerics.rtol/atol or the regularisation numerics.eps"
-                        )
+                    dt_next = shrink_after_rejection(self, dt, t, err, exponent)
                     continue
                 u, f = u1, f1
                 t = t_end if last else t + dt
