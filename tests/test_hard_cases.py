@@ -91,6 +91,24 @@ def test_just_below_theta_2_the_deep_layer_reaches_steady_state():
     _ok(result)
 
 
+def test_five_thousand_grains_wide_near_theta_2_reaches_steady_state():
+    """A flowing layer ~6800 grains deep: slow (t* ~ 2e7) but steady and on the closed form."""
+    result = simulate(Scene().with_overrides(width=5000, angle=M.theta_2_deg - 0.5, t_end=1e8))
+    assert result.closed_form.yield_depth > 6000
+    _ok(result)
+
+
+def test_a_run_too_short_for_a_deep_layer_says_so():
+    result = simulate(Scene().with_overrides(width=5000, angle=M.theta_2_deg - 0.5, t_end=1e6))
+    assert result.status == "unfinished"
+    assert any("increase run.t_end" in note for note in result.notes)
+
+
+@pytest.mark.slow
+def test_five_thousand_grains_wide_just_below_theta_2():
+    _ok(simulate(Scene().with_overrides(width=5000, angle=M.theta_2_deg - 1e-3, t_end=1e9)))
+
+
 @pytest.mark.parametrize("angle", [M.theta_2_deg + 2.0, 60.0])
 def test_accelerating_runs_continue_to_t_end_finite_and_flagged(angle):
     result = simulate(Scene().with_overrides(angle=angle, t_end=200))
