@@ -150,3 +150,19 @@ def test_random_scenes_outside_the_steady_range_get_the_predicted_status(kind, w
     assert np.all(np.isfinite(result.u))
     assert result.closed_form.regime == ("arrested" if kind == "arrest" else "accelerating")
     assert result.status == expected
+
+
+def test_a_feed_that_switches_on_and_off_drains_the_heap_and_conserves_mass():
+    """Q_in 0 → 10 → 0: the angle rises while fed, then falls monotonically towards θs as the heap drains."""
+    scene = Scene().with_overrides(width=19, feed_times="0,50,2000,2050,20000", feed_values="0,10,10,0,0",
+                                   length=1000, initial_angle=22)
+    result = simulate(scene)
+    d, t = result.diagnostics, result.times
+    assert np.all(np.isfinite(result.u))
+    assert result.mass_error < 1e-10
+    theta = d["theta"]
+    fed, drained = (t > 100) & (t < 2000), t > 2100
+    assert theta[fed].max() > 22  # the feed raised the surface
+    assert np.all(np.diff(theta[drained]) <= 1e-12)  # draining: the angle never rises again
+    assert np.all(theta[drained] > M.theta_s_deg)  # and it cannot fall below θs while flowing
+    assert d["q"][-1] < 0.5 * d["q"][drained][0]
