@@ -23,7 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, default_run_dir, jsonable
+from . import interrupt
+from .output import (
+    DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, RunInterrupted, file_storage, default_run_dir, jsonable,
+)
 
 
 def _closed_form(target):
@@ -63,8 +66,6 @@ def _write_json(path, obj):
 
 def run_fed_to_directory(scene, out_dir=None, *, plots=True, animate=False, root="runs"):
     """Run the fed ``scene`` and write its directory (module docstring); returns ``(result, run_dir)``."""
-    import pde
-
     from .fed_simulation import FIELDS, prepare, simulate_fed
 
     prepared = prepare(scene)  # fails on a bad scene before any file is made
@@ -75,7 +76,7 @@ def run_fed_to_directory(scene, out_dir=None, *, plots=True, animate=False, root
     for stale in (SUMMARY, STATES, "animation.mp4", "animation.gif"):
         (run_dir / stale).unlink(missing_ok=True)
     info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
-    storage = pde.FileStorage(run_dir / STATES, info=info, write_mode="truncate_once")
+    storage = file_storage(run_dir / STATES, info)  # closed after every state: a kill loses nothing
     with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(["t", *FIELDS])
@@ -84,12 +85,18 @@ def run_fed_to_directory(scene, out_dir=None, *, plots=True, animate=False, root
             writer.writerow([repr(float(t)), *(repr(float(values.get(k, np.nan))) for k in FIELDS)])
             fh.flush()
 
-        result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared)
+        with interrupt.graceful():  # Ctrl-C / SIGTERM stop the run between two steps
+            result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared)
     storage.close()
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE}
     summary["scene_fields"] = scene.to_dict()
+    if result.status == "interrupted":
+        t_reached = float(result.times[-1]) if len(result.times) else 0.0
+        summary["t_reached"] = t_reached
+        _write_json(run_dir / SUMMARY, summary)
+        raise RunInterrupted(run_dir, t_reached)
     _write_json(run_dir / SUMMARY, summary)
     if plots:
         from .plotting import plot_run

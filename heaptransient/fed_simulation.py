@@ -84,8 +84,8 @@ class FedRecorder(TrackerBase):
         self.profiles.append(profile)
         for key in FIELDS:
             self.data[key].append(float(values[key]))
-        if self.on_record is not None:
-            self.on_record(float(t), values)
+        # the state first, then its diagnostics row: a kill between the two writes
+        # never leaves a row whose state is missing
         if self.storage is not None:
             from pde import ScalarField
 
@@ -94,6 +94,8 @@ class FedRecorder(TrackerBase):
                 self.storage.start_writing(self._field)
             self._field.data[...] = profile
             self.storage.append(self._field, float(t))
+        if self.on_record is not None:
+            self.on_record(float(t), values)
 
     def handle(self, field, t):
         self.record(self.eq, field.data, t)

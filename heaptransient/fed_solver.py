@@ -44,6 +44,7 @@ from pde.solvers.base import SolverBase
 from pde.trackers.base import FinishedSimulation
 from scipy.linalg.lapack import dgtsv
 
+from . import interrupt
 from .solver import shrink_after_failure, shrink_after_rejection
 
 GAMMA = 2.0 - math.sqrt(2.0)
@@ -258,6 +259,7 @@ class FedHeapSolver(SolverBase):
             dt_next = info["dt_next"]
             f, f_piece = cache["f"], cache["piece"]
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                interrupt.check()  # a requested stop happens here, between steps
                 t_stop = min(t_end, schedule.next_breakpoint(t))
                 dt = min(dt_next, self.dt_max, t_stop - t)
                 last = dt >= (t_stop - t) * (1 - 1e-12)

@@ -93,7 +93,7 @@ def default_run_dir(scene, root="runs"):
     return path
 
 
-def _file_storage(path, info, *, append=False):
+def file_storage(path, info, *, append=False):
     """A py-pde FileStorage that closes the file after every state.
 
     ``keep_opened=False`` keeps the HDF5 file consistent between writes (an
@@ -271,7 +271,7 @@ def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate
     _write_json(run_dir / SCENE, scene.to_dict())
     for stale in (SUMMARY, CHECKPOINT, "animation.mp4", "animation.gif"):
         (run_dir / stale).unlink(missing_ok=True)
-    storage = _file_storage(run_dir / STATES, storage_info(eq))
+    storage = file_storage(run_dir / STATES, storage_info(eq))
     times = scene.run.store_times()
     csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times))
     return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
@@ -318,7 +318,7 @@ def resume_run(run_dir, *, progress=False, plots=True, animate=False):
         for i, t in enumerate(prev_times):
             writer.writerow([repr(float(t)), *(repr(float(prev[k][i])) for k in diag.FIELDS)])
     (run_dir / SUMMARY).unlink(missing_ok=True)
-    storage = _file_storage(run_dir / STATES, storage_info(eq), append=True)
+    storage = file_storage(run_dir / STATES, storage_info(eq), append=True)
     times = scene.run.store_times(t0)
     times = times[times > t0]
     csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times), append=True, last_time=t0)

@@ -99,3 +99,24 @@ def test_resume_of_a_directory_that_is_no_run(tmp_path):
     done = subprocess.run([*CLI, "run", "--resume", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert "not an interrupted heaptransient run directory" in done.stderr
+
+
+FED = ["width=57", "feed=31.5", "length=2000", "initial_angle=24", "cells=1500"]
+
+
+@pytest.mark.parametrize("kill", [False, True])
+def test_fed_runs_stop_cleanly_and_keep_their_states(tmp_path, kill):
+    run_dir = tmp_path / "fed"
+    proc = subprocess.Popen([*CLI, "run", *FED, "--out", str(run_dir), "--json", "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for_rows(run_dir / "diagnostics.csv", 30, proc)
+    proc.kill() if kill else proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0 and "Traceback" not in err
+    rows = sum(1 for _ in (run_dir / "diagnostics.csv").open()) - 1
+    storage = pde.FileStorage(run_dir / "states.h5", write_mode="readonly")
+    assert len(storage) >= rows >= 30
+    assert np.all(np.isfinite(storage.data[: len(storage)]))
+    storage.close()
+    if not kill:
+        assert json.loads((run_dir / "summary.json").read_text())["status"] == "interrupted"
