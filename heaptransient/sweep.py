@@ -61,7 +61,10 @@ def flat_summary(s, scene):
     cf, err = s["closed_form"], s["errors"]
     return {
         "scene": scene.name, "status": s["status"], "regime": s["regime"], "width": scene.width,
-        "bottom": scene.bottom.depth, "flux_in": scene.drive.flux, "angle_in": scene.drive.angle,
+        "bottom": scene.bottom.depth,
+        # a fed scene is driven by its feed (its drive is unused): report the feed at t = 0
+        "flux_in": scene.drive.flux if scene.feed is None else scene.feed.flux,
+        "angle_in": scene.drive.angle if scene.feed is None else None,
         "theta_deg": s["theta_deg"], "tan_theta": math.tan(math.radians(s["theta_deg"])),
         "v_surf": s["v_surf"], "q": s["q"], "h": s["h"],
         "v_surf_cf": cf["v_surf"], "q_cf": cf["q"], "h_cf": cf["yield_depth"] if s["regime"] == "pile" else cf["h"],

@@ -33,6 +33,10 @@ EXPECTED = {
     "arrest_below_theta_s": "arrested",
     "acceleration_above_theta_2": "accelerating",
     "plane_vs_pile": "steady",
+    "fed_heap": "steady",
+    "fed_step": "steady",
+    "fed_plane_to_pile": "steady",
+    "fed_above_q_max": "accelerating",
 }
 FAST = {"default_pile", "arrest_below_theta_s", "plane_vs_pile"}
 
