@@ -293,6 +293,8 @@ def resume_run(run_dir, *, progress=False, plots=True, animate=False):
     from .scene import Scene
 
     run_dir = Path(run_dir)
+    if (run_dir / SCENE).is_file() and json.loads((run_dir / SCENE).read_text()).get("feed"):
+        raise ValueError(f"--resume {run_dir}: resuming a fed run is not supported yet; run the scene again")
     for name in (SCENE, STATES, CHECKPOINT):
         if not (run_dir / name).is_file():
             raise FileNotFoundError(f"--resume {run_dir}: no {name}; not an interrupted heaptransient run directory")

@@ -120,3 +120,15 @@ def test_fed_runs_stop_cleanly_and_keep_their_states(tmp_path, kill):
     storage.close()
     if not kill:
         assert json.loads((run_dir / "summary.json").read_text())["status"] == "interrupted"
+
+
+def test_resume_of_a_fed_run_says_it_is_not_supported(tmp_path):
+    run_dir = tmp_path / "fed"
+    proc = subprocess.Popen([*CLI, "run", *FED, "--out", str(run_dir), "--json", "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for_rows(run_dir / "diagnostics.csv", 10, proc)
+    proc.send_signal(signal.SIGTERM)
+    proc.communicate(timeout=60)
+    done = subprocess.run([*CLI, "run", "--resume", str(run_dir)], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    assert "fed run is not supported yet" in done.stderr and "Traceback" not in done.stderr
