@@ -45,7 +45,7 @@ from pde.trackers.base import FinishedSimulation
 from scipy.linalg.lapack import dgtsv
 
 from . import interrupt
-from .solver import shrink_after_failure, shrink_after_rejection
+from .solver import line_search, shrink_after_failure, shrink_after_rejection
 
 GAMMA = 2.0 - math.sqrt(2.0)
 D = GAMMA / 2.0
@@ -169,31 +169,17 @@ class FedHeapSolver(SolverBase):
                 return y, rate, jac
         return None
 
-    def _line_search(self, y, delta, g0, g1, t, piece, const, scale, max_iter=30):
-        """λ in (0, 1) with |δ_v·R_v(y + λδ)| ≤ |g0|/2 (regula falsi, Illinois), as in heap-implicit."""
+    def _line_search(self, y, delta, g0, g1, t, piece, const, scale):
+        """λ in (0, 1) with |δ_v·R_v(y + λδ)| ≤ |g0|/2 (:func:`heaptransient.solver.line_search`)."""
         pde, mass, n = self.pde, self.pde.mass, self.pde.cells
-        lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
-        side, lam = 0, 0.5
-        for _ in range(max_iter):
-            lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
-            lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+
+        def g(lam):
             trial = y + lam * delta
             self._project(trial, t, piece, const, scale)
-            g = float(np.dot(delta[:n], (mass * trial - scale * pde.rate(trial, t, piece) - const)[:n]))
             self.info["rhs_evaluations"] += 1
-            if abs(g) <= 0.5 * abs(g0):
-                return lam
-            if g < 0:
-                lo, g_lo = lam, g
-                if side == -1:
-                    g_hi *= 0.5
-                side = -1
-            else:
-                hi, g_hi = lam, g
-                if side == 1:
-                    g_lo *= 0.5
-                side = 1
-        return lam
+            return float(np.dot(delta[:n], (mass * trial - scale * pde.rate(trial, t, piece) - const)[:n]))
+
+        return line_search(g, g0, g1)
 
     # ---------------------------------------------------------------- step
     def _scales(self, y0, y1=None):

@@ -77,6 +77,33 @@ def shrink_after_rejection(solver, dt, t, err, exponent):
     return dt_next
 
 
+def line_search(g, g0, g1, max_iter=30):
+    """λ in (0, 1) with |g(λ)| ≤ |g0|/2 for an increasing g with g(0) = g0 < 0 < g1 = g(1).
+
+    Regula falsi with the Illinois modification (the retained end's value is halved
+    when the same side is kept twice), λ kept a little inside the bracket.
+    """
+    lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
+    side, lam = 0, 0.5
+    for _ in range(max_iter):
+        lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+        lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+        value = g(lam)
+        if abs(value) <= 0.5 * abs(g0):
+            return lam
+        if value < 0:
+            lo, g_lo = lam, value
+            if side == -1:
+                g_hi *= 0.5
+            side = -1
+        else:
+            hi, g_hi = lam, value
+            if side == 1:
+                g_lo *= 0.5
+            side = 1
+    return lam
+
+
 def _solve(mass, scale, jac, rhs):
     """Solve (diag(mass) - scale·J) x = rhs for tridiagonal J in band layout."""
     diag = mass - scale * jac[1]
@@ -172,31 +199,16 @@ class ImplicitHeapSolver(SolverBase):
                 return u, rate, jac
         return None
 
-    def _line_search(self, u, delta, g0, g1, t, const, scale, max_iter=30):
-        """λ in (0, 1) with |δ·R(u + λδ)| ≤ |g0|/2, by regula falsi (Illinois) on the monotone g."""
+    def _line_search(self, u, delta, g0, g1, t, const, scale):
+        """λ in (0, 1) with |δ·R(u + λδ)| ≤ |g0|/2 on the monotone g (see :func:`line_search`)."""
         pde, mass = self.pde, self.pde.mass
-        lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
-        side = 0
-        lam = 0.5
-        for _ in range(max_iter):
-            lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
-            lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+
+        def g(lam):
             trial = u + lam * delta
-            g = float(np.dot(delta, mass * trial - scale * pde.rate(trial, t) - const))
             self.info["rhs_evaluations"] += 1
-            if abs(g) <= 0.5 * abs(g0):
-                return lam
-            if g < 0:
-                lo, g_lo = lam, g
-                if side == -1:
-                    g_hi *= 0.5
-                side = -1
-            else:
-                hi, g_hi = lam, g
-                if side == 1:
-                    g_lo *= 0.5
-                side = 1
-        return lam
+            return float(np.dot(delta, mass * trial - scale * pde.rate(trial, t) - const))
+
+        return line_search(g, g0, g1)
 
     # ---------------------------------------------------------------- step
     def _step(self, u0, f0, t, dt):
