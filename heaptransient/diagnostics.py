@@ -145,8 +145,7 @@ def creep_velocity(eq):
     num = eq.scene.numerics
     if eq.exact:
         return 0.0  # exactly static
-    wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
-    return 10.0 * (num.eps * eq.grid.depth + wall_eps)
+    return num.creep_velocity(eq.grid.depth)
 
 
 def late_acceleration(times, v_surf, fraction=0.2):

@@ -36,8 +36,7 @@ class ExactHeapSolver(SolverBase):
         self.exact = ExactStep(pde)
         self.predictor = ImplicitHeapSolver(pde, method="euler", rtol=rtol, atol=atol)
         num = pde.scene.numerics
-        wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
-        self.tol_gamma, self.tol_u = 10.0 * num.eps, 10.0 * wall_eps
+        self.tol_gamma, self.tol_u = 10.0 * num.eps, 10.0 * num.wall_velocity_scale
         self.resume_state = resume_state
 
     def _predict(self, u0, t, dt, sc):

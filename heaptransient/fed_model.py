@@ -200,7 +200,7 @@ class FedColumnPDE(PDEBase):
             2.0 * m.mu_w / scene.width * m.phi * 0.5 * (grid.faces[1:] ** 2 - grid.faces[:-1] ** 2)
             if self.walls else np.zeros(grid.cells)
         )
-        self.wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
+        self.wall_eps = num.wall_velocity_scale
         self.mass = np.concatenate([m.phi * grid.widths, [1.0, 1.0]])
         self.flux_weights = grid.widths
         self.kappa = geometry.kappa

@@ -289,7 +289,7 @@ def _decide_status(result, steady_stop):
     if result.status != "unfinished":
         return
     num = result.scene.numerics
-    creep = 10.0 * (num.eps * d["depth"][-1] + (num.wall_eps if num.wall_eps is not None else num.eps))
+    creep = num.creep_velocity(d["depth"][-1])
     if result.pde.schedule.final <= 0 and d["peak"][-1] <= creep:
         result.status = "arrested"
         result.t_arrest = float(result.times[-1])

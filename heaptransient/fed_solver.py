@@ -45,14 +45,9 @@ from pde.trackers.base import FinishedSimulation
 from scipy.linalg.lapack import dgtsv
 
 from . import interrupt
-from .solver import line_search, shrink_after_failure, shrink_after_rejection
-
-GAMMA = 2.0 - math.sqrt(2.0)
-D = GAMMA / 2.0
-W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
-W0 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
-C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
-METHODS = {"trbdf2": 2, "euler": 1}
+from .solver import (  # the TR-BDF2 coefficients of heap-implicit
+    C_ERR, D, GAMMA, METHODS, W0, W1, line_search, shrink_after_failure, shrink_after_rejection,
+)
 
 
 class BorderedJacobian:

@@ -132,8 +132,8 @@ class HeapFlowPDE(PDEBase):
         self.step_residual = math.inf  # set by the exact solver after each step
         effects.append(self.stress)
         if scene.width is not None:
-            wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
-            effects.append(WallFriction(self.grid, m.phi, self.cos_theta, m.mu_w, scene.width, wall_eps))
+            effects.append(WallFriction(self.grid, m.phi, self.cos_theta, m.mu_w, scene.width,
+                                        num.wall_velocity_scale))
         effects.extend(extra_effects)
         self.effects = tuple(effects)
         self.explicit_time_dependence = any(not e.depends_on_u and e.name == "forcing" for e in self.effects)
@@ -141,9 +141,7 @@ class HeapFlowPDE(PDEBase):
         self._force_scale = m.phi * self.sin_theta
         v_ref = self.steady.v_surf if (self.steady.v_surf or 0) > 0 and math.isfinite(self.steady.v_surf) else 1.0
         if not self.exact:
-            # a regularised bed creeps at ~ eps D + wall_eps: no tolerance can ask for less
-            wall_eps = num.wall_eps if num.wall_eps is not None else num.eps
-            v_ref = max(v_ref, 10.0 * (num.eps * self.grid.depth + wall_eps))
+            v_ref = max(v_ref, num.creep_velocity(self.grid.depth))  # no tolerance can ask for less
         self.velocity_scale = v_ref
 
     # ------------------------------------------------------------ py-pde API

@@ -91,9 +91,17 @@ def list_scenarios():
 
 # ------------------------------------------------ pieces shared by the scripts
 def plot_result(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of one Result into ``out_dir`` (a scenario's ``plot``)."""
-    from .output import RunData
+    """profile.png, timeseries.png, kymograph.png of one Result into ``out_dir`` (a scenario's ``plot``).
+
+    A fed run's time series add θ(t) and H(t).
+    """
     from .plotting import plot_run
+
+    if result.scene.feed is not None:
+        from .fed_output import run_data
+
+        return plot_run(run_data(result), out_dir)
+    from .output import RunData
 
     return plot_run(RunData.from_result(result), out_dir)
 

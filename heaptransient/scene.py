@@ -205,6 +205,18 @@ class Numerics:
         _freeze(self, "depth", _number("numerics.depth", self.depth, lo=0, optional=True))
         _choice("numerics.grid", self.grid, ("quadratic", "uniform"))
 
+    @property
+    def wall_velocity_scale(self):
+        """uε of the regularised wall-friction sign: ``wall_eps``, or ``eps`` when unset."""
+        return self.wall_eps if self.wall_eps is not None else self.eps
+
+    def creep_velocity(self, depth):
+        """Velocity of the creeping static bed of a regularised run on a grid ``depth`` deep: 10 (γ̇ε D + uε).
+
+        Below it a flow is indistinguishable from creep (arrested); no tolerance can ask for less.
+        """
+        return 10.0 * (self.eps * depth + self.wall_velocity_scale)
+
 
 @dataclass(frozen=True)
 class Run:

@@ -14,7 +14,8 @@ Run time: about 1 s of solving.
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="fed_above_q_max").with_overrides(width=19, feed=300, initial_angle=30, length=1000, t_end=2e4)
 
@@ -24,13 +25,8 @@ def main(**overrides):
     return simulate(SCENE.with_overrides(**overrides))
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.fed_output import run_data
-    from heaptransient.plotting import plot_run
-
-    return plot_run(run_data(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

@@ -17,7 +17,8 @@ Run time: about 0.5 s of solving (2–3 s with the run directory and plots).
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="fed_heap").with_overrides(width=57, feed=31.5, length=2000, initial_angle=24, t_end=1e5)
 
@@ -27,13 +28,8 @@ def main(**overrides):
     return simulate(SCENE.with_overrides(**overrides))
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png (θ, H, h, q, V_surf), kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.fed_output import run_data
-    from heaptransient.plotting import plot_run
-
-    return plot_run(run_data(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

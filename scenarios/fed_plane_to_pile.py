@@ -21,7 +21,8 @@ Run time: about 1 s of solving.
 
 import sys
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="fed_plane_to_pile").with_overrides(
     width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady", t_end=6e5)
@@ -32,13 +33,8 @@ def main(**overrides):
     return simulate(SCENE.with_overrides(**overrides))
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png (θ, H, h, q, V_surf), kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.fed_output import run_data
-    from heaptransient.plotting import plot_run
-
-    return plot_run(run_data(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))

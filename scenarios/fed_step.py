@@ -23,7 +23,8 @@ import sys
 
 import numpy as np
 
-from heaptransient import Scene, cli, simulate
+from heaptransient import Scene, simulate
+from heaptransient.scenarios import plot_result, script
 
 STEP_TIME = 2000.0
 
@@ -45,13 +46,8 @@ def relaxation_time(result, window=(1e-2, 1e-4)):
     return -1.0 / np.polyfit(t[tail], np.log(dev[tail]), 1)[0]
 
 
-def plot(result, out_dir):
-    """profile.png, timeseries.png, kymograph.png of ``result`` into ``out_dir``."""
-    from heaptransient.fed_output import run_data
-    from heaptransient.plotting import plot_run
-
-    return plot_run(run_data(result), out_dir)
+plot = plot_result
 
 
 if __name__ == "__main__":
-    sys.exit(cli.main(["run", __file__, *sys.argv[1:]]))
+    sys.exit(script(__file__))
