@@ -126,14 +126,21 @@ def test_grid_too_shallow_is_reported_with_the_depth_it_needs():
 @given(width=st.floats(5, 600), offset=st.floats(0.05, 0.95), cells=st.integers(40, 200))
 @example(width=570.0, offset=0.05, cells=40)
 def test_random_steady_scenes_are_finite_and_consistent_with_the_closed_form(width, offset, cells):
-    """Within the steady range the status is 'steady' and the answer near the closed form."""
+    """Within the steady range: status 'steady', and q within the error model of the numerics.
+
+    The error model (docs/numerics.md): discretisation ≈ 1e-4 (200/N)² plus the creep of the
+    regularised bed, creep/V_surf with creep = 10 (γ̇ε D + uε). Deep fast layers need a
+    t_end that grows with V_surf (t* ≈ 200–3500 V_surf).
+    """
     angle = M.theta_s_deg + 0.3 + offset * (M.theta_2_deg - M.theta_s_deg - 0.8)
-    scene = Scene().with_overrides(width=width, angle=angle, cells=cells, t_end=2e5)
-    result = simulate(scene)
+    scene = Scene().with_overrides(width=width, angle=angle, cells=cells)
+    v_surf = scene.steady().v_surf
+    result = simulate(scene.with_overrides(t_end=max(2e4, 4000 * v_surf)))
     assert result.closed_form.regime == "pile"
     assert np.all(np.isfinite(result.u))
     assert result.status == "steady"
-    assert abs(result.errors()["q"]) < 2e-2  # coarse grids allowed: a bound, not the floor
+    creep = scene.numerics.creep_velocity(result.pde.grid.depth)
+    assert abs(result.errors()["q"]) < creep / v_surf + 1e-4 * max(1.0, (200 / cells) ** 2)
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
