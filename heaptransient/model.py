@@ -23,7 +23,7 @@ import math
 import numpy as np
 from pde import PDEBase, ScalarField
 
-from .effects import Gravity, MuIStress, WallFriction
+from .effects import Forcing, Gravity, MuIStress, WallFriction
 from .grid import MAPPINGS, DepthGrid
 
 
@@ -136,8 +136,7 @@ class HeapFlowPDE(PDEBase):
                                         num.wall_velocity_scale))
         effects.extend(extra_effects)
         self.effects = tuple(effects)
-        self.explicit_time_dependence = any(not e.depends_on_u and e.name == "forcing" for e in self.effects)
-        self._jacobian_effects = tuple(e for e in self.effects if e.depends_on_u)
+        self.explicit_time_dependence = any(isinstance(e, Forcing) for e in self.effects)
         self._force_scale = m.phi * self.sin_theta
         v_ref = self.steady.v_surf if (self.steady.v_surf or 0) > 0 and math.isfinite(self.steady.v_surf) else 1.0
         if not self.exact:
@@ -219,12 +218,10 @@ ho(M^{-1}J)`.
 
         run = self.scene.run
         z = self.grid.centres
+        # a number scales the steady profile; "rest" with an initial angle means that profile as it is
+        factor = run.initial if not isinstance(run.initial, str) else 1.0
         if run.initial_angle is not None:
-            base = _initial_steady(self.scene)
-            tan0 = base.tan_theta
-            factor = 1.0 if isinstance(run.initial, str) else run.initial
-            if run.initial == "rest":
-                factor = 1.0
+            tan0 = _initial_steady(self.scene).tan_theta
             return factor * velocity_profile(z, tan0, self.scene.width, self.scene.material, self.scene.bottom.depth)
         if run.initial == "rest":
             return np.zeros_like(z)
@@ -233,7 +230,6 @@ ho(M^{-1}J)`.
                 f"run.initial = {run.initial!r} needs a steady profile, but the scene's regime is "
                 f"{self.steady.regime!r}; use initial='rest' or set run.initial_angle"
             )
-        factor = 1.0 if run.initial == "steady" else run.initial
         return factor * self.closed_form(z)
 
     def closed_form(self, z=None):
