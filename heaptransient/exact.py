@@ -46,7 +46,7 @@ from .effects import WallFriction
 class ExactStep:
     """Exact backward-Euler steps for a :class:`~heaptransient.model.HeapFlowPDE`."""
 
-    def __init__(self, eq, max_passes=40):
+    def __init__(self, eq, max_passes=None):
         m = eq.scene.material
         self.eq = eq
         self.mass = eq.mass
@@ -58,8 +58,10 @@ class ExactStep:
         walls = [e for e in eq.effects if isinstance(e, WallFriction)]
         self.wall = walls[0].coefficient if walls else np.zeros_like(self.mass)
         self.sources = tuple(e for e in eq.effects if not e.depends_on_u)
-        self.max_passes = max_passes
         self.n = self.mass.size
+        # a pass moves a stationary front by at least a cell: a front that has to cross
+        # the whole grid in one step needs as many passes as there are cells
+        self.max_passes = max_passes if max_passes is not None else 40 + self.n
         self.passes = 0
 
     # ------------------------------------------------------------ pieces
@@ -150,8 +152,17 @@ class ExactStep:
         """Exact BE step from ``u0`` over ``h`` at time ``t`` (sets seeded by ``guess``); None on failure."""
         g = self.body_force(t)
         gamma = self.shear_rates(guess)
+        # a flow slower than the thresholds (just above θs) is seeded relative to itself:
+        # too few moving cells cost a pass per cell the front has to advance, too many
+        # cost one pass in all (they stop together)
+        tol_gamma = min(tol_gamma, 1e-6 * float(np.max(np.abs(gamma), initial=0.0)))
+        tol_u = min(tol_u, 1e-6 * float(np.max(np.abs(guess), initial=0.0)))
         sheared = np.abs(gamma) > tol_gamma
-        sigma = np.where(gamma >= 0, 1.0, -1.0)
+        # a face at rest is given the sense the drive would shear it in (u falls with depth
+        # under a downslope force); the other sense makes every resting cell look held
+        # by a stress of the wrong sign, and the flow front then advances a cell per pass
+        at_rest = -1.0 if np.sum(g) >= 0 else 1.0
+        sigma = np.where(gamma > 0, 1.0, np.where(gamma < 0, -1.0, at_rest))
         prev_starts = prev_moving = prev_rho = None  # the plug states of the previous pass
         for passes in range(1, self.max_passes + 1):
             starts, stops = self._plugs(sheared)

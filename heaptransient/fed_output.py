@@ -10,6 +10,8 @@
       diagnostics.csv   one row per stored time, flushed as it goes: t and
                         heaptransient.fed_simulation.FIELDS (θ, H, q, mass balance …)
       summary.json      FedResult.summary() (with mass_error and the nucleation)
+      checkpoint.npz    the loop's state at the last stored time (heaptransient.fed_checkpoint):
+                        ``heaptransient run --resume RUN_DIR`` continues from it
       profile.png  timeseries.png  kymograph.png
 
 :func:`load_run` and ``heaptransient animate`` read these directories like any other.
@@ -25,7 +27,8 @@ import numpy as np
 
 from . import interrupt
 from .output import (
-    DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, RunInterrupted, file_storage, default_run_dir, jsonable,
+    CHECKPOINT, DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, RunInterrupted, check_resumable,
+    default_run_dir, file_storage, interrupted_outside_loop, jsonable, read_diagnostics, truncate_run,
 )
 
 
@@ -64,37 +67,84 @@ def _write_json(path, obj):
     tmp.replace(path)
 
 
-def run_fed_to_directory(scene, out_dir=None, *, plots=True, animate=False, root="runs"):
-    """Run the fed ``scene`` and write its directory (module docstring); returns ``(result, run_dir)``."""
-    from .fed_simulation import FIELDS, prepare, simulate_fed
+def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs"):
+    """Run the fed ``scene`` and write its directory (module docstring); returns ``(result, run_dir)``.
+
+    Raises :class:`~heaptransient.output.RunInterrupted` after writing the partial
+    summary when stopped by Ctrl-C or SIGTERM; :func:`resume_fed_run` continues it.
+    """
+    from .fed_simulation import FIELDS, prepare
 
     prepared = prepare(scene)  # fails on a bad scene before any file is made
     _, eq, out_grid = prepared
     run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scene, root)
     run_dir.mkdir(parents=True, exist_ok=True)
     _write_json(run_dir / SCENE, scene.to_dict())
-    for stale in (SUMMARY, STATES, "animation.mp4", "animation.gif"):
+    for stale in (SUMMARY, STATES, CHECKPOINT, "animation.mp4", "animation.gif"):
         (run_dir / stale).unlink(missing_ok=True)
     info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
     storage = file_storage(run_dir / STATES, info)  # closed after every state: a kill loses nothing
     with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:
+        csv.writer(fh).writerow(["t", *FIELDS])
+    return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate)
+
+
+def resume_fed_run(run_dir, *, progress=False, plots=True, animate=False):
+    """Continue the interrupted fed run in ``run_dir`` from its checkpoint; returns ``(result, run_dir)``.
+
+    As :func:`heaptransient.output.resume_run`: what was written after the checkpoint
+    is dropped, and the run goes on from the checkpoint's state, phase, events and
+    step state, writing into the same files — it ends as the uninterrupted run.
+    """
+    from . import fed_checkpoint
+    from .fed_simulation import FIELDS, prepare
+    from .scene import Scene
+
+    run_dir = Path(run_dir)
+    check_resumable(run_dir)
+    scene = Scene.from_dict(json.loads((run_dir / SCENE).read_text()))
+    prepared = prepare(scene)
+    _, eq, out_grid = prepared
+    resume = fed_checkpoint.read(run_dir / CHECKPOINT)
+    resume["history"] = truncate_run(run_dir, resume["t"], FIELDS)
+    info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
+    storage = file_storage(run_dir / STATES, info, append=True)
+    return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate,
+                    resume=resume)
+
+
+def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, resume=None):
+    """Run with the CSV rows and the checkpoint written at every stored time; then summary, plots, animation."""
+    from functools import partial
+
+    from . import fed_checkpoint
+    from .fed_simulation import FIELDS, simulate_fed
+
+    with (run_dir / DIAGNOSTICS).open("a", newline="") as fh:
         writer = csv.writer(fh)
-        writer.writerow(["t", *FIELDS])
 
         def on_record(t, values):
             writer.writerow([repr(float(t)), *(repr(float(values.get(k, np.nan))) for k in FIELDS)])
             fh.flush()
 
-        with interrupt.graceful():  # Ctrl-C / SIGTERM stop the run between two steps
-            result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared)
+        try:
+            with interrupt.graceful():  # Ctrl-C / SIGTERM stop the run between two steps
+                result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared,
+                                      progress=progress, resume=resume,
+                                      checkpoint=partial(fed_checkpoint.write, run_dir / CHECKPOINT))
+        except KeyboardInterrupt:  # outside py-pde's loop (its controller catches the ones inside)
+            storage.close()
+            rows = read_diagnostics(run_dir / DIAGNOSTICS).get("t", [])
+            raise interrupted_outside_loop(run_dir, scene, float(rows[-1]) if len(rows) else 0.0) from None
     storage.close()
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
-    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE}
+    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE, "checkpoint": CHECKPOINT}
     summary["scene_fields"] = scene.to_dict()
     if result.status == "interrupted":
         t_reached = float(result.times[-1]) if len(result.times) else 0.0
         summary["t_reached"] = t_reached
+        summary["states_stored"] = len(result.times)
         _write_json(run_dir / SUMMARY, summary)
         raise RunInterrupted(run_dir, t_reached)
     _write_json(run_dir / SUMMARY, summary)
@@ -111,7 +161,11 @@ def run_fed_to_directory(scene, out_dir=None, *, plots=True, animate=False, root
 
 def run_scene(scene, args, out_dir=None):
     """``heaptransient run`` for a fed scene (as :func:`heaptransient.commands.run_scene`); returns the summary."""
-    result, run_dir = run_fed_to_directory(scene, out_dir, plots=not args.no_plots, animate=args.animate)
+    import sys
+
+    progress = (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.json
+    result, run_dir = run_fed_to_directory(scene, out_dir, progress=progress, plots=not args.no_plots,
+                                           animate=args.animate)
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     return summary

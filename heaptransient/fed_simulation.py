@@ -65,9 +65,16 @@ class FedRecorder(TrackerBase):
         self.mass0 = mass0
         self.times, self.profiles = [], []
         self.data = {name: [] for name in FIELDS}
+        self.last_u = None
         self._field = None
 
-    def record(self, eq, u, t):
+    def restore(self, times, series, profiles):
+        """Take over the times, diagnostics and profiles stored before a resume."""
+        self.times = [float(t) for t in times]
+        self.profiles = [np.array(p) for p in profiles]
+        self.data = {name: [float(v) for v in series[name]] for name in FIELDS}
+
+    def record(self, eq, u, t, **flags):
         """Store the state of ``eq`` (velocities ``u``, surface state ``eq.extra``) at time t."""
         if self.times and t <= self.times[-1]:
             return
@@ -82,6 +89,7 @@ class FedRecorder(TrackerBase):
         profile = np.interp(self.out_grid.centres, np.r_[z, bottom], np.r_[u, 0.0], right=0.0)
         self.times.append(float(t))
         self.profiles.append(profile)
+        self.last_u = np.array(u)
         for key in FIELDS:
             self.data[key].append(float(values[key]))
         # the state first, then its diagnostics row: a kill between the two writes
@@ -95,7 +103,7 @@ class FedRecorder(TrackerBase):
             self._field.data[...] = profile
             self.storage.append(self._field, float(t))
         if self.on_record is not None:
-            self.on_record(float(t), values)
+            self.on_record(float(t), values, **flags)
 
     def handle(self, field, t):
         self.record(self.eq, field.data, t)
@@ -185,13 +193,36 @@ class PhaseMonitor:
 
 
 # --------------------------------------------------------------------- run
-def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=None):
+COUNTERS = ("steps", "rejected", "newton_failures", "newton_iterations", "rhs_evaluations")
+
+
+def _add_solver_info(total, info):
+    """Add one phase's solver counters and step history to the run's totals (in place)."""
+    for key in COUNTERS:
+        total[key] += info.get(key, 0)
+    total["dt_max_accepted"] = max(total["dt_max_accepted"], info.get("dt_max_accepted", 0.0))
+    total["history_t"] = total["history_t"] + list(info.get("history_t", []))
+    total["history_residual"] = total["history_residual"] + list(info.get("history_residual", []))
+    total["method"] = info.get("method", total.get("method"))
+    return total
+
+
+def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=None, checkpoint=None, resume=None,
+                 progress=False):
     """Run the fed ``scene`` from its initial state to steady state, a stop event or ``run.t_end``.
 
     ``storage`` (a py-pde storage) receives u on the fixed output depths at the stored
     times; ``trackers`` are further py-pde trackers of the velocity field;
     ``on_record(t, values)`` is called with the diagnostics of every stored time;
-    ``prepared`` is the output of :func:`prepare`.
+    ``prepared`` is the output of :func:`prepare`; ``progress`` shows a tqdm bar on
+    stderr (one over all phases, updated at the stored times).
+
+    ``checkpoint(snapshot)`` is called after every stored time with everything the
+    run needs to go on from there (a dict: the state vector, the solver's step state,
+    the phase, events, monitor and counters; :mod:`heaptransient.fed_checkpoint`
+    writes it). ``resume`` is such a snapshot with ``"history"`` = (times, diagnostics,
+    profiles) stored up to it: the run continues from it and takes exactly the steps
+    the uninterrupted run takes.
     """
     import pde
 
@@ -202,43 +233,87 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
     schedule, eq, out_grid = prepared if prepared is not None else prepare(scene)
     storage = storage if storage is not None else pde.MemoryStorage()
     times = run.store_times()
-    recorder = FedRecorder(out_grid, FixedInterrupts(times), storage, mass0=eq.geometry.stored_mass(eq.surface),
-                           on_record=on_record)
-    events, phases, notes = {}, [], []
-    info_total = {"steps": 0, "rejected": 0, "newton_failures": 0, "newton_iterations": 0, "rhs_evaluations": 0,
-                  "dt_max_accepted": 0.0, "history_t": [], "history_residual": []}
+    loop = {"events": {}, "phases": [], "notes": [], "t": 0.0, "dt": 1e-4, "plane_y": None, "monitor": None,
+            "info": {"steps": 0, "rejected": 0, "newton_failures": 0, "newton_iterations": 0,
+                     "rhs_evaluations": 0, "dt_max_accepted": 0.0, "history_t": [], "history_residual": []}}
+    phase, solver_state, u_start, monitor_state = None, None, None, None
+    if resume is not None:
+        loop.update({k: resume[k] for k in ("events", "phases", "notes", "t", "dt", "plane_y", "info")})
+        mass0 = resume["mass0"]
+        if loop["plane_y"] is not None:
+            eq = pile_from_plane(eq, np.asarray(loop["plane_y"]), out_grid)
+        u_start, eq.extra[...] = eq.unpack(np.asarray(resume["y"]))
+        phase, solver_state, monitor_state = resume["phase"], resume["solver_state"], resume["monitor"]
+    else:
+        mass0 = eq.geometry.stored_mass(eq.surface)
+
+    def snapshot():
+        state = getattr(eq, "solver_state", None)
+        t_now = recorder.times[-1]
+        current = getattr(eq, "solver_info", None) or {}
+        at_step = state is not None and state["t"] == t_now
+        y = np.array(state["y"]) if at_step else eq.pack(recorder.last_u)
+        return {"t": t_now, "y": y, "mass0": mass0, "phase": phase,
+                "events": dict(events), "phases": list(phases), "notes": list(notes),
+                "plane_y": loop["plane_y"], "dt": loop["dt"],
+                "info": _add_solver_info({**loop["info"]}, current),
+                "monitor": {"flowed": monitor.flowed, "ratio": monitor._ratio},
+                "solver_state": state if at_step else None}
+
+    def recorded(t, values, *, phase_change=False):
+        if on_record is not None:
+            on_record(t, values)
+        if checkpoint is not None and not phase_change:
+            checkpoint(snapshot())
+
+    recorder = FedRecorder(out_grid, FixedInterrupts(times), storage, mass0=mass0, on_record=recorded)
+    if resume is not None:
+        recorder.restore(*resume["history"])
+    events, phases, notes, info_total = loop["events"], loop["phases"], loop["notes"], loop["info"]
+    bar = None
+    if progress:
+        from .output import ProgressBar
+
+        # the residual of the phase that is running (eq is rebound when a plane turns into a pile)
+        bar = ProgressBar(eq, FixedInterrupts(times), residual=lambda u, t_: eq.residual(eq.pack(u), t_), close_on_finalize=False)
+        trackers = [*trackers, bar]
     start = time.perf_counter()
-    t, dt, status, stop = 0.0, 1e-4, "unfinished", None
-    if eq.geometry.kind == "incline" and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material) \
+    t, dt, status, stop = loop["t"], loop["dt"], "unfinished", None
+    if resume is None and eq.geometry.kind == "incline" \
+            and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material) \
             and schedule.value(0.0) >= threshold_flux(_tan(scene.feed.incline), scene.width, scene.material):
         notes.append("the initial layer is at least as deep as the yield depth h(θ_b) and the feed exceeds "
                      "Q(θ_b, W): it is a pile from the start")
         events.update(t_nucleation=0.0, q_nucleation=schedule.value(0.0), depth_nucleation=eq.surface)
-        recorder.record(eq, eq.make_state().data, 0.0)
-        eq = pile_from_plane(eq, eq.pack(eq.make_state().data), out_grid)
+        recorder.record(eq, eq.make_state().data, 0.0, phase_change=True)
+        eq, loop["plane_y"] = _pile(eq, eq.pack(eq.make_state().data), out_grid)
     while True:
-        state = eq.make_state()
+        state = eq.make_state(u_start)
+        u_start = None
         monitor = PhaseMonitor(eq, events)
+        if monitor_state is not None:  # what the interrupted run's monitor had seen
+            monitor.flowed, monitor._ratio = monitor_state["flowed"], monitor_state["ratio"]
+            monitor_state = None
         eq.monitor = monitor
         later = times[times > t] if recorder.times else times[times >= t]
         recorder.eq = eq
         recorder.interrupt = FixedInterrupts(later)
+        if bar is not None:  # at the stored times only: extra interrupts would change the steps taken
+            bar.interrupt = FixedInterrupts(later)
         steady_stop = FedSteadyStop(eq, run.steady_tol, FixedInterrupts(later))
         tracker_list = [recorder, *trackers, steady_stop]
-        phase = {"kind": "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap"),
-                 "t_start": t}
+        if phase is None:
+            phase = {"kind": "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap"),
+                     "t_start": t}
         final, info = eq.solve(state, t_range=(t, run.t_end), dt=dt, solver="heap-fed", tracker=tracker_list,
-                               ret_info=True, method=num.method, rtol=num.rtol, atol=num.atol)
+                               ret_info=True, method=num.method, rtol=num.rtol, atol=num.atol,
+                               resume_state=solver_state)
+        solver_state = None
         solver_info = info["solver"]
-        for key in ("steps", "rejected", "newton_failures", "newton_iterations", "rhs_evaluations"):
-            info_total[key] += solver_info.get(key, 0)
-        info_total["dt_max_accepted"] = max(info_total["dt_max_accepted"], solver_info.get("dt_max_accepted", 0.0))
-        info_total["history_t"] += solver_info.get("history_t", [])
-        info_total["history_residual"] += solver_info.get("history_residual", [])
-        info_total["method"] = solver_info.get("method")
+        _add_solver_info(info_total, solver_info)
         t = float(solver_info.get("t_reached", t))
-        phase["t_end"] = t
-        phases.append(phase)
+        phases.append({**phase, "t_end": t})
+        phase = None
         stop = solver_info.get("stop")
         if info.get("controller", {}).get("stop_reason") == "User interrupted simulation":
             status = "interrupted"
@@ -248,8 +323,8 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
             if steady_stop.t_steady is not None:
                 status = "steady"
             break
-        recorder.record(eq, final.data, t)
-        dt = max(solver_info.get("dt_last", 1e-3), 1e-6)
+        recorder.record(eq, final.data, t, phase_change=True)
+        dt = loop["dt"] = max(solver_info.get("dt_last", 1e-3), 1e-6)
         if stop == "nucleated":
             feed = scene.feed
             if scene.width is not None and feed.column_position < scene.width / scene.material.mu_w:
@@ -260,13 +335,15 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
                     f"bottom stays below the flowing layer as the surface steepens); X = {feed.column_position:g}"
                 )
                 break
-            eq = pile_from_plane(eq, eq.pack(final.data), out_grid)
+            eq, loop["plane_y"] = _pile(eq, eq.pack(final.data), out_grid)
             continue
         if stop == "eroded":
             notes.append(f"the pile eroded back to θ_b at t = {t:.6g} (the feed fell below Q(θ_b, W)); "
                          "the reduced model does not turn the pile back into a plane flow")
         break
     wall = time.perf_counter() - start
+    if bar is not None:
+        bar.close()
     if recorder._field is not None:
         storage.end_writing()
     times_arr, profiles, series = recorder.arrays()
@@ -274,6 +351,11 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
                        phases, events, t_steady=None, wall_time=wall, notes=notes)
     _decide_status(result, steady_stop)
     return result
+
+
+def _pile(plane, y, out_grid):
+    """The pile continuing the plane state ``y``, and ``y`` (what a resumed run rebuilds it from)."""
+    return pile_from_plane(plane, y, out_grid), np.array(y)
 
 
 def _decide_status(result, steady_stop):

@@ -110,7 +110,7 @@ class FedHeapSolver(SolverBase):
     name = "heap-fed"
 
     def __init__(self, pde, *, backend="numpy", method="trbdf2", adaptive=True, rtol=1e-4, atol=1e-6,
-                 dt_min=1e-12, dt_max=math.inf, newton_tol=1e-3, newton_max_iter=25):
+                 dt_min=1e-12, dt_max=math.inf, newton_tol=1e-3, newton_max_iter=25, resume_state=None):
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian") or not hasattr(pde, "extra"):
             raise TypeError("solver 'heap-fed' needs a heaptransient.fed_model.FedColumnPDE")
@@ -121,6 +121,8 @@ class FedHeapSolver(SolverBase):
         self.rtol, self.atol = rtol, atol
         self.dt_min, self.dt_max = dt_min, dt_max
         self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
+        # the step state of an interrupted run (t, y, f, piece, dt_next, dt_last): it continues exactly
+        self.resume_state = resume_state
 
     # -------------------------------------------------------------- Newton
     def _project(self, y, t, piece, const, scale):
@@ -228,6 +230,12 @@ class FedHeapSolver(SolverBase):
         )
         exponent = -1.0 / (self.order + 1)
         cache = {"t": None, "y": None, "f": None, "piece": None, "u": None}
+        if self.resume_state:
+            rs = self.resume_state
+            info.update(dt_next=float(rs["dt_next"]), dt_last=float(rs["dt_last"]))
+            cache.update(t=float(rs["t"]), y=np.array(rs["y"]), f=None if rs["f"] is None else np.array(rs["f"]),
+                         piece=rs["piece"], u=np.array(state.data))
+        pde.solver_info = info  # read by checkpoints between steps
         schedule = pde.schedule
 
         def stepper(state, t_start, t_end):
@@ -290,5 +298,8 @@ class FedHeapSolver(SolverBase):
             info["dt_next"] = dt_next
             info["t_reached"] = t
             cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
+            # what a resumed run needs to take exactly the steps this one takes next
+            pde.solver_state = {"t": t, "y": y, "f": f, "piece": None if f_piece is None else int(f_piece), "dt_next": dt_next,
+                                "dt_last": info["dt_last"]}
 
         return stepper

@@ -166,22 +166,26 @@ class ProgressBar(_tracker_base()):
     log(residual), from the first residual down to ``run.steady_tol``.
     """
 
-    def __init__(self, eq, interrupts):
+    def __init__(self, eq, interrupts, *, residual=None, close_on_finalize=True):
         super().__init__(interrupts=interrupts)
         self.eq = eq
+        self.residual = residual if residual is not None else eq.residual  # residual(u, t)
+        self.close_on_finalize = close_on_finalize  # False: one bar over several solves (a fed run's phases)
         self.bar = None
         self._r0 = None
 
     def initialize(self, field, info=None):
         from tqdm.auto import tqdm
 
+        if self.bar is not None:
+            return super().initialize(field, info)
         self.bar = tqdm(total=1000, desc=self.eq.scene.name, unit="‰", leave=True,
                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]")
         return super().initialize(field, info)
 
     def handle(self, field, t):
         run = self.eq.scene.run
-        res = self.eq.residual(field.data, t)
+        res = self.residual(field.data, t)
         frac = t / run.t_end if run.t_end > 0 else 1.0
         if math.isfinite(res) and res > 0:
             if self._r0 is None:
@@ -194,7 +198,8 @@ class ProgressBar(_tracker_base()):
 
     def finalize(self, info=None):
         super().finalize(info)
-        self.close()
+        if self.close_on_finalize:
+            self.close()
 
     def close(self):
         if self.bar is not None:
@@ -286,15 +291,32 @@ def resume_run(run_dir, *, progress=False, plots=True, animate=False):
     the run goes on writing into the same files: it ends as the uninterrupted run
     would have.
     """
-    import h5py
     from pde.trackers.interrupts import FixedInterrupts
 
     from .model import HeapFlowPDE
     from .scene import Scene
 
     run_dir = Path(run_dir)
-    if (run_dir / SCENE).is_file() and json.loads((run_dir / SCENE).read_text()).get("feed"):
-        raise ValueError(f"--resume {run_dir}: resuming a fed run is not supported yet; run the scene again")
+    check_resumable(run_dir)
+    if json.loads((run_dir / SCENE).read_text()).get("feed"):
+        from .fed_output import resume_fed_run
+
+        return resume_fed_run(run_dir, progress=progress, plots=plots, animate=animate)
+    scene = Scene.from_dict(json.loads((run_dir / SCENE).read_text()))
+    t0, u0, solver_state = read_checkpoint(run_dir / CHECKPOINT)
+    eq = HeapFlowPDE(scene)
+    history = truncate_run(run_dir, t0, diag.FIELDS)
+    storage = file_storage(run_dir / STATES, storage_info(eq), append=True)
+    times = scene.run.store_times(t0)
+    times = times[times > t0]
+    csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times), append=True, last_time=t0)
+    return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
+                    animate=animate, state=eq.make_state(u0), t_start=t0, solver_state=solver_state,
+                    history=history)
+
+
+def check_resumable(run_dir):
+    """Raise unless ``run_dir`` holds an interrupted run with its checkpoint."""
     for name in (SCENE, STATES, CHECKPOINT):
         if not (run_dir / name).is_file():
             raise FileNotFoundError(f"--resume {run_dir}: no {name}; not an interrupted heaptransient run directory")
@@ -302,33 +324,38 @@ def resume_run(run_dir, *, progress=False, plots=True, animate=False):
         status = json.loads((run_dir / SUMMARY).read_text()).get("status")
         if status != "interrupted":
             raise ValueError(f"--resume {run_dir}: the run ended with status {status!r}; nothing to resume")
-    scene = Scene.from_dict(json.loads((run_dir / SCENE).read_text()))
-    t0, u0, solver_state = read_checkpoint(run_dir / CHECKPOINT)
-    eq = HeapFlowPDE(scene)
-    with h5py.File(run_dir / STATES, "a") as f:  # keep the states up to the checkpoint
+
+
+def truncate_run(run_dir, t0, fields):
+    """Cut ``states.h5`` and ``diagnostics.csv`` back to the times ≤ t0 (the checkpoint's); returns them.
+
+    An interrupt may fall between the writes of a state, its diagnostics row and the
+    checkpoint: what lies past the checkpoint is dropped (the resumed run writes it
+    again). Returns ``(times, {field: values}, u)`` of the states kept, and removes
+    the partial summary.
+    """
+    import h5py
+
+    with h5py.File(run_dir / STATES, "a") as f:
         keep = int(np.searchsorted(f["times"][:], t0, side="right"))
         for name in ("times", "data"):
             f[name].resize(keep, axis=0)
+        # py-pde reads a stored length back on every reopen and would overwrite the last state again and again
+        if "data_length" in f.attrs:
+            del f.attrs["data_length"]
         prev_u = np.array(f["data"][:keep])
     rows = read_diagnostics(run_dir / DIAGNOSTICS)
     mask = rows["t"] <= t0 if rows else np.array([], dtype=bool)
     prev_times = rows["t"][mask] if rows else np.array([])
-    prev = {k: rows[k][mask] for k in diag.FIELDS} if rows else {k: np.array([]) for k in diag.FIELDS}
+    prev = {k: rows[k][mask] for k in fields} if rows else {k: np.array([]) for k in fields}
     with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:  # rewrite without rows past t0
         writer = csv.writer(fh)
-        writer.writerow(["t", *diag.FIELDS])
+        writer.writerow(["t", *fields])
         for i, t in enumerate(prev_times):
-            writer.writerow([repr(float(t)), *(repr(float(prev[k][i])) for k in diag.FIELDS)])
+            writer.writerow([repr(float(t)), *(repr(float(prev[k][i])) for k in fields)])
     (run_dir / SUMMARY).unlink(missing_ok=True)
-    storage = file_storage(run_dir / STATES, storage_info(eq), append=True)
-    times = scene.run.store_times(t0)
-    times = times[times > t0]
-    csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times), append=True, last_time=t0)
     n = min(len(prev_times), prev_u.shape[0])
-    history = (prev_times[:n], {k: v[:n] for k, v in prev.items()}, prev_u[:n])
-    return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
-                    animate=animate, state=eq.make_state(u0), t_start=t0, solver_state=solver_state,
-                    history=history)
+    return prev_times[:n], {k: v[:n] for k, v in prev.items()}, prev_u[:n]
 
 
 def _execute(scene, eq, run_dir, storage, csv_tracker, times, *, progress, plots, animate, **resume):
@@ -350,12 +377,7 @@ def _execute(scene, eq, run_dir, storage, csv_tracker, times, *, progress, plots
             storage.end_writing()
         finally:
             storage.close()
-        t = csv_tracker.last_time
-        _write_json(run_dir / SUMMARY, {
-            "scene": scene.name, "status": "interrupted", "t_reached": t,
-            "states_stored": _stored_length(run_dir / STATES), "scene_fields": scene.to_dict(),
-        })
-        raise RunInterrupted(run_dir, t) from None
+        raise interrupted_outside_loop(run_dir, scene, csv_tracker.last_time) from None
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE, "checkpoint": CHECKPOINT}
@@ -376,6 +398,15 @@ def _execute(scene, eq, run_dir, storage, csv_tracker, times, *, progress, plots
 
         animate_run(run_dir)
     return result, run_dir
+
+
+def interrupted_outside_loop(run_dir, scene, t):
+    """Write the summary of a run stopped outside py-pde's loop (a second Ctrl-C); the error to raise."""
+    _write_json(run_dir / SUMMARY, {
+        "scene": scene.name, "status": "interrupted", "t_reached": t,
+        "states_stored": _stored_length(run_dir / STATES), "scene_fields": scene.to_dict(),
+    })
+    return RunInterrupted(run_dir, t)
 
 
 def _stored_length(path):

@@ -4,6 +4,8 @@ See docs/robustness.md for the matrix. Heavy cases are marked slow (`pytest -m s
 """
 
 
+import math
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, example, given, settings
@@ -82,6 +84,23 @@ def test_just_above_theta_s_the_regularised_run_says_the_flow_is_below_its_creep
     assert np.all(np.isfinite(result.u))
     assert result.status == "arrested"
     assert any("regularisation='exact'" in note for note in result.notes)
+
+
+def test_just_above_theta_s_the_exact_mode_resolves_the_sub_grain_flow_at_second_order():
+    """h ≈ 6e-4 d, V_surf ≈ 7e-12: far below any regularised creep, within reach of the exact yield.
+
+    Truth: the closed form, to the second-order grid error of the exact mode (no
+    regularisation floor), so halving the cells must quarter the error.
+    """
+    errors = []
+    for cells in (100, 200):
+        result = simulate(Scene().with_overrides(angle=M.theta_s_deg + 1e-4, regularisation="exact", cells=cells))
+        assert result.closed_form.h < 1e-3 and result.closed_form.v_surf < 1e-11
+        assert result.status == "steady" and np.all(np.isfinite(result.u))
+        err = result.errors()
+        assert abs(err["v_surf"]) < 1e-3 and abs(err["q"]) < 1e-3 and abs(err["h"]) < 1e-6
+        errors.append(abs(err["v_surf"]))
+    assert math.log2(errors[0] / errors[1]) == pytest.approx(2.0, abs=0.2)
 
 
 @pytest.mark.slow

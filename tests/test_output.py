@@ -100,6 +100,20 @@ def test_progress_bar_on_request(tmp_path, capsys):
     assert "default" in err and "100%" in err
 
 
+def test_fed_run_progress_bar_spans_the_phases_and_leaves_the_steps_alone(tmp_path, capsys):
+    """One bar over a plane and its pile; it updates at the stored times only, so the run takes the same steps."""
+    args = ["run", "width=57", "incline=25", "feed=25", "feed_to=38", "feed_duration=4e5", "length=1000",
+            "initial=steady", "t_end=6e5", "cells=40", "--no-plots"]
+    assert main([*args, "--progress", "--out", str(tmp_path / "p")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "100%" in err and "residual" in err  # one bar, finished
+    assert main([*args, "--json", "--out", str(tmp_path / "q")]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    shown = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert [p["kind"] for p in shown["phases"]] == ["plane", "pile"]
+    assert shown["solver"]["steps"] == plain["solver"]["steps"] and shown["t_steady"] == plain["t_steady"]
+
+
 def test_keyboard_interrupt_keeps_what_was_written(tmp_path, monkeypatch):
     """An interrupt mid-run leaves a readable HDF5, the CSV rows and a summary saying 'interrupted'."""
     from heaptransient import output

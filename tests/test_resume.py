@@ -10,7 +10,8 @@ import numpy as np
 import pde
 import pytest
 
-from heaptransient.output import run_to_directory
+from heaptransient.fed_output import run_fed_to_directory
+from heaptransient.output import RunInterrupted, read_diagnostics, resume_run, run_to_directory
 from heaptransient.scene import Scene
 
 # slow enough (a few seconds) to be interrupted half way
@@ -37,7 +38,7 @@ def _wait_for_rows(path, rows, proc, timeout=60.0):
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
     result, _ = run_to_directory(Scene().with_overrides(cells=1500), tmp_path_factory.mktemp("a"), plots=False)
-    return result.summary()
+    return {**result.summary(), "times": np.array(result.times)}
 
 
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGINT])
@@ -66,7 +67,7 @@ def test_interrupt_then_resume_ends_as_the_uninterrupted_run(tmp_path, uninterru
     storage = pde.FileStorage(run_dir / "states.h5", write_mode="readonly")
     times = np.array(storage.times)
     storage.close()
-    assert np.all(np.diff(times) > 0)  # no state stored twice
+    np.testing.assert_array_equal(times, uninterrupted["times"])  # every state once, none overwritten
 
 
 def test_sigkill_leaves_a_storage_that_opens_with_every_flushed_state(tmp_path, uninterrupted):
@@ -102,10 +103,28 @@ def test_resume_of_a_directory_that_is_no_run(tmp_path):
 
 
 FED = ["width=57", "feed=31.5", "length=2000", "initial_angle=24", "cells=1500"]
+SUMMARY_KEYS = ("status", "t_end", "t_steady", "v_surf", "q", "h", "theta_deg", "mass_error")
+
+
+@pytest.fixture(scope="module")
+def fed_uninterrupted(tmp_path_factory):
+    scene = Scene().with_overrides(**dict(arg.split("=") for arg in FED))
+    result, _ = run_fed_to_directory(scene, tmp_path_factory.mktemp("fed"), plots=False)
+    return {**result.summary(), "times": np.array(result.times)}
+
+
+def _same_summary(resumed, reference):
+    for key in SUMMARY_KEYS:
+        if isinstance(reference[key], float):
+            assert resumed[key] == pytest.approx(reference[key], rel=1e-10, abs=0), key
+        else:
+            assert resumed[key] == reference[key], key
+    assert resumed["solver"]["steps"] == reference["solver"]["steps"]
+    assert resumed["phases"] == reference["phases"]
 
 
 @pytest.mark.parametrize("kill", [False, True])
-def test_fed_runs_stop_cleanly_and_keep_their_states(tmp_path, kill):
+def test_fed_runs_stop_cleanly_keep_their_states_and_resume(tmp_path, kill, fed_uninterrupted):
     run_dir = tmp_path / "fed"
     proc = subprocess.Popen([*CLI, "run", *FED, "--out", str(run_dir), "--json", "--no-plots"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -121,14 +140,68 @@ def test_fed_runs_stop_cleanly_and_keep_their_states(tmp_path, kill):
     if not kill:
         assert json.loads((run_dir / "summary.json").read_text())["status"] == "interrupted"
 
+    done = subprocess.run([*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    _same_summary(json.loads(done.stdout), fed_uninterrupted)
+    storage = pde.FileStorage(run_dir / "states.h5", write_mode="readonly")
+    times = np.array(storage.times)
+    storage.close()
+    np.testing.assert_array_equal(times, fed_uninterrupted["times"])  # every state once, none overwritten
+    np.testing.assert_array_equal(read_diagnostics(run_dir / "diagnostics.csv")["t"], times)
 
-def test_resume_of_a_fed_run_says_it_is_not_supported(tmp_path):
-    run_dir = tmp_path / "fed"
-    proc = subprocess.Popen([*CLI, "run", *FED, "--out", str(run_dir), "--json", "--no-plots"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    _wait_for_rows(run_dir / "diagnostics.csv", 10, proc)
-    proc.send_signal(signal.SIGTERM)
-    proc.communicate(timeout=60)
-    done = subprocess.run([*CLI, "run", "--resume", str(run_dir)], capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
-    assert "fed run is not supported yet" in done.stderr and "Traceback" not in done.stderr
+
+# the ramp onto an incline: a plane phase, nucleation, then a pile phase
+PLANE_TO_PILE = dict(width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady",
+                     t_end=6e5, cells=60)
+
+
+@pytest.fixture(scope="module")
+def plane_to_pile(tmp_path_factory):
+    run_dir = tmp_path_factory.mktemp("ptp")
+    result, _ = run_fed_to_directory(Scene().with_overrides(**PLANE_TO_PILE), run_dir, plots=False)
+    assert result.status == "steady" and result.nucleation is not None
+    return result, run_dir
+
+
+def _interrupt_at_record(monkeypatch, k):
+    """Request a stop (as SIGTERM does) right after the k-th stored state."""
+    from heaptransient import interrupt
+    from heaptransient.fed_simulation import FedRecorder
+
+    record, count = FedRecorder.record, [0]
+
+    def counted(self, *args, **kwargs):
+        record(self, *args, **kwargs)
+        count[0] += 1
+        if count[0] == k:
+            interrupt.requested = True
+
+    monkeypatch.setattr(FedRecorder, "record", counted)
+
+
+@pytest.mark.parametrize("where", ["plane", "at nucleation", "first pile state", "pile"])
+def test_fed_resume_across_the_phases_ends_as_the_uninterrupted_run(tmp_path, monkeypatch, plane_to_pile, where):
+    reference, ref_dir = plane_to_pile
+    n_plane = int(np.searchsorted(reference.times, reference.nucleation["t"], side="right"))  # states up to it
+    k = {"plane": n_plane // 2, "at nucleation": n_plane + 1, "first pile state": n_plane + 2,
+         "pile": (n_plane + len(reference.times)) // 2}[where]
+    scene = Scene().with_overrides(**PLANE_TO_PILE)
+    _interrupt_at_record(monkeypatch, k)
+    with pytest.raises(RunInterrupted):
+        run_fed_to_directory(scene, tmp_path, plots=False)
+    assert json.loads((tmp_path / "summary.json").read_text())["status"] == "interrupted"
+    monkeypatch.undo()
+    resumed, _ = resume_run(tmp_path, plots=False)
+    _same_summary(resumed.summary(), reference.summary())
+    assert resumed.nucleation == reference.nucleation
+    # the files end as the uninterrupted run's: every state and row once, the same values
+    assert np.array_equal(resumed.times, reference.times)
+    for name in ("t", "theta", "q", "mass_error"):
+        ref = read_diagnostics(ref_dir / "diagnostics.csv")[name]
+        np.testing.assert_allclose(read_diagnostics(tmp_path / "diagnostics.csv")[name], ref, rtol=1e-10, atol=0)
+    storage = pde.FileStorage(tmp_path / "states.h5", write_mode="readonly")
+    ref_storage = pde.FileStorage(ref_dir / "states.h5", write_mode="readonly")
+    np.testing.assert_allclose(np.array(storage.data), np.array(ref_storage.data), rtol=1e-10, atol=1e-14)
+    storage.close()
+    ref_storage.close()
