@@ -34,6 +34,11 @@ def _pyplot():
     return plt
 
 
+def _margins(width, height, left=0.65, right=0.15, top=0.3, bottom=0.5):
+    """Subplot margins in inches, fixed: tight_layout would draw every figure twice (a third of plot_run's time)."""
+    return {"left": left / width, "right": 1 - right / width, "top": 1 - top / height, "bottom": bottom / height}
+
+
 def _log_time(times):
     """Log time axis when the stored times span decades (the default geometric storage)."""
     positive = times[times > 0]
@@ -63,7 +68,7 @@ def draw_profile(ax, z, u, *, closed_form=None, h=None, h_cf=None, label="simula
 
 def profile_figure(data, n_snapshots=5):
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 4.2))
+    fig, ax = plt.subplots(figsize=(5.2, 4.2), gridspec_kw=_margins(5.2, 4.2))
     times = data.times
     picks = []
     if len(times) > 2:  # snapshots evenly spaced in log t (linear t for uniform storage)
@@ -87,7 +92,6 @@ def profile_figure(data, n_snapshots=5):
     ax.set_xlim(left=min(0.0, float(np.min(data.u))))
     ax.set_title(f"{data.name}: velocity profile", fontsize=10)
     ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
     return fig
 
 
@@ -100,14 +104,18 @@ def timeseries_figure(data):
         if key in d and np.ptp(d[key]) > 0:
             panels.append((key, label, None))
     panels.append(("residual", "steady residual", data.scene.get("run", {}).get("steady_tol")))
-    fig, axes = plt.subplots(len(panels), 1, figsize=(5.2, 1.35 * len(panels) + 0.8), sharex=True)
+    height = 1.35 * len(panels) + 0.8
+    fig, axes = plt.subplots(len(panels), 1, figsize=(5.2, height), sharex=True,
+                             gridspec_kw={**_margins(5.2, height, left=0.8), "hspace": 0.12})
     log_t = _log_time(t)
     keep = t > 0 if log_t else np.ones_like(t, dtype=bool)
     for ax, (key, label, ref) in zip(axes, panels):
         ax.plot(t[keep], d[key][keep], color="C0", lw=1.5)
         if ref is not None and np.isfinite(ref):
             ax.axhline(ref, color="k", ls="--", lw=1, label="closed form" if key != "residual" else "steady_tol")
-            ax.legend(fontsize=7, loc="best")
+            # away from where the curve ends ("best" searches every point: slow)
+            rising = d[key][keep][-1] >= d[key][keep][0] and key != "residual"
+            ax.legend(fontsize=7, loc="lower right" if rising else "upper right")
         if key == "residual":
             ax.set_yscale("log")
         ax.set_ylabel(label, fontsize=9)
@@ -115,7 +123,6 @@ def timeseries_figure(data):
         axes[-1].set_xscale("log")
     axes[-1].set_xlabel("t*  (time / √(d/g))")
     axes[0].set_title(f"{data.name}: time series ({data.status})", fontsize=10)
-    fig.tight_layout()
     return fig
 
 
@@ -124,7 +131,7 @@ def kymograph_figure(data):
     t, z = data.times, data.z
     log_t = _log_time(t)
     keep = t > 0 if log_t else np.ones_like(t, dtype=bool)
-    fig, ax = plt.subplots(figsize=(6.0, 3.8))
+    fig, ax = plt.subplots(figsize=(6.0, 3.8), gridspec_kw=_margins(6.0, 3.8, right=0.05))
     mesh = ax.pcolormesh(t[keep], z, data.u[keep].T, shading="nearest", cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="u*")
     if "h" in data.diagnostics:
@@ -139,7 +146,6 @@ def kymograph_figure(data):
     ax.set_ylabel("z*")
     ax.set_title(f"{data.name}: u(z, t)", fontsize=10)
     ax.legend(fontsize=7, loc="lower left", framealpha=0.5)
-    fig.tight_layout()
     return fig
 
 
