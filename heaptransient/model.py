@@ -137,6 +137,7 @@ class HeapFlowPDE(PDEBase):
         effects.extend(extra_effects)
         self.effects = tuple(effects)
         self.explicit_time_dependence = any(isinstance(e, Forcing) for e in self.effects)
+        self._body = None  # the u-independent force (cached when it does not depend on t)
         self._force_scale = m.phi * self.sin_theta
         v_ref = self.steady.v_surf if (self.steady.v_surf or 0) > 0 and math.isfinite(self.steady.v_surf) else 1.0
         if not self.exact:
@@ -175,6 +176,37 @@ class HeapFlowPDE(PDEBase):
         for effect in self.effects:
             effect.add(u, t, out, jac)
         return out, jac
+
+    def body_force(self, t=0.0):
+        """The u-independent part of F (gravity, forcing) at time t: what the compiled Newton adds to the stress."""
+        if self._body is None or self.explicit_time_dependence:
+            body = np.zeros(self.grid.cells)
+            for effect in self.effects:
+                if not effect.depends_on_u:
+                    effect.add(None, t, body)
+            if self.explicit_time_dependence:
+                return body
+            self._body = body
+        return self._body
+
+    @property
+    def kernel_arguments(self):
+        """(spacing, pressure, wall, μs, μ2, I0, γ̇ε, kind code, uε) of :func:`heaptransient.kernels.assemble`.
+
+        uε = 0 means no side walls (the kernel then skips the wall term). Raises
+        TypeError for an effect that depends on u and has no compiled form.
+        """
+        from .kernels import KINDS
+
+        wall, eps_u = np.zeros(self.grid.cells), 0.0
+        for effect in self.effects:
+            if isinstance(effect, WallFriction):
+                wall, eps_u = effect.coefficient, effect.eps_u
+            elif effect.depends_on_u and effect is not self.stress:
+                raise TypeError(f"effect {effect.name!r} depends on u and has no compiled form")
+        mu_s, mu_2, i0, eps, kind = self.stress.params
+        return (self.stress.spacing, self.stress.pressure, wall, float(mu_s), float(mu_2), float(i0), float(eps),
+                KINDS[kind], float(eps_u))
 
     def residual(self, u, t=0.0):
         r"""Relative residual of the steady equation (:meth:`force_residual` of F(u)).

@@ -5,7 +5,7 @@ static zone has a diffusivity :math:`\sim\mu_s P/\dot\gamma_\varepsilon`, so an
 explicit step would have to shrink like :math:`\dot\gamma_\varepsilon\,\Delta z^2/(\mu_s P)`.
 Each step here solves its implicit stages with Newton's method on the exact
 tridiagonal Jacobian :math:`J = \partial F/\partial u` assembled by the effects
-(O(N) per iteration, LAPACK ``gtsv``).
+(O(N) per iteration; the whole iteration runs compiled, :mod:`heaptransient.kernels`).
 
 ``method="trbdf2"`` (second order, L-stable; Bank et al. 1985, Hosea & Shampine 1996)
     with :math:`\gamma = 2-\sqrt2` and :math:`d = \gamma/2`, a trapezoidal stage
@@ -40,7 +40,7 @@ import numpy as np
 from pde.solvers.base import ConvergenceError, SolverBase
 from scipy.linalg.lapack import dgtsv
 
-from . import interrupt
+from . import interrupt, kernels
 
 GAMMA = 2.0 - math.sqrt(2.0)
 D = GAMMA / 2.0
@@ -139,10 +139,10 @@ class ImplicitHeapSolver(SolverBase):
         resume_state=None,
     ):
         super().__init__(pde, backend="numpy")
-        if not hasattr(pde, "rate_and_jacobian"):
+        if not hasattr(pde, "kernel_arguments"):
             raise TypeError(
-                "solver 'heap-implicit' needs a PDE with rate_and_jacobian(), such as "
-                "heaptransient.HeapFlowPDE; use py-pde's own solvers for other equations"
+                "solver 'heap-implicit' needs a heaptransient.HeapFlowPDE; "
+                "use py-pde's own solvers for other equations"
             )
         if method not in METHODS:
             raise ValueError(f"method = {method!r} is not known; choose one of {', '.join(METHODS)}")
@@ -153,6 +153,8 @@ class ImplicitHeapSolver(SolverBase):
         self.dt_min, self.dt_max = dt_min, dt_max
         self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
         self.resume_state = resume_state  # solver_state of an interrupted run, to continue it exactly
+        self._kernel_args = pde.kernel_arguments
+        self._counts = np.zeros(3, dtype=np.int64)
 
     # -------------------------------------------------------------- Newton
     def _newton(self, u, t, const, scale, sc):
@@ -163,52 +165,20 @@ class ImplicitHeapSolver(SolverBase):
         M - scale·J is positive definite). Each Newton direction δ is therefore a
         descent direction, and g(λ) = δ·R(u + λδ) increases with λ: a full step is
         taken unless it overshoots the minimum along δ (g(1) > |g(0)|/2), in which
-        case λ is found by regula falsi on g. Newton with this line search
-        converges from any start, even where the regularised stress turns from
-        -μsP to +μsP within a shear rate γ̇ε.
+        case λ is found by regula falsi on g (:func:`line_search`). Newton with this
+        line search converges from any start, even where the regularised stress
+        turns from -μsP to +μsP within a shear rate γ̇ε. The iteration runs compiled,
+        in one call (:func:`heaptransient.kernels.newton`); ``u`` is overwritten.
         """
-        pde, mass = self.pde, self.pde.mass
-        info = self.info
-        rate, jac = pde.rate_and_jacobian(u, t)
-        info["rhs_evaluations"] += 1
-        info["jacobian_evaluations"] += 1
-        residual = mass * u - scale * rate - const
-        for _ in range(self.newton_max_iter):
-            delta = _solve(mass, scale, jac, -residual)
-            info["newton_iterations"] += 1
-            if delta is None or not np.all(np.isfinite(delta)):
-                return None
-            g0 = float(np.dot(delta, residual))  # < 0: descent
-            lam, u_new = 1.0, u + delta
-            rate, jac = pde.rate_and_jacobian(u_new, t)
-            info["rhs_evaluations"] += 1
-            info["jacobian_evaluations"] += 1
-            res_new = mass * u_new - scale * rate - const
-            g1 = float(np.dot(delta, res_new))
-            if g0 < 0 and g1 > 0.5 * abs(g0):
-                lam = self._line_search(u, delta, g0, g1, t, const, scale)
-                u_new = u + lam * delta
-                rate, jac = pde.rate_and_jacobian(u_new, t)
-                info["rhs_evaluations"] += 1
-                info["jacobian_evaluations"] += 1
-                res_new = mass * u_new - scale * rate - const
-            if not np.all(np.isfinite(res_new)):
-                return None
-            u, residual = u_new, res_new
-            if math.sqrt(np.mean((lam * delta / sc) ** 2)) <= self.newton_tol:
-                return u, rate, jac
-        return None
-
-    def _line_search(self, u, delta, g0, g1, t, const, scale):
-        """λ in (0, 1) with |δ·R(u + λδ)| ≤ |g0|/2 on the monotone g (see :func:`line_search`)."""
-        pde, mass = self.pde, self.pde.mass
-
-        def g(lam):
-            trial = u + lam * delta
-            self.info["rhs_evaluations"] += 1
-            return float(np.dot(delta, mass * trial - scale * pde.rate(trial, t) - const))
-
-        return line_search(g, g0, g1)
+        pde, info, counts = self.pde, self.info, self._counts
+        rate, jac = np.empty_like(u), np.empty((3, u.size))
+        counts[:] = 0
+        status = kernels.newton(u, const, scale, pde.mass, sc, self.newton_tol, self.newton_max_iter,
+                                pde.body_force(t), *self._kernel_args, rate, jac, counts)
+        info["newton_iterations"] += int(counts[0])
+        info["rhs_evaluations"] += int(counts[1])
+        info["jacobian_evaluations"] += int(counts[2])
+        return (u, rate, jac) if status == kernels.OK else None
 
     # ---------------------------------------------------------------- step
     def _step(self, u0, f0, t, dt):

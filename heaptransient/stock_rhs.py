@@ -11,21 +11,20 @@ first and uses it when the PDE implements ``make_evolution_rate(state, backend)`
 returning a function ``rhs(state_data, t) -> rate_data`` (which the numba backend
 jit-compiles, see ``pde/backends/numba/backend.py``, ``make_pde_rhs``).
 
-:class:`StockHeapFlowPDE` is that PDE. Its kernel :func:`heap_rate` is the same
-finite-volume sum as :mod:`heaptransient.effects` (gravity, μ(I) stress divergence,
-wall friction), written cell by cell in the same floating-point order, so it agrees
-with :meth:`HeapFlowPDE.evolution_rate` to round-off (tested in
-``tests/test_stock_rhs.py``). The kernel is compiled once per machine (numba's disk
+:class:`StockHeapFlowPDE` is that PDE. Its kernel :func:`heap_rate` is
+:func:`heaptransient.kernels.assemble` — the force heaptransient's own solver uses,
+the same finite-volume sum as :mod:`heaptransient.effects` written cell by cell —
+divided by the mass, so it agrees with :meth:`HeapFlowPDE.evolution_rate` to
+round-off (tested in ``tests/test_stock_rhs.py``). The kernel is compiled once per machine (numba's disk
 cache); the closure around it, holding the grid's arrays, is compiled by py-pde for
 every solver, as it would be for any py-pde equation.
 
-This module is the only one that imports numba; :mod:`heaptransient.model` stays
+Like :mod:`heaptransient.kernels`, it imports numba; :mod:`heaptransient.model` stays
 free of it.
 """
 
 from __future__ import annotations
 
-import math
 
 import numba as nb
 import numpy as np
@@ -33,50 +32,23 @@ from numba import types
 from numba.extending import intrinsic
 
 from .effects import Gravity, MuIStress, WallFriction
+from .kernels import KINDS, assemble
 from .model import HeapFlowPDE
-
-KINDS = {"sqrt": 0, "capped": 1, "papanastasiou": 2}
-"""Regularisation names of :func:`heaptransient.rheology.stress` -> codes of :func:`heap_rate`."""
 
 
 @nb.njit(cache=True)
 def heap_rate(u, force, spacing, pressure, wall, mass, mu_s, mu_2, i0, eps, kind, eps_u, out):
-    r"""Write :math:`\dot u_i = F_i(u)/M_i` into ``out``.
+    r"""Write :math:`\dot u_i = F_i(u)/M_i` into ``out`` (F from :func:`heaptransient.kernels.assemble`).
 
     ``force`` is gravity per cell (zeros without drive), ``spacing`` and ``pressure``
     live on faces 1..N (the last face is the no-slip bottom, u = 0 there), ``wall``
-    is the wall-friction coefficient per cell (``None``-free: zeros without walls),
-    ``kind`` a code of :data:`KINDS`. Same operations, in the same order, as the
-    numpy effects.
+    is the wall-friction coefficient per cell (zeros and ``eps_u = 0`` without
+    walls), ``kind`` a code of :data:`KINDS`.
     """
-    n = u.size
-    dmu = mu_2 - mu_s
-    tau_above = 0.0
-    for i in range(n):
-        below = u[i + 1] if i + 1 < n else 0.0
-        gamma = (below - u[i]) / spacing[i]
-        g_abs = abs(gamma)
-        p = pressure[i]
-        den = i0 * math.sqrt(p) + g_abs
-        frac = g_abs / den if den > 0 else 1.0
-        mu = mu_s + dmu * frac
-        if kind == 0:
-            tau = mu * p * (gamma / math.sqrt(gamma * gamma + eps * eps))
-        elif kind == 1:
-            if mu * eps > mu_s * g_abs:
-                tau = (mu_s * p / eps) * gamma
-            else:
-                tau = mu * p * np.sign(gamma)
-        else:
-            tau = mu * p * np.sign(gamma) * (1.0 - math.exp(-g_abs / eps))
-        rate = force[i] + tau
-        if i > 0:
-            rate = rate - tau_above
-        if eps_u > 0:
-            v = u[i]
-            rate = rate - wall[i] * (v / math.sqrt(v * v + eps_u * eps_u))
-        out[i] = rate / mass[i]
-        tau_above = tau
+    no_jacobian = np.empty((3, 0))  # not written (with_jac False)
+    assemble(u, force, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u, out, no_jacobian, False)
+    for i in range(u.size):
+        out[i] /= mass[i]
     return out
 
 

@@ -105,8 +105,8 @@ def test_never_returns_a_nan_silently():
         _run(eq, eq.initial_velocity(), 5.0, dt=0.1)
 
 
-def test_rejects_a_pde_without_a_jacobian():
-    with pytest.raises(TypeError, match="rate_and_jacobian"):
+def test_rejects_a_pde_it_cannot_compile():
+    with pytest.raises(TypeError, match="needs a heaptransient.HeapFlowPDE"):
         ImplicitHeapSolver(pde.DiffusionPDE())
 
 
