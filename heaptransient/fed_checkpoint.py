@@ -5,9 +5,10 @@ outflux (the state vector y), the phase it is in (and, for a pile on an incline,
 the plane state it nucleated from, which rebuilds the pile's geometry), the events
 seen so far, the phase monitor's memory, the step counters and the solver's step
 state (the next step size and the cached rate of the last step). A snapshot of all
-of that is written at every stored time — arrays in ``.npz``, the rest as JSON
-inside it (floats round-trip exactly) — through a temporary file that is renamed,
-so a kill leaves the previous or the new checkpoint, never half of one.
+of that is taken at every stored time and written (at most every 0.5 s, and at
+every stop: :class:`heaptransient.output.Throttle`) — arrays in ``.npz``, the rest
+as JSON inside it (floats round-trip exactly) — through a temporary file that is
+renamed, so a kill leaves the previous or the new checkpoint, never half of one.
 """
 
 from __future__ import annotations

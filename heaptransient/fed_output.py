@@ -10,7 +10,7 @@
       diagnostics.csv   one row per stored time, flushed as it goes: t and
                         heaptransient.fed_simulation.FIELDS (θ, H, q, mass balance …)
       summary.json      FedResult.summary() (with mass_error and the nucleation)
-      checkpoint.npz    the loop's state at the last stored time (heaptransient.fed_checkpoint):
+      checkpoint.npz    the loop's state at a stored time (heaptransient.fed_checkpoint):
                         ``heaptransient run --resume RUN_DIR`` continues from it
       profile.png  timeseries.png  kymograph.png
 
@@ -27,7 +27,7 @@ import numpy as np
 
 from . import interrupt
 from .output import (
-    CHECKPOINT, DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, RunInterrupted, check_resumable,
+    CHECKPOINT, DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, RunInterrupted, Throttle, check_resumable,
     default_run_dir, file_storage, interrupted_outside_loop, jsonable, read_diagnostics, truncate_run,
 )
 
@@ -127,15 +127,17 @@ def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, res
             writer.writerow([repr(float(t)), *(repr(float(values.get(k, np.nan))) for k in FIELDS)])
             fh.flush()
 
+        checkpoints = Throttle(partial(fed_checkpoint.write, run_dir / CHECKPOINT))
         try:
             with interrupt.graceful():  # Ctrl-C / SIGTERM stop the run between two steps
                 result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared,
-                                      progress=progress, resume=resume,
-                                      checkpoint=partial(fed_checkpoint.write, run_dir / CHECKPOINT))
+                                      progress=progress, resume=resume, checkpoint=checkpoints.offer)
         except KeyboardInterrupt:  # outside py-pde's loop (its controller catches the ones inside)
+            checkpoints.flush()
             storage.close()
             rows = read_diagnostics(run_dir / DIAGNOSTICS).get("t", [])
             raise interrupted_outside_loop(run_dir, scene, float(rows[-1]) if len(rows) else 0.0) from None
+        checkpoints.flush()
     storage.close()
     summary = result.summary()
     summary["run_dir"] = str(run_dir)

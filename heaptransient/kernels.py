@@ -39,19 +39,27 @@ OK, FAILED = 0, 1
 
 
 @nb.njit(cache=True)
-def face_stress(gamma, p, mu_s, mu_2, i0, eps, kind):
-    """τ(γ̇, P) and ∂τ/∂γ̇ of the regularised μ(I) law on one face (:func:`heaptransient.rheology.stress`)."""
+def face_stress(gamma, p, mu_s, mu_2, i0, eps, kind, with_jac):
+    """τ(γ̇, P) and (with ``with_jac``, else 0) ∂τ/∂γ̇ of the regularised μ(I) law on one face.
+
+    The law of :func:`heaptransient.rheology.stress`; the rate alone (py-pde's stock
+    solvers, :mod:`heaptransient.stock_rhs`) does not pay for the derivative.
+    """
     g_abs = abs(gamma)
     sqrt_p = math.sqrt(p)
     den = i0 * sqrt_p + g_abs
     frac = g_abs / den if den > 0 else 1.0
-    p_dmu = (mu_2 - mu_s) * i0 * sqrt_p * p / (den * den) if den > 0 else 0.0
     mu = mu_s + (mu_2 - mu_s) * frac
     sign = 1.0 if gamma > 0 else (-1.0 if gamma < 0 else 0.0)
+    p_dmu = 0.0
+    if with_jac:
+        p_dmu = (mu_2 - mu_s) * i0 * sqrt_p * p / (den * den) if den > 0 else 0.0
+    dtau = 0.0
     if kind == 0:
         root = math.sqrt(gamma * gamma + eps * eps)
         tau = mu * p * (gamma / root)
-        dtau = p_dmu * g_abs / root + mu * p * eps * eps / (root * root * root)
+        if with_jac:
+            dtau = p_dmu * g_abs / root + mu * p * eps * eps / (root * root * root)
     elif kind == 1:
         eta_max = mu_s * p / eps
         if mu * eps > mu_s * g_abs:
@@ -61,7 +69,8 @@ def face_stress(gamma, p, mu_s, mu_2, i0, eps, kind):
     else:
         decay = math.exp(-g_abs / eps)
         tau = mu * p * sign * (1.0 - decay)
-        dtau = p_dmu * (1.0 - decay) + mu * p * decay / eps
+        if with_jac:
+            dtau = p_dmu * (1.0 - decay) + mu * p * decay / eps
     return tau, dtau
 
 
@@ -73,7 +82,8 @@ def assemble(u, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u,
     k_above = 0.0
     for i in range(n):
         below = u[i + 1] if i + 1 < n else 0.0
-        tau, dtau = face_stress((below - u[i]) / spacing[i], pressure[i], mu_s, mu_2, i0, eps, kind)
+        gamma = (below - u[i]) / spacing[i]
+        tau, dtau = face_stress(gamma, pressure[i], mu_s, mu_2, i0, eps, kind, with_jac)
         rate = body[i] + tau - tau_above
         k = dtau / spacing[i]  # dτ_j/du_j = -k, dτ_j/du_{j+1} = k (face below cell j)
         diag = -k - k_above
@@ -81,7 +91,8 @@ def assemble(u, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u,
             v = u[i]
             root = math.sqrt(v * v + eps_u * eps_u)
             rate -= wall[i] * (v / root)
-            diag -= wall[i] * eps_u * eps_u / (root * root * root)
+            if with_jac:
+                diag -= wall[i] * eps_u * eps_u / (root * root * root)
         out[i] = rate
         if with_jac:
             jac[1, i] = diag

@@ -10,7 +10,8 @@ and leaves::
                         profile and the scene
       diagnostics.csv   one row per stored time: t, v_surf, q, h, kinetic_energy, ...
       summary.json      Result.summary() and the scene (status "interrupted" if stopped)
-      checkpoint.npz    the last stored state with its time and the solver's step state
+      checkpoint.npz    a stored state with its time and the solver's step state (at most
+                        every 0.5 s, and at every stop: :class:`Throttle`)
                         (``heaptransient run --resume RUN_DIR`` continues from it)
       profile.png  timeseries.png  kymograph.png
       animation.mp4     (with animate=True; animation.gif where ffmpeg is unavailable)
@@ -36,6 +37,7 @@ import csv
 import datetime as _dt
 import json
 import math
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -104,11 +106,33 @@ def file_storage(path, info, *, append=False):
     """
     import pde
 
+    import h5py
+
     class FlushedFileStorage(pde.FileStorage):
+        _length = None  # states in the file, kept while it is closed between appends
+
+        def _open(self, mode="reading", info=None):
+            # py-pde re-reads (and JSON-decodes) every attribute on each reopen: half the
+            # cost of an append. Between our own appends nothing else changes the file.
+            if mode == "appending" and self._file is None and self._length is not None and self._is_writing:
+                self._file = h5py.File(self.filename, mode="a")
+                self._times, self._data = self._file["times"], self._file["data"]
+                self._data_length = self._length
+                if info:
+                    self.info.update(info)
+                return
+            super()._open(mode, info)
+
+        def close(self):
+            if self._data_length is not None:
+                self._length = self._data_length
+            super().close()
+
         def end_writing(self):
             if self._is_writing and self._file is None:
                 self._open("appending")
             super().end_writing()
+            self._length = None
 
     path = Path(path)
     if append:  # resume: write after the states already there
@@ -207,8 +231,37 @@ class ProgressBar(_tracker_base()):
             self.bar = None
 
 
+class Throttle:
+    """Writes the latest offered item at most every ``interval`` seconds of wall time; :meth:`flush` writes the rest.
+
+    Checkpoints are throttled: a resume cuts the stored states back to its
+    checkpoint and computes them again, identically, so a checkpoint a little
+    behind the storage loses nothing — while writing (and renaming) one at each of
+    the ≈ 200 stored times of a short run cost more than the run's stepping.
+    Whoever stops a run flushes, so a stop by Ctrl-C or SIGTERM leaves the
+    checkpoint of the last stored state; after a SIGKILL it is at most
+    ``interval`` behind.
+    """
+
+    def __init__(self, write, interval=0.5):
+        self.write, self.interval = write, interval
+        self.pending, self._last = None, None
+
+    def offer(self, item):
+        self.pending = item
+        now = time.monotonic()
+        if self._last is None or now - self._last >= self.interval:
+            self.flush()
+
+    def flush(self):
+        if self.pending is not None:
+            item, self.pending = self.pending, None
+            self.write(item)
+            self._last = time.monotonic()
+
+
 class Checkpoint(_tracker_base()):
-    """Writes ``checkpoint.npz`` at every stored time: the state, its time and the solver's step state.
+    """Writes ``checkpoint.npz``, throttled (:class:`Throttle`): a stored state, its time and the solver's step state.
 
     Written to a temporary file and renamed, so a kill at any moment leaves the
     previous or the new checkpoint, never half of one. ``--resume`` restarts from it
@@ -219,17 +272,26 @@ class Checkpoint(_tracker_base()):
     def __init__(self, eq, path, interrupts):
         super().__init__(interrupts=interrupts)
         self.eq, self.path = eq, Path(path)
+        self.throttle = Throttle(self._write)
 
     def handle(self, field, t):
         state = getattr(self.eq, "solver_state", None) or {}
         du = state.get("du")
+        self.throttle.offer({"t": float(t), "u": field.data.copy(), "dt_next": float(state.get("dt_next", math.nan)),
+                             "du": np.array([]) if du is None else np.array(du),
+                             "dt_prev": float(state.get("dt_prev") or math.nan)})
+
+    def _write(self, arrays):
         tmp = self.path.with_name(self.path.stem + ".tmp.npz")
-        np.savez(tmp, t=float(t), u=field.data, dt_next=float(state.get("dt_next", math.nan)),
-                 du=np.array([]) if du is None else du, dt_prev=float(state.get("dt_prev") or math.nan))
+        np.savez(tmp, **arrays)
         tmp.replace(self.path)
 
+    def finalize(self, info=None):
+        super().finalize(info)
+        self.close()
+
     def close(self):
-        pass
+        self.throttle.flush()
 
 
 def read_checkpoint(path):
