@@ -125,30 +125,61 @@ def solve_shifted(mass, scale, jac, rhs, x, work):
 
 
 @nb.njit(cache=True)
-def _residual(u, const, scale, mass, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u,
-              rate, jac, with_jac, res):
-    assemble(u, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u, rate, jac, with_jac)
+def falsi_point(lo, g_lo, hi, g_hi):
+    """The regula falsi point of the bracket [lo, hi] (g(lo) < 0 < g(hi)), kept a little inside it."""
+    lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
+    return min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+
+
+@nb.njit(cache=True)
+def falsi_update(lo, g_lo, hi, g_hi, side, lam, value):
+    """The bracket after g(lam) = value; Illinois: the end kept twice in a row has its value halved."""
+    if value < 0:
+        lo, g_lo = lam, value
+        if side == -1:
+            g_hi *= 0.5
+        side = -1
+    else:
+        hi, g_hi = lam, value
+        if side == 1:
+            g_lo *= 0.5
+        side = 1
+    return lo, g_lo, hi, g_hi, side
+
+
+@nb.njit(cache=True)
+def _residual(u, const, scale, mass, body, params, rate, jac, with_jac, res):
+    """R = M u - scale·F(u) - const into ``res`` (F, and J with ``with_jac``, into ``rate``, ``jac``)."""
+    assemble(u, body, *params, rate, jac, with_jac)
     for i in range(u.size):
         res[i] = mass[i] * u[i] - scale * rate[i] - const[i]
 
 
 @nb.njit(cache=True)
-def newton(u, const, scale, mass, sc, tol, max_iter, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind,
-           eps_u, rate, jac, counts):
+def _line(u, delta, lam, trial):
+    for i in range(u.size):
+        trial[i] = u[i] + lam * delta[i]
+
+
+@nb.njit(cache=True)
+def _dot(a, b):
+    out = 0.0
+    for i in range(a.size):
+        out += a[i] * b[i]
+    return out
+
+
+@nb.njit(cache=True)
+def newton(u, const, scale, mass, sc, tol, max_iter, body, params, rate, jac, counts):
     """Solve M u - scale·F(u) - const = 0 in place from ``u``; ``rate``, ``jac`` end at the solution.
 
+    ``params`` = (spacing, pressure, wall, μs, μ2, I0, γ̇ε, kind, uε) of :func:`assemble`.
     Returns :data:`OK` or :data:`FAILED` (no convergence in ``max_iter``, a singular
     or non-finite step). ``counts`` += (Newton iterations, F evaluations, J evaluations).
     """
     n = u.size
-    res = np.empty(n)
-    res_new = np.empty(n)
-    delta = np.empty(n)
-    trial = np.empty(n)
-    work = np.empty(n)
-    scratch = np.empty((3, n))
-    _residual(u, const, scale, mass, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u,
-              rate, jac, True, res)
+    res, res_new, delta, trial, work = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    _residual(u, const, scale, mass, body, params, rate, jac, True, res)
     counts[1] += 1
     counts[2] += 1
     for _ in range(max_iter):
@@ -156,54 +187,28 @@ def newton(u, const, scale, mass, sc, tol, max_iter, body, spacing, pressure, wa
             res_new[i] = -res[i]
         ok = solve_shifted(mass, scale, jac, res_new, delta, work)
         counts[0] += 1
-        if not ok:
+        if not ok or not math.isfinite(_dot(delta, delta)):
             return FAILED
-        g0 = 0.0
-        for i in range(n):
-            if not math.isfinite(delta[i]):
-                return FAILED
-            g0 += delta[i] * res[i]  # < 0: descent
+        g0 = _dot(delta, res)  # < 0: descent
         lam = 1.0
-        for i in range(n):
-            trial[i] = u[i] + delta[i]
-        _residual(trial, const, scale, mass, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u,
-                  rate, jac, True, res_new)
+        _line(u, delta, lam, trial)
+        _residual(trial, const, scale, mass, body, params, rate, jac, True, res_new)
         counts[1] += 1
         counts[2] += 1
-        g1 = 0.0
-        for i in range(n):
-            g1 += delta[i] * res_new[i]
+        g1 = _dot(delta, res_new)
         if g0 < 0 and g1 > 0.5 * abs(g0):
-            # Illinois regula falsi on the increasing g(λ) = δ·R(u + λδ) (solver.line_search)
-            lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
-            side = 0
+            # regula falsi on the increasing g(λ) = δ·R(u + λδ), as solver.line_search
+            lo, g_lo, hi, g_hi, side = 0.0, g0, 1.0, g1, 0
             for _ in range(30):
-                lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
-                lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
-                for i in range(n):
-                    trial[i] = u[i] + lam * delta[i]
-                _residual(trial, const, scale, mass, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind,
-                          eps_u, rate, scratch, False, res_new)
+                lam = falsi_point(lo, g_lo, hi, g_hi)
+                _line(u, delta, lam, trial)
+                _residual(trial, const, scale, mass, body, params, rate, jac, False, res_new)
                 counts[1] += 1
-                value = 0.0
-                for i in range(n):
-                    value += delta[i] * res_new[i]
+                value = _dot(delta, res_new)
                 if abs(value) <= 0.5 * abs(g0):
                     break
-                if value < 0:
-                    lo, g_lo = lam, value
-                    if side == -1:
-                        g_hi *= 0.5
-                    side = -1
-                else:
-                    hi, g_hi = lam, value
-                    if side == 1:
-                        g_lo *= 0.5
-                    side = 1
-            for i in range(n):
-                trial[i] = u[i] + lam * delta[i]
-            _residual(trial, const, scale, mass, body, spacing, pressure, wall, mu_s, mu_2, i0, eps, kind, eps_u,
-                      rate, jac, True, res_new)
+                lo, g_lo, hi, g_hi, side = falsi_update(lo, g_lo, hi, g_hi, side, lam, value)
+            _residual(trial, const, scale, mass, body, params, rate, jac, True, res_new)
             counts[1] += 1
             counts[2] += 1
         norm = 0.0

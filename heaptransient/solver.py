@@ -81,26 +81,17 @@ def line_search(g, g0, g1, max_iter=30):
     """λ in (0, 1) with |g(λ)| ≤ |g0|/2 for an increasing g with g(0) = g0 < 0 < g1 = g(1).
 
     Regula falsi with the Illinois modification (the retained end's value is halved
-    when the same side is kept twice), λ kept a little inside the bracket.
+    when the same side is kept twice), λ kept a little inside the bracket: the rule
+    of :func:`heaptransient.kernels.falsi_point` and :func:`~heaptransient.kernels.falsi_update`,
+    which the compiled Newton uses too.
     """
-    lo, g_lo, hi, g_hi = 0.0, g0, 1.0, g1
-    side, lam = 0, 0.5
+    lo, g_lo, hi, g_hi, side, lam = 0.0, g0, 1.0, g1, 0, 0.5
     for _ in range(max_iter):
-        lam = lo - g_lo * (hi - lo) / (g_hi - g_lo)
-        lam = min(max(lam, lo + 1e-3 * (hi - lo)), hi - 1e-3 * (hi - lo))
+        lam = kernels.falsi_point(lo, g_lo, hi, g_hi)
         value = g(lam)
         if abs(value) <= 0.5 * abs(g0):
             return lam
-        if value < 0:
-            lo, g_lo = lam, value
-            if side == -1:
-                g_hi *= 0.5
-            side = -1
-        else:
-            hi, g_hi = lam, value
-            if side == 1:
-                g_lo *= 0.5
-            side = 1
+        lo, g_lo, hi, g_hi, side = kernels.falsi_update(lo, g_lo, hi, g_hi, side, lam, value)
     return lam
 
 
@@ -174,7 +165,7 @@ class ImplicitHeapSolver(SolverBase):
         rate, jac = np.empty_like(u), np.empty((3, u.size))
         counts[:] = 0
         status = kernels.newton(u, const, scale, pde.mass, sc, self.newton_tol, self.newton_max_iter,
-                                pde.body_force(t), *self._kernel_args, rate, jac, counts)
+                                pde.body_force(t), self._kernel_args, rate, jac, counts)
         info["newton_iterations"] += int(counts[0])
         info["rhs_evaluations"] += int(counts[1])
         info["jacobian_evaluations"] += int(counts[2])

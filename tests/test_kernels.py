@@ -8,19 +8,7 @@ from heaptransient.effects import Forcing
 from heaptransient.model import HeapFlowPDE
 from heaptransient.scene import Scene
 
-SCENES = {
-    "pile": {},
-    "plane": {"angle": 25.0, "bottom": 15.0},
-    "no walls": {"width": None, "angle": 22.0, "bottom": 10.0},
-    "uniform grid": {"grid": "uniform", "wall_eps": 1e-3},
-}
-
-
-def _profiles(eq, seed=0):
-    """Rest, the closed form, and a rough profile with both signs of shear and velocity."""
-    rng = np.random.default_rng(seed)
-    scale = eq.velocity_scale
-    return [np.zeros(eq.grid.cells), eq.closed_form(), scale * (rng.standard_normal(eq.grid.cells) + 0.3)]
+from columns import SCENES, profiles
 
 
 def _compiled(eq, u, t=0.0):
@@ -34,7 +22,7 @@ def _compiled(eq, u, t=0.0):
 @pytest.mark.parametrize("eps", [1e-2, 1e-7])
 def test_compiled_force_and_jacobian_equal_the_numpy_effects(scene, regularisation, eps):
     eq = HeapFlowPDE(Scene().with_overrides(cells=40, eps=eps, regularisation=regularisation, **SCENES[scene]))
-    for u in _profiles(eq):
+    for u in profiles(eq):
         ref_rate, ref_jac = eq.rate_and_jacobian(u)
         rate, jac = _compiled(eq, u)
         np.testing.assert_allclose(rate, ref_rate, rtol=1e-13, atol=1e-14 * np.max(np.abs(ref_rate)))
@@ -82,7 +70,7 @@ def test_newton_solves_a_backward_euler_step_to_its_tolerance(regularisation):
     u = u0.copy()
     rate, jac, counts = np.empty_like(u), np.empty((3, u.size)), np.zeros(3, dtype=np.int64)
     sc = 1e-9 + 1e-6 * np.ones_like(u)
-    status = kernels.newton(u, eq.mass * u0, h, eq.mass, sc, 1e-3, 50, eq.body_force(), *eq.kernel_arguments,
+    status = kernels.newton(u, eq.mass * u0, h, eq.mass, sc, 1e-3, 50, eq.body_force(), eq.kernel_arguments,
                             rate, jac, counts)
     assert status == kernels.OK and counts[0] > 0 and counts[1] >= counts[0]
     ref_rate, ref_jac = eq.rate_and_jacobian(u)
@@ -97,5 +85,5 @@ def test_newton_reports_failure_instead_of_returning_garbage():
     u = np.zeros(eq.grid.cells)
     rate, jac, counts = np.empty_like(u), np.empty((3, u.size)), np.zeros(3, dtype=np.int64)
     status = kernels.newton(u, eq.mass * 0.0, 1e6, eq.mass, np.full(u.size, 1e-20), 1e-3, 2, eq.body_force(),
-                            *eq.kernel_arguments, rate, jac, counts)
+                            eq.kernel_arguments, rate, jac, counts)
     assert status == kernels.FAILED and counts[0] == 2

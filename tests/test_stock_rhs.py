@@ -9,22 +9,7 @@ from heaptransient.model import HeapFlowPDE
 from heaptransient.scene import Scene
 from heaptransient.stock_rhs import StockHeapFlowPDE
 
-SCENES = {
-    "pile": {},
-    "plane": {"angle": 25.0, "bottom": 15.0},
-    "no walls": {"width": None, "angle": 22.0, "bottom": 10.0},
-    "uniform grid": {"grid": "uniform", "wall_eps": 1e-3},
-}
-
-
-def _profiles(eq, seed=0):
-    """Rest, the closed form, and a rough profile with both signs of shear and velocity."""
-    rng = np.random.default_rng(seed)
-    n = eq.grid.cells
-    scale = eq.velocity_scale
-    yield np.zeros(n)
-    yield eq.closed_form()
-    yield scale * (rng.standard_normal(n) + 0.3)
+from columns import SCENES, profiles
 
 
 @pytest.mark.parametrize("regularisation", ["sqrt", "capped", "papanastasiou"])
@@ -34,7 +19,7 @@ def test_compiled_rate_equals_numpy_rate(scene, regularisation, eps):
     s = Scene().with_overrides(cells=40, eps=eps, regularisation=regularisation, **SCENES[scene])
     eq = StockHeapFlowPDE(s)
     ref_eq = HeapFlowPDE(s)
-    for u in _profiles(eq):
+    for u in profiles(eq):
         ref = ref_eq.evolution_rate(ref_eq.make_state(u)).data
         scale = np.max(np.abs(ref)) or 1.0
         # the kernel does the numpy effects' operations in their order
@@ -47,7 +32,7 @@ def test_py_pde_compiled_rhs_equals_numpy_rate(regularisation):
     s = Scene().with_overrides(cells=40, eps=1e-5, regularisation=regularisation)
     eq = StockHeapFlowPDE(s)
     rhs = eq.make_pde_rhs(eq.make_state(), backend="numba")
-    for u in _profiles(eq, seed=1):
+    for u in profiles(eq, seed=1):
         ref = HeapFlowPDE(s).evolution_rate(eq.make_state(u)).data
         np.testing.assert_allclose(rhs(u.copy(), 0.0), ref, rtol=1e-12, atol=1e-12 * np.max(np.abs(ref)))
 
