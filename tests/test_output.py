@@ -157,3 +157,23 @@ def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
     assert summary["status"] == "interrupted"
     data = load_run(out)
     assert len(data.times) >= 2 and data.times[-1] == summary["t_reached"]
+
+
+def test_throttle_writes_the_first_then_at_most_one_per_interval_and_the_last_on_flush(monkeypatch):
+    from heaptransient import output
+
+    clock = [100.0]
+    monkeypatch.setattr(output.time, "monotonic", lambda: clock[0])
+    written = []
+    throttle = output.Throttle(written.append, interval=0.5)
+    for k in range(5):  # five stored times within 0.4 s
+        throttle.offer(k)
+        clock[0] += 0.1
+    assert written == [0]  # the first at once, the rest pending
+    clock[0] += 0.2  # 0.6 s after the first write
+    throttle.offer(5)
+    assert written == [0, 5]
+    throttle.offer(6)
+    throttle.flush()  # a stop writes the newest, and only once
+    throttle.flush()
+    assert written == [0, 5, 6]
