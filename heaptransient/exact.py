@@ -152,11 +152,14 @@ class ExactStep:
         """Exact BE step from ``u0`` over ``h`` at time ``t`` (sets seeded by ``guess``); None on failure."""
         g = self.body_force(t)
         gamma = self.shear_rates(guess)
-        # a flow slower than the thresholds (just above θs) is seeded relative to itself:
-        # too few moving cells cost a pass per cell the front has to advance, too many
-        # cost one pass in all (they stop together)
-        tol_gamma = min(tol_gamma, 1e-6 * float(np.max(np.abs(gamma), initial=0.0)))
-        tol_u = min(tol_u, 1e-6 * float(np.max(np.abs(guess), initial=0.0)))
+        # a flow within a few decades of the thresholds (just above θs) is seeded relative
+        # to itself: too few moving cells cost a pass per cell the front has to advance,
+        # too many cost one pass in all (they stop together)
+        gamma_max, u_max = float(np.max(np.abs(gamma), initial=0.0)), float(np.max(np.abs(guess), initial=0.0))
+        if gamma_max < 1e3 * tol_gamma:
+            tol_gamma = 1e-6 * gamma_max
+        if u_max < 1e3 * tol_u:
+            tol_u = 1e-6 * u_max
         sheared = np.abs(gamma) > tol_gamma
         # a face at rest is given the sense the drive would shear it in (u falls with depth
         # under a downslope force); the other sense makes every resting cell look held
