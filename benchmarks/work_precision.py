@@ -35,7 +35,7 @@ RESULTS = ROOT / "benchmarks" / "results"
 FIGURES = ROOT / "docs" / "figures"
 DOC = ROOT / "docs" / "performance.md"
 POOL = ("solvers", "tolerance", "scaling", "fair", "best")  # pile sweeps compared at equal accuracy
-SECTIONS = ("solvers", "plane", "regularisation", "tolerance", "scaling", "fair", "best", "physical", "coldstart",
+SECTIONS = ("solvers", "plane", "regularisation", "tolerance", "scaling", "fair", "best", "physical", "fed", "coldstart",
             "e2e")
 
 
@@ -72,6 +72,9 @@ def run(sections, out, limit, repeats, solvers=None):
     if "physical" in sections:
         rows = bench.physical_times(log=log)
         bench.write_csv(out / "physical.csv", rows, list(rows[0]))
+    if "fed" in sections:
+        rows = bench.fed_work_precision(log=log)
+        bench.write_csv(out / "fed.csv", rows, list(rows[0]))
     if "coldstart" in sections:
         cs = bench.cold_start(repeats=max(5, repeats))
         (out / "coldstart.json").write_text(json.dumps(cs, indent=1))
@@ -404,6 +407,14 @@ def tables(out):
                          _f(r["t_steady"], 4), _f(r["t_steady_s"], 3), _f(r["wall_s"], 3)])
         blocks["physical"] = _table(["W*", "Q*/W*^5/2", "Q*", "θ [°]", "h*", "V_surf*", "status",
                                      "t* V within 1e-2", "[s]", "t* steady", "[s]", "solver wall [s]"], rows)
+
+    # fed heap (heaptransient only)
+    if (out / "fed.csv").exists():
+        rows = [[r["cells"], _f(r["rtol"]), r["status"], _f(r["t_steady"], 4), r["steps"], _f(r["wall_s"], 3),
+                 _f(r["err_theta_deg"]), _f(r["err_v_surf"]), _f(r["err_q"]), _f(r["err_h"]), _f(r["mass_error"])]
+                for r in _read(out / "fed.csv")]
+        blocks["fed"] = _table(["N", "rtol", "status", "t* steady", "steps", "wall [s]", "err θ [°]", "err V",
+                                "err q", "err h", "mass error"], rows)
 
     # cold start
     if (out / "coldstart.json").exists():

@@ -579,6 +579,32 @@ def physical_times(widths=(19, 57, 142, 283, 570), scaled_fluxes=(1e-4, 1e-3, 1e
     return rows
 
 
+def fed_work_precision(cells=(50, 100, 200, 400), rtols=(1e-2, 1e-3, 1e-4), log=print):
+    """Accuracy against cost of a fed heap (heaptransient only: py-pde's solvers cannot carry its surface state).
+
+    The fed heap of ``scenarios/fed_heap.py`` (W* = 57, Q_in = 31.5, L = 2000, from
+    24°) relaxes to the pile that carries the feed; its errors are measured against
+    that closed form (θ in degrees, V_surf, q, h relative) with the mass balance.
+    """
+    from .fed_simulation import simulate_fed
+
+    rows = []
+    for n in cells:
+        for rtol in rtols:
+            scene = Scene(name="fed_heap").with_overrides(width=57, feed=31.5, length=2000, initial_angle=24,
+                                                          t_end=1e5, cells=n, rtol=rtol)
+            res = simulate_fed(scene)
+            err = res.errors()
+            row = {"cells": n, "rtol": rtol, "status": res.status, "t_steady": res.t_steady,
+                   "steps": res.solver_info["steps"], "wall_s": res.wall_time,
+                   "err_theta_deg": err["theta_deg"], "err_v_surf": err["v_surf"], "err_q": err["q"],
+                   "err_h": err["h"], "mass_error": res.mass_error}
+            rows.append(row)
+            log(f"fed heap N={n} rtol={rtol:g}: {res.status} t_steady*={_fmt(res.t_steady)}, "
+                f"err θ {_fmt(err['theta_deg'])}° V {_fmt(err['v_surf'])}, {res.wall_time:.3f} s")
+    return rows
+
+
 # ---------------------------------------------------------- process-level
 E2E_SOLVERS = ("heap-trbdf2", "heap-euler", "pde-euler", "pde-rk45", "pde-scipy", "pde-scipy-sparse", "pde-implicit")
 

@@ -112,3 +112,11 @@ def test_checkpoints_and_targets():
 def test_tridiagonal_pattern():
     pattern = bench.tridiagonal_pattern(5).toarray()
     assert np.array_equal(pattern, (np.abs(np.subtract.outer(np.arange(5), np.arange(5))) <= 1).astype(float))
+
+
+def test_fed_section_measures_a_fed_heap_against_its_closed_form():
+    rows = bench.fed_work_precision(cells=(50,), rtols=(1e-2,), log=lambda msg: None)
+    (row,) = rows
+    assert row["status"] == "steady" and row["steps"] > 0 and row["wall_s"] > 0
+    assert abs(row["err_theta_deg"]) < 1e-3 and abs(row["err_v_surf"]) < 1e-3  # second-order grid error at N = 50
+    assert row["mass_error"] < 1e-12
