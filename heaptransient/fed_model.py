@@ -214,14 +214,12 @@ class FedColumnPDE(PDEBase):
     # ------------------------------------------------------------ py-pde API
     @property
     def field_grid(self):
-        if not hasattr(self, "_field_grid"):
-            self._field_grid = self.grid.pde_grid()
-        return self._field_grid
+        """The py-pde grid of the velocities."""
+        return self.grid.field_grid
 
     def make_state(self, u=None, label="u"):
         """The velocity field (the surface state lives in :attr:`extra`)."""
-        data = self._u0 if u is None else np.asarray(u, dtype=float)
-        return ScalarField(self.field_grid, data.copy(), label=label)
+        return self.grid.field(self._u0 if u is None else u, label)
 
     def evolution_rate(self, state, t=0.0):
         raise NotImplementedError(

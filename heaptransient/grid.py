@@ -17,6 +17,7 @@ Cell i spans the faces :math:`z_i, z_{i+1}` (surface :math:`z_0 = 0`, grid botto
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -49,11 +50,22 @@ class DepthGrid:
         # half cell between the deepest centre and the no-slip bottom face.
         set_(self, "spacing", np.append(np.diff(centres), faces[-1] - centres[-1]))
 
-    def pde_grid(self):
-        """The py-pde grid on which fields live (ξ ∈ [0, 1], one cell per depth cell)."""
+    @cached_property
+    def field_grid(self):
+        """The py-pde grid on which fields live (ξ ∈ [0, 1], one cell per depth cell; built once)."""
         from pde import CartesianGrid
 
         return CartesianGrid([[0.0, 1.0]], [self.cells])
+
+    def pde_grid(self):
+        """:attr:`field_grid`."""
+        return self.field_grid
+
+    def field(self, values, label="u"):
+        """A :class:`pde.ScalarField` holding a copy of the cell values ``values``."""
+        from pde import ScalarField
+
+        return ScalarField(self.field_grid, np.array(values, dtype=float), label=label)
 
     def integrate(self, values):
         r"""Midpoint-rule integral :math:`\sum_i v_i\,\Delta z_i` (second order)."""

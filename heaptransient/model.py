@@ -148,14 +148,11 @@ class HeapFlowPDE(PDEBase):
     @property
     def field_grid(self):
         """The py-pde grid of the state (ξ ∈ [0, 1])."""
-        if not hasattr(self, "_field_grid"):
-            self._field_grid = self.grid.pde_grid()
-        return self._field_grid
+        return self.grid.field_grid
 
     def make_state(self, u=None, label="u"):
         """A :class:`pde.ScalarField` holding the cell velocities ``u`` (default: the scene's initial profile)."""
-        data = self.initial_velocity() if u is None else np.asarray(u, dtype=float)
-        return ScalarField(self.field_grid, data.copy(), label=label)
+        return self.grid.field(self.initial_velocity() if u is None else u, label)
 
     def evolution_rate(self, state, t=0.0):
         """du/dt = M⁻¹ F(u) as a field (for py-pde's stock solvers)."""
