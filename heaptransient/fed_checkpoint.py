@@ -14,9 +14,10 @@ renamed, so a kill leaves the previous or the new checkpoint, never half of one.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
+
+from .output import save_npz_atomically
 
 _ARRAYS = ("y", "plane_y")
 _SOLVER_ARRAYS = ("y", "f")
@@ -25,7 +26,6 @@ _HISTORY = ("history_t", "history_residual")
 
 def write(path, snapshot):
     """Write ``snapshot`` (from ``simulate_fed(checkpoint=…)``) to ``path`` atomically."""
-    path = Path(path)
     arrays = {name: np.asarray(snapshot[name]) for name in _ARRAYS if snapshot[name] is not None}
     info = dict(snapshot["info"])
     for name in _HISTORY:
@@ -38,9 +38,7 @@ def write(path, snapshot):
     rest = {k: v for k, v in snapshot.items() if k not in (*_ARRAYS, "info", "solver_state")}
     rest.update(info=info, solver_state=solver)
     arrays["meta"] = np.array(json.dumps(rest))
-    tmp = path.with_name(path.stem + ".tmp.npz")
-    np.savez(tmp, **arrays)
-    tmp.replace(path)
+    save_npz_atomically(path, **arrays)
 
 
 def read(path):

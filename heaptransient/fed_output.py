@@ -27,8 +27,8 @@ import numpy as np
 
 from . import interrupt
 from .output import (
-    CHECKPOINT, DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, RunInterrupted, Throttle, check_resumable,
-    default_run_dir, file_storage, interrupted_outside_loop, jsonable, read_diagnostics, truncate_run,
+    CHECKPOINT, DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, Throttle, _write_json, check_resumable,
+    default_run_dir, file_storage, finish_run, interrupted_outside_loop, jsonable, read_diagnostics, truncate_run,
 )
 
 
@@ -59,12 +59,6 @@ def run_data(result):
                    closed_form_u=None if profile is None else np.asarray(profile),
                    closed_form=jsonable(_closed_form(result.closed_form)), summary=jsonable(result.summary()),
                    scene=jsonable(result.scene.to_dict()))
-
-
-def _write_json(path, obj):
-    tmp = Path(path).with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(jsonable(obj), indent=2) + "\n")
-    tmp.replace(path)
 
 
 def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs"):
@@ -139,26 +133,8 @@ def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, res
             raise interrupted_outside_loop(run_dir, scene, float(rows[-1]) if len(rows) else 0.0) from None
         checkpoints.flush()
     storage.close()
-    summary = result.summary()
-    summary["run_dir"] = str(run_dir)
-    summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE, "checkpoint": CHECKPOINT}
-    summary["scene_fields"] = scene.to_dict()
-    if result.status == "interrupted":
-        t_reached = float(result.times[-1]) if len(result.times) else 0.0
-        summary["t_reached"] = t_reached
-        summary["states_stored"] = len(result.times)
-        _write_json(run_dir / SUMMARY, summary)
-        raise RunInterrupted(run_dir, t_reached)
-    _write_json(run_dir / SUMMARY, summary)
-    if plots:
-        from .plotting import plot_run
-
-        plot_run(run_data(result), run_dir)
-    if animate:
-        from .animate import animate_run
-
-        animate_run(run_dir)
-    return result, run_dir
+    return finish_run(result, run_dir, run_data, t_reached=float(result.times[-1]) if len(result.times) else 0.0,
+                      plots=plots, animate=animate)
 
 
 def run_scene(scene, args, out_dir=None):

@@ -10,6 +10,7 @@ import numpy as np
 from . import steady as st
 from .fed_model import FedColumnPDE
 from .fed_steady import regime, threshold_flux
+from .simulation import solver_summary
 
 
 def _tan(deg):
@@ -102,7 +103,6 @@ class FedResult:
     def summary(self):
         """A JSON-ready dict with the keys of :meth:`heaptransient.simulation.Result.summary` and the feed's."""
         cf, fin, info = self.closed_form, self.final, self.solver_info
-        steps = max(1, info.get("steps", 0))
         s = self.scene
         tan_b = None if s.feed.incline is None else _tan(s.feed.incline)
         return {
@@ -138,19 +138,7 @@ class FedResult:
             },
             "nucleation": self.nucleation,
             "phases": self.phases,
-            "solver": {
-                "method": info.get("method"),
-                "steps": info.get("steps"),
-                "rejected": info.get("rejected"),
-                "newton_failures": info.get("newton_failures"),
-                "newton_iterations": info.get("newton_iterations"),
-                "mean_newton_per_step": info.get("newton_iterations", 0) / steps,
-                "cells": s.numerics.cells,
-                "grid_depth": float(self.diagnostics["depth"][-1]),
-                "regularisation": s.numerics.regularisation,
-                "eps": s.numerics.eps,
-                "dt_max": info.get("dt_max_accepted"),
-            },
+            "solver": solver_summary(info, s.numerics, self.diagnostics["depth"][-1]),
             "wall_time_s": self.wall_time,
             "notes": list(self.notes),
         }

@@ -233,7 +233,7 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
     schedule, eq, out_grid = prepared if prepared is not None else prepare(scene)
     storage = storage if storage is not None else pde.MemoryStorage()
     times = run.store_times()
-    loop = {"events": {}, "phases": [], "notes": [], "t": 0.0, "dt": 1e-4, "plane_y": None, "monitor": None,
+    loop = {"events": {}, "phases": [], "notes": [], "t": 0.0, "dt": 1e-4, "plane_y": None,
             "info": {"steps": 0, "rejected": 0, "newton_failures": 0, "newton_iterations": 0,
                      "rhs_evaluations": 0, "dt_max_accepted": 0.0, "history_t": [], "history_residual": []}}
     phase, solver_state, u_start, monitor_state = None, None, None, None

@@ -282,9 +282,7 @@ class Checkpoint(_tracker_base()):
                              "dt_prev": float(state.get("dt_prev") or math.nan)})
 
     def _write(self, arrays):
-        tmp = self.path.with_name(self.path.stem + ".tmp.npz")
-        np.savez(tmp, **arrays)
-        tmp.replace(self.path)
+        save_npz_atomically(self.path, **arrays)
 
     def finalize(self, info=None):
         super().finalize(info)
@@ -440,26 +438,46 @@ def _execute(scene, eq, run_dir, storage, csv_tracker, times, *, progress, plots
         finally:
             storage.close()
         raise interrupted_outside_loop(run_dir, scene, csv_tracker.last_time) from None
+    result.storage.close()
+    # py-pde caught an interrupt inside its loop and finalised the storage
+    return finish_run(result, run_dir, RunData.from_result, t_reached=csv_tracker.last_time, plots=plots,
+                      animate=animate)
+
+
+def finish_run(result, run_dir, run_data, *, t_reached, plots, animate):
+    """Write ``summary.json`` of a finished or interrupted run, then its plots and animation.
+
+    ``run_data(result)`` is its :class:`RunData` (for the plots); an interrupted run
+    gets ``t_reached`` and the count of stored states in its summary and raises
+    :class:`RunInterrupted`. Returns ``(result, run_dir)``.
+    """
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     summary["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE, "checkpoint": CHECKPOINT}
-    summary["scene_fields"] = scene.to_dict()
-    if result.status == "interrupted":  # py-pde caught the interrupt and finalised the storage
-        summary["t_reached"] = csv_tracker.last_time
+    summary["scene_fields"] = result.scene.to_dict()
+    if result.status == "interrupted":
+        summary["t_reached"] = t_reached
         summary["states_stored"] = _stored_length(run_dir / STATES)
     _write_json(run_dir / SUMMARY, summary)
-    result.storage.close()
     if result.status == "interrupted":
-        raise RunInterrupted(run_dir, csv_tracker.last_time)
+        raise RunInterrupted(run_dir, t_reached)
     if plots:
         from .plotting import plot_run
 
-        plot_run(RunData.from_result(result), run_dir)
+        plot_run(run_data(result), run_dir)
     if animate:
         from .animate import animate_run
 
         animate_run(run_dir)
     return result, run_dir
+
+
+def save_npz_atomically(path, **arrays):
+    """``np.savez`` to a temporary file, then a rename: a kill leaves the old file or the new, never half of one."""
+    path = Path(path)
+    tmp = path.with_name(path.stem + ".tmp.npz")
+    np.savez(tmp, **arrays)
+    tmp.replace(path)
 
 
 def interrupted_outside_loop(run_dir, scene, t):

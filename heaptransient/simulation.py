@@ -83,7 +83,6 @@ class Result:
         cf = self.closed_form
         fin = self.final
         info = self.solver_info
-        steps = max(1, info.get("steps", 0))
         return {
             "scene": self.scene.name,
             "status": self.status,
@@ -105,22 +104,29 @@ class Result:
             "closed_form": {"v_surf": cf.v_surf, "q": cf.q, "h": cf.h, "yield_depth": cf.yield_depth},
             "errors": self.errors(),
             "solver": {
-                "method": info.get("method"),
-                "steps": info.get("steps"),
-                "rejected": info.get("rejected"),
-                "newton_failures": info.get("newton_failures"),
-                "newton_iterations": info.get("newton_iterations"),
-                "mean_newton_per_step": info.get("newton_iterations", 0) / steps,
-                "cells": self.scene.numerics.cells,
-                "grid_depth": self.pde.grid.depth,
-                "regularisation": self.scene.numerics.regularisation,
-                "eps": self.scene.numerics.eps,
-                "dt_max": info.get("dt_max_accepted"),
+                **solver_summary(info, self.scene.numerics, self.pde.grid.depth),
                 "dt_over_explicit_limit": info.get("dt_max_accepted", 0.0) / self.pde.explicit_dt_limit(self.u[-1]),
             },
             "wall_time_s": self.wall_time,
             "notes": list(self.notes),
         }
+
+
+def solver_summary(info, numerics, grid_depth):
+    """The ``"solver"`` entry of a run summary: counts of the solver's ``info`` and the numerics used."""
+    return {
+        "method": info.get("method"),
+        "steps": info.get("steps"),
+        "rejected": info.get("rejected"),
+        "newton_failures": info.get("newton_failures"),
+        "newton_iterations": info.get("newton_iterations"),
+        "mean_newton_per_step": info.get("newton_iterations", 0) / max(1, info.get("steps", 0)),
+        "cells": numerics.cells,
+        "grid_depth": float(grid_depth),
+        "regularisation": numerics.regularisation,
+        "eps": numerics.eps,
+        "dt_max": info.get("dt_max_accepted"),
+    }
 
 
 def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0, solver_state=None,

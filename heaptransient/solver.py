@@ -130,11 +130,13 @@ class ImplicitHeapSolver(SolverBase):
         resume_state=None,
     ):
         super().__init__(pde, backend="numpy")
-        if not hasattr(pde, "kernel_arguments"):
+        try:
+            self._kernel_args = pde.kernel_arguments  # what the compiled Newton needs
+        except AttributeError:
             raise TypeError(
                 "solver 'heap-implicit' needs a heaptransient.HeapFlowPDE; "
                 "use py-pde's own solvers for other equations"
-            )
+            ) from None
         if method not in METHODS:
             raise ValueError(f"method = {method!r} is not known; choose one of {', '.join(METHODS)}")
         self.method = method
@@ -144,7 +146,6 @@ class ImplicitHeapSolver(SolverBase):
         self.dt_min, self.dt_max = dt_min, dt_max
         self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
         self.resume_state = resume_state  # solver_state of an interrupted run, to continue it exactly
-        self._kernel_args = pde.kernel_arguments
         self._counts = np.zeros(3, dtype=np.int64)
 
     # -------------------------------------------------------------- Newton
