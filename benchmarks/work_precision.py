@@ -535,11 +535,18 @@ def main(argv=None):
     p.add_argument("--out", type=Path, default=RESULTS, help="results directory")
     p.add_argument("--report-only", action="store_true", help="only regenerate figures and doc tables from --out")
     p.add_argument("--no-report", action="store_true", help="do not write figures or doc tables")
+    p.add_argument("--overwrite", action="store_true", help="--quick: replace the results in a non-empty --out")
+    p.add_argument("--resume", action="store_true", help="--quick: continue an interrupted call in --out")
     a = p.parse_args(argv)
     if a.quick:
         from heaptransient import bench
+        from heaptransient.errors import InputError
 
-        s = bench.quick(a.out)
+        try:
+            s = bench.quick(a.out, overwrite=a.overwrite, resume=a.resume)
+        except InputError as err:  # an --out in use or not writable: one line, as the CLI says it
+            print(f"work_precision.py: error: {err}", file=sys.stderr)
+            return 2
         print(json.dumps(bench.jsonable({k: s[k] for k in ("stepping_speedup_1e-3", "wall_s")})))
         return 0
     if not a.report_only:

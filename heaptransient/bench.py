@@ -35,11 +35,19 @@ regularisation, cells, eps, rtol):
 
 Outputs (:func:`write_outputs`): ``runs.csv`` (one row per configuration),
 ``targets.csv`` (one row per configuration, quantity and tolerance), ``summary.json``.
+
+Nothing is lost (:func:`quick`, ``heaptransient bench``): the output directory is
+checked before the first run (writable; a non-empty one is refused unless
+``overwrite``), each measured configuration is stored in ``DIR/progress.jsonl``
+as it finishes (:class:`heaptransient.sweep.RunLog`, through :func:`run_plan`),
+and ``resume=True`` reuses the stored ones and measures only the rest. The file
+is removed once the outputs are written.
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import json
 import math
 import os
@@ -54,6 +62,8 @@ from pathlib import Path
 import numpy as np
 
 from . import diagnostics as diag
+from .errors import InputError
+from .paths import atomic_write_text
 from .scene import Scene
 
 SOLVERS = {
@@ -501,14 +511,31 @@ def _hopeless(config, capped):
     return None
 
 
-def run_plan(configs, *, limit, repeats, log=print, t_ends=None):
-    """Run ``configs``; configurations dominated by a capped one are not run but reported as ``> limit``."""
+def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None):
+    """Run ``configs``; configurations dominated by a capped one are not run but reported as ``> limit``.
+
+    Returns ``(runs, targets, series, t_ends)``. With ``progress`` (a
+    :class:`heaptransient.sweep.RunLog`), each scene's reference ``t_end`` and each measured
+    configuration are stored in it as soon as they are known, and those it holds already
+    (from an interrupted call) are reused instead of being measured again. Every result
+    used is the one read back from the log, so a continued call returns what an
+    uninterrupted one would (the same rows, the same configurations dominated).
+    """
     t_ends = dict(t_ends or {})
+    if progress is not None:
+        for key, value in progress.records.items():
+            if key.startswith("t_end|"):
+                scene = key.split("|", 1)[1]
+                if t_ends.setdefault(scene, value) != value:
+                    raise InputError(f"{progress.path}: its runs of scene {scene!r} used t_end = {value:.6g}, "
+                                     f"not {t_ends[scene]:.6g}; give a new directory, or --overwrite to start again")
     runs, targets, series = [], [], {}
     capped = []
     for i, c in enumerate(configs):
         if c.scene not in t_ends:
             t_ends[c.scene] = reference_t_end(c.scene)
+            if progress is not None:
+                t_ends[c.scene] = progress.append(f"t_end|{c.scene}", t_ends[c.scene])
             log(f"scene {c.scene}: t_end = {t_ends[c.scene]:.4g}")
         dominated = _hopeless(c, capped) if SOLVERS[c.solver]["family"] == "pde" else None
         if dominated is not None:
@@ -526,17 +553,26 @@ def run_plan(configs, *, limit, repeats, log=print, t_ends=None):
                     targets.append(out)
             log(f"[{i + 1}/{len(configs)}] {c.solver} N={c.cells} eps={c.eps:g} rtol={c.rtol:g}: skipped (> limit)")
             continue
-        row, trows, ser = run_config(c, t_end=t_ends[c.scene], limit=limit, repeats=repeats)
+        key = _key(c)
+        stored = progress is not None and key in progress.records
+        if stored:
+            record = progress.records[key]
+        else:
+            row, trows, ser = run_config(c, t_end=t_ends[c.scene], limit=limit, repeats=repeats)
+            record = {"row": row, "targets": trows, "series": ser}
+            if progress is not None:
+                record = progress.append(key, record)  # on disk before the next configuration starts
+        row, trows, ser = record["row"], record["targets"], record["series"]
         if row["status"] == "capped":
             capped.append(c)
         runs.append(row)
         targets.extend(trows)
-        series[_key(c)] = ser
+        series[key] = ser
         log(
             f"[{i + 1}/{len(configs)}] {c.sweep}/{c.scene} {c.solver} {c.regularisation} N={c.cells} eps={c.eps:g} "
             f"rtol={c.rtol:g}: {row['status']} setup {_fmt(row['setup_wall_s'])} s, stepping "
             f"{_fmt(row['stepping_wall_s'])} s, err V {_fmt(row['err_v_surf'])} q {_fmt(row['err_q'])} "
-            f"h {_fmt(row['err_h'])} {row['note']}"
+            f"h {_fmt(row['err_h'])} {row['note']}" + (" (stored by the interrupted run)" if stored else "")
         )
     return runs, targets, series, t_ends
 
@@ -738,13 +774,15 @@ def machine_info():
 
 
 def write_csv(path, rows, fields):
+    """``rows`` as a CSV table with columns ``fields`` (None empty), written atomically."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=fields, extrasaction="ignore")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in fields})
+    buffer = io.StringIO(newline="")
+    writer = csv.DictWriter(buffer, fieldnames=fields, extrasaction="ignore")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in fields})
+    atomic_write_text(path, buffer.getvalue())  # a reader never sees half a table, nor an interrupted write
 
 
 def jsonable(obj):
@@ -760,14 +798,17 @@ def jsonable(obj):
 
 
 def write_outputs(out_dir, runs, targets, summary, series=None):
-    """``runs.csv``, ``targets.csv``, ``summary.json`` (and ``series.json``) in ``out_dir``."""
+    """``runs.csv``, ``targets.csv``, ``summary.json`` (and ``series.json``) in ``out_dir``, each written atomically.
+
+    The caller checks ``out_dir`` (:func:`quick` does, before any run): existing files are replaced.
+    """
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     write_csv(out_dir / "runs.csv", runs, RUN_FIELDS)
     write_csv(out_dir / "targets.csv", targets, TARGET_FIELDS)
-    (out_dir / "summary.json").write_text(json.dumps(jsonable(summary), indent=1))
+    atomic_write_text(out_dir / "summary.json", json.dumps(jsonable(summary), indent=1))
     if series is not None:
-        (out_dir / "series.json").write_text(json.dumps(jsonable(series)))
+        atomic_write_text(out_dir / "series.json", json.dumps(jsonable(series)))
     return out_dir
 
 
@@ -778,10 +819,34 @@ def fastest(targets, quantity, tol, solvers, scene="pile"):
     return min(rows, key=lambda r: r["stepping_wall_s"]) if rows else None
 
 
-def quick(out_dir, log=print, limit=10.0):
-    """The quick mode: a handful of small runs (< 30 s), CSV + JSON into ``out_dir``."""
+def quick(out_dir, log=print, limit=10.0, *, overwrite=False, resume=False):
+    """The quick mode: a handful of small runs (< 30 s), CSV + JSON into ``out_dir``; returns the summary.
+
+    ``out_dir`` is checked before any run: it must be writable, and one that holds files
+    is refused unless ``overwrite`` (runs.csv, targets.csv and summary.json are replaced;
+    other files are left alone) or ``resume`` (it holds the ``progress.jsonl`` of an
+    interrupted call: the configurations stored there are reused, the others measured;
+    the refusal's message says when). Each measured configuration is stored there as it
+    finishes; Ctrl-C raises :class:`heaptransient.sweep.RunsInterrupted`. The summary's
+    ``resumed_runs`` counts the configurations taken from the earlier call.
+    """
+    from .sweep import RunLog, RunsInterrupted
+
+    configs = plan("quick")
+    # the settings the stored measurements depend on: a resumed call must use the same
+    header = {"mode": "quick", "limit_s": limit, "repeats": 1, "configs": [_key(c) for c in configs]}
+    progress = RunLog.prepare(out_dir, header, overwrite=overwrite, resume=resume, command="heaptransient bench",
+                              is_run=lambda key: not key.startswith("t_end|"))
+    resumed = sum(_key(c) in progress.records for c in configs)
+    progress.open()  # the directory and the file exist before the first run
     start = time.perf_counter()
-    runs, targets, _, t_ends = run_plan(plan("quick"), limit=limit, repeats=1, log=log)
+    try:
+        runs, targets, _, t_ends = run_plan(configs, limit=limit, repeats=1, log=log, progress=progress)
+    except KeyboardInterrupt:
+        progress.close()
+        stored = sum(_key(c) in progress.records for c in configs)
+        raise RunsInterrupted("bench", progress.path, stored, len(configs)) from None
+    progress.close()
     best_heap = fastest(targets, "v_surf_stays", 1e-3, HEAP)
     best_stock = fastest(targets, "v_surf_stays", 1e-3, STOCK)
     summary = {
@@ -789,9 +854,10 @@ def quick(out_dir, log=print, limit=10.0):
         "fastest_to_1e-3": {"heaptransient": best_heap, "py-pde": best_stock},
         "stepping_speedup_1e-3": (best_stock["stepping_wall_s"] / best_heap["stepping_wall_s"]
                                   if best_heap and best_stock and best_heap["stepping_wall_s"] else None),
-        "wall_s": time.perf_counter() - start,
+        "wall_s": time.perf_counter() - start, "resumed_runs": resumed,
     }
     write_outputs(out_dir, runs, targets, summary)
+    progress.finish()  # the outputs hold everything now
     return summary
 
 

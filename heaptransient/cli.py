@@ -7,7 +7,7 @@
     see :mod:`heaptransient.commands`.
 ``heaptransient steady --width W (--flux Q | --angle DEG) [--bottom Z] [--json]``
     print the paper's closed-form steady state.
-``heaptransient bench [--out DIR] [--json]``
+``heaptransient bench [--out DIR] [--overwrite | --resume] [--json]``
     the quick mode of the work–precision benchmark (``benchmarks/work_precision.py``):
     a few small runs of heaptransient and py-pde side by side, CSV + JSON into DIR.
 
@@ -23,10 +23,7 @@ import math
 import sys
 
 from . import commands
-
-
-class UsageError(Exception):
-    """A problem with what the user typed; printed as one line."""
+from .errors import UsageError
 
 
 def _float(text):
@@ -39,8 +36,9 @@ def _float(text):
     return value
 
 
-def _width(text):
-    return None if text.strip().lower() in ("none", "inf") else _float(text)
+def _length_or_none(text):
+    """A length that may be absent: ``none`` or ``inf`` (walls or a bottom infinitely far) mean None."""
+    return None if text.strip().lower() in ("none", "inf", "+inf", "infinity") else _float(text)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -59,17 +57,26 @@ def build_parser():
     commands.add_run_options(run)
 
     steady = sub.add_parser("steady", help="closed-form steady state of the paper")
-    steady.add_argument("--width", type=_width, default=57.0, help="channel width W* = W/d (none: no side walls)")
+    steady.add_argument("--width", type=_length_or_none, default=57.0,
+                        help="channel width W* = W/d (none or inf: no side walls; default 57)")
     group = steady.add_mutually_exclusive_group()
     group.add_argument("--flux", type=_float, help="flux per unit width Q*")
     group.add_argument("--angle", type=_float, help="surface angle in degrees")
-    steady.add_argument("--bottom", type=_float, default=None, help="depth z_b* of a rigid bottom")
+    steady.add_argument("--bottom", type=_length_or_none, default=None,
+                        help="depth z_b* of a rigid bottom (default none: a semi-infinite pile)")
     steady.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="quick work-precision benchmark against py-pde's stock solvers")
-    bench.add_argument("--out", default="benchmarks/results/quick", help="directory for runs.csv, targets.csv, summary.json")
+    bench.add_argument("--out", default="benchmarks/results/quick", metavar="DIR",
+                       help="directory for runs.csv, targets.csv, summary.json (default benchmarks/results/quick)")
     bench.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    keep = bench.add_mutually_exclusive_group()
+    keep.add_argument("--overwrite", action="store_true",
+                      help="write into a non-empty --out directory, replacing its results (default: refuse)")
+    keep.add_argument("--resume", action="store_true",
+                      help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl")
     commands.add_parsers(sub)  # scenarios, animate, sweep, figures
+    parser.subcommands = sub.choices  # name -> parser, for parse_args
     return parser
 
 
@@ -90,13 +97,24 @@ def _steady(args):
         return 0
     w = "no side walls" if state.width is None else f"W* = {state.width:g}"
     print(f"regime        {state.regime}  ({w}{'' if state.bottom is None else f', bottom z_b* = {state.bottom:g}'})")
+    if state.regime == "accelerating" and args.angle is None:
+        # no angle carries the flux: the heap steepens past θ2 (the printed θ would be meaningless)
+        print(f"Q*            {state.q:.6g}")
+        print(f"theta         beyond θ2 = {state.theta_deg:.6f} deg: no steady state")
+        print(f"why           {state.reason}")
+        return 0
     print(f"theta         {state.theta_deg:.6f} deg")
+    if state.regime == "accelerating":
+        print(f"unbalanced surface layer depth {state.accel_depth:.6g}: no steady state")
+        print(f"why           {state.reason}")
+        return 0
     print(f"h*            {state.h:.6g}   (yield depth {state.yield_depth:.6g})")
     print(f"V_surf*       {state.v_surf:.6g}")
     print(f"Q*            {state.q:.6g}")
-    print(f"Q*/W*^(5/2)   {state.scaled_flux:.6g}")
-    if state.regime == "accelerating":
-        print(f"unbalanced surface layer depth {state.accel_depth:.6g}: no steady state")
+    if state.width is not None:
+        print(f"Q*/W*^(5/2)   {state.scaled_flux:.6g}")
+    if state.regime == "arrested":
+        print(f"why           {state.reason}")
     return 0
 
 
@@ -108,11 +126,12 @@ def _run(args):
             raise UsageError("--resume RUN_DIR continues a run as it was: give no scenario or overrides")
         return _resume(args)
     scenes = commands.run_scenes(args)
-    for scene in scenes:
+    out_dirs = commands.run_out_dirs(args, scenes)  # every directory checked before the first run
+    for scene, out_dir in zip(scenes, out_dirs):
         # each run writes its directory (heaptransient.output; a fed scene: heaptransient.fed_output)
         run_scene = commands.run_scene if scene.feed is None else _fed_run_scene
         try:
-            summary = run_scene(scene, args, commands.run_out_dir(args, scene, len(scenes)))
+            summary = run_scene(scene, args, out_dir)
         except RunInterrupted as err:
             print(f"heaptransient: {err}", file=sys.stderr)
             return 130
@@ -131,8 +150,14 @@ def _report(summary, args):
 
 def _bench(args):
     from . import bench
+    from .sweep import RunsInterrupted
 
-    summary = bench.quick(args.out, log=(lambda msg: None) if args.json else print)
+    try:  # --out is checked before the first run; each finished run is stored at once
+        summary = bench.quick(args.out, log=(lambda msg: None) if args.json else print, overwrite=args.overwrite,
+                              resume=args.resume)
+    except RunsInterrupted as err:
+        print(f"heaptransient: {err}", file=sys.stderr)
+        return 130
     if args.json:
         print(json.dumps(bench.jsonable(summary)))
         return 0
@@ -151,9 +176,7 @@ def _resume(args):
     progress = args.progress if args.progress is not None else _sys.stderr.isatty()
     try:
         result, run_dir = resume_run(args.resume, progress=progress and not args.json, plots=not args.no_plots,
-                                     animate=args.animate)
-    except FileNotFoundError as err:
-        raise UsageError(str(err)) from None
+                                     animate=args.animate, on_stop=commands.acknowledge_stop)
     except RunInterrupted as err:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
@@ -166,7 +189,7 @@ def _resume(args):
 def _fed_run_scene(scene, args, out_dir):
     from .fed_output import run_scene
 
-    return run_scene(scene, args, out_dir)
+    return run_scene(scene, args, out_dir, on_stop=commands.acknowledge_stop, max_memory=commands.max_memory_bytes(args))
 
 
 def _print_summary(s):
@@ -210,12 +233,35 @@ def _jsonable(obj):
     return obj
 
 
-def main(argv=None):
-    from .scene import SceneError
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    """The command and its arguments, with options and ``key=value`` overrides in any order.
+
+    Each subcommand's parser reads its arguments with ``parse_intermixed_args``, so
+    ``run --json width=19`` and ``run width=19 --json`` mean the same.
+    """
+    parser = build_parser()
+    if not argv or argv[0].startswith("-"):
+        return parser.parse_args(argv)  # --help, --version, or a missing command
+    command = argv[0]
+    if command not in parser.subcommands:
+        return parser.parse_args(argv)  # argparse's message lists the commands
+    args = parser.subcommands[command].parse_intermixed_args(argv[1:])
+    args.command = command
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status.
+
+    0 success; 1 a run that could not go on (the message says what to change); 2 bad
+    input (one line naming the field, option or file); 3 an internal error (a bug:
+    the traceback is printed); 130 interrupted.
+    """
+    from .errors import InputError
 
     argv = sys.argv[1:] if argv is None else argv
     try:
-        args = build_parser().parse_args(argv)
+        args = parse_args(argv)
         if args.command == "steady":
             return _steady(args)
         if args.command == "bench":
@@ -223,15 +269,45 @@ def main(argv=None):
         if args.command in commands.HANDLERS:
             return commands.HANDLERS[args.command](args)
         return _run(args)
-    except (UsageError, SceneError, ValueError, ArithmeticError) as err:
+    except InputError as err:  # UsageError, SceneError, RunFileError, …
         print(f"heaptransient: error: {err}", file=sys.stderr)
         return 2
-    except RuntimeError as err:  # a solver that could not go on says what to change
-        print(f"heaptransient: run failed: {err}", file=sys.stderr)
-        return 1
     except KeyboardInterrupt:
         print("heaptransient: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout went away (| head): nothing left to say
+        _silence_stdout()
+        return 141
+    except Exception as err:  # noqa: BLE001 — sorted into "cannot go on" and "a bug"
+        if _is_run_failure(err):
+            print(f"heaptransient: run failed: {err}", file=sys.stderr)
+            return 1
+        import traceback
+
+        traceback.print_exc()
+        print("heaptransient: internal error (a bug, not your input): please report it with the traceback above",
+              file=sys.stderr)
+        return 3
+
+
+def _is_run_failure(err: Exception) -> bool:
+    """A solver that could not go on, or a figure check that failed: their messages say what to change.
+
+    Looked up in ``sys.modules`` so that this module imports neither py-pde nor the figures.
+    """
+    kinds = [getattr(sys.modules.get(module), name, None) for module, name in
+             (("pde.solvers.base", "ConvergenceError"), ("heaptransient.figures", "FigureCheckError"))]
+    return any(kind is not None and isinstance(err, kind) for kind in kinds)
+
+
+def _silence_stdout() -> None:
+    import os
+
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
 
 
 if __name__ == "__main__":

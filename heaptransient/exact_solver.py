@@ -70,11 +70,15 @@ class ExactHeapSolver(SolverBase):
             if memory["t"] != t:
                 memory.update(du=None, dt=None)
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-                interrupt.check()  # a requested stop happens here, between steps
+                if interrupt.requested:  # a requested stop happens here, between steps
+                    finish(state, t, u, dt_next)  # the run's checkpoint takes this step boundary
+                    interrupt.check()
                 dt = min(dt_next, self.dt_max, t_end - t)
                 last = dt >= t_end - t
                 sc = self.atol * pde.velocity_scale + self.rtol * np.abs(u)
                 guess = self._predict(u, t, dt, sc)
+                if interrupt.requested:  # after the predictor's Newton: drop the step, stop at its start
+                    continue
                 passes = self.exact.passes
                 u1 = self.exact.step(u, dt, t + dt, guess, self.tol_gamma, self.tol_u)
                 info["active_set_passes"] += self.exact.passes - passes
@@ -103,10 +107,13 @@ class ExactHeapSolver(SolverBase):
                 dt_next = max(dt_next, dt * grow) if last else dt * grow
                 info["dt_last"] = dt
                 info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
+            finish(state, t, u, dt_next)
+            return t
+
+        def finish(state, t, u, dt_next):
             state.data[...] = u
             info["dt_next"] = dt_next
             memory["t"] = t
             pde.solver_state = {"t": t, "dt_next": dt_next, "du": memory["du"], "dt_prev": memory["dt"]}
-            return t
 
         return stepper

@@ -14,10 +14,13 @@ renamed, so a kill leaves the previous or the new checkpoint, never half of one.
 from __future__ import annotations
 
 import json
+import math
+from pathlib import Path
 
 import numpy as np
 
-from .output import save_npz_atomically
+from .errors import RunFileError
+from .output import REMAKE, read_npz, save_npz_atomically
 
 _ARRAYS = ("y", "plane_y")
 _SOLVER_ARRAYS = ("y", "f")
@@ -41,15 +44,54 @@ def write(path, snapshot):
     save_npz_atomically(path, **arrays)
 
 
-def read(path):
-    """The snapshot written by :func:`write` (without the history, which the run directory holds)."""
-    with np.load(path) as ck:
+_LAYOUT = {"meta": "text", "y": "vector", "plane_y": "vector?", "info_history_t": "vector",
+           "info_history_residual": "vector", "solver_y": "vector?", "solver_f": "vector?"}
+# what the loop takes over from the snapshot (fed_simulation.simulate_fed), by JSON kind; "?": may be null
+_META = {"t": "number", "mass0": "number", "dt": "number", "phase": "object?", "events": "object",
+         "phases": "array", "notes": "array", "monitor": "object", "info": "object", "solver_state": "object?"}
+_INFO_COUNTS = ("steps", "rejected", "newton_failures", "newton_iterations", "rhs_evaluations", "dt_max_accepted")
+_KINDS = {"number": (int, float), "object": dict, "array": list}
+
+
+def read(path: str | Path) -> dict:
+    """The snapshot written by :func:`write` (without the history, which the run directory holds).
+
+    Read by :func:`heaptransient.output.read_npz` (never unpickled) and checked:
+    the arrays y (finite), the history and, with a solver state, its y and f; the
+    JSON ``meta`` an object with what the loop takes over (time, phase, events,
+    counters, monitor, solver state) of the right kinds. Anything else raises one
+    :class:`~heaptransient.errors.RunFileError` naming the file.
+    """
+    path = Path(path)
+    ck = read_npz(path, _LAYOUT, "fed checkpoint")
+    damaged = f"it is damaged, or not the checkpoint of a fed heaptransient run; {REMAKE}"
+    try:
         snapshot = json.loads(str(ck["meta"]))
-        for name in _ARRAYS:
-            snapshot[name] = np.array(ck[name]) if name in ck else None
-        for name in _HISTORY:
-            snapshot["info"][name] = ck["info_" + name].tolist()
-        if snapshot["solver_state"] is not None:
-            for name in _SOLVER_ARRAYS:
-                snapshot["solver_state"][name] = np.array(ck["solver_" + name])
+    except (ValueError, RecursionError):
+        raise RunFileError(path, f"its array 'meta' is not JSON text: {damaged}") from None
+    if not isinstance(snapshot, dict):
+        raise RunFileError(path, f"its array 'meta' is not a JSON object: {damaged}")
+    for key, spec in _META.items():
+        value, kind = snapshot.get(key), _KINDS[spec.rstrip("?")]
+        fits = isinstance(value, kind) and not isinstance(value, bool) or (value is None and spec.endswith("?"))
+        if key not in snapshot or not fits:
+            raise RunFileError(path, f"its meta field {key!r} is missing or not a JSON {spec.rstrip('?')}: {damaged}")
+    info = snapshot["info"]
+    if not all(isinstance(info.get(k), (int, float)) and not isinstance(info.get(k), bool) for k in _INFO_COUNTS):
+        raise RunFileError(path, f"its meta field 'info' lacks the step counters ({', '.join(_INFO_COUNTS)}): "
+                                 f"{damaged}")
+    if not {"flowed", "ratio"} <= snapshot["monitor"].keys():
+        raise RunFileError(path, f"its meta field 'monitor' lacks 'flowed' and 'ratio': {damaged}")
+    if not math.isfinite(snapshot["t"]) or snapshot["t"] < 0 or ck["y"].size == 0 \
+            or not np.all(np.isfinite(ck["y"])):
+        raise RunFileError(path, f"its time or its state y is not finite: {damaged}")
+    for name in _ARRAYS:
+        snapshot[name] = ck.get(name)
+    for name in _HISTORY:
+        snapshot["info"][name] = ck["info_" + name].tolist()
+    if snapshot["solver_state"] is not None:
+        for name in _SOLVER_ARRAYS:
+            if "solver_" + name not in ck:
+                raise RunFileError(path, f"has a solver state without its array 'solver_{name}': {damaged}")
+            snapshot["solver_state"][name] = ck["solver_" + name]
     return snapshot

@@ -20,15 +20,19 @@
 from __future__ import annotations
 
 import csv
-import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from . import interrupt
+from .errors import InputError, RunFileError
 from .output import (
-    CHECKPOINT, DIAGNOSTICS, SCENE, STATES, SUMMARY, RunData, Throttle, _write_json, check_resumable,
-    default_run_dir, file_storage, finish_run, interrupted_outside_loop, jsonable, read_diagnostics, truncate_run,
+    clear_run_files, new_run_dir,
+    CHECKPOINT, DIAGNOSTICS, REMAKE, SCENE, STATES, RunData, Throttle, _write_json, check_resumable,
+    file_storage, finish_run, interrupted_outside_loop, jsonable, read_diagnostics,
+    read_scene_file, truncate_run,
 )
 
 
@@ -61,54 +65,86 @@ def run_data(result):
                    scene=jsonable(result.scene.to_dict()))
 
 
-def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs"):
+def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs",
+                         max_memory: float | None = None, on_stop: Callable[[int], None] | None = None,
+                         overwrite: bool = False):
     """Run the fed ``scene`` and write its directory (module docstring); returns ``(result, run_dir)``.
 
-    Raises :class:`~heaptransient.output.RunInterrupted` after writing the partial
-    summary when stopped by Ctrl-C or SIGTERM; :func:`resume_fed_run` continues it.
+    As :func:`heaptransient.output.run_to_directory`: first
+    :func:`heaptransient.resources.check_fits` (memory, ``max_memory`` bytes to
+    override; disk at the run directory), before anything is allocated or
+    written; ``on_stop(signum)`` acknowledges the first Ctrl-C / SIGTERM, from the
+    setup on. Raises :class:`~heaptransient.output.RunInterrupted` after writing the
+    partial summary when stopped; :func:`resume_fed_run` continues it.
     """
     from .fed_simulation import FIELDS, prepare
+    from .resources import check_fits
 
-    prepared = prepare(scene)  # fails on a bad scene before any file is made
-    _, eq, out_grid = prepared
-    run_dir = Path(out_dir) if out_dir is not None else default_run_dir(scene, root)
-    run_dir.mkdir(parents=True, exist_ok=True)
-    _write_json(run_dir / SCENE, scene.to_dict())
-    for stale in (SUMMARY, STATES, CHECKPOINT, "animation.mp4", "animation.gif"):
-        (run_dir / stale).unlink(missing_ok=True)
-    info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
-    storage = file_storage(run_dir / STATES, info)  # closed after every state: a kill loses nothing
-    with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:
-        csv.writer(fh).writerow(["t", *FIELDS])
-    return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate)
+    run_dir = new_run_dir(scene, out_dir, root, overwrite=overwrite)  # refused if in use, unless overwrite
+    check_fits(scene, run_dir, max_memory=max_memory, plots=plots, animate=animate)  # prepare() allocates per cell
+    with interrupt.graceful(on_stop):  # a stop during the setup ends the run at its first step
+        prepared = prepare(scene)  # fails on a bad scene before any file is made
+        _, eq, out_grid = prepared
+        run_dir.mkdir(parents=True, exist_ok=True)
+        clear_run_files(run_dir)
+        _write_json(run_dir / SCENE, scene.to_dict())
+        info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
+        storage = file_storage(run_dir / STATES, info)  # closed after every state: a kill loses nothing
+        with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:
+            csv.writer(fh).writerow(["t", *FIELDS])
+        return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate,
+                        on_stop=on_stop)
 
 
-def resume_fed_run(run_dir, *, progress=False, plots=True, animate=False):
+def resume_fed_run(run_dir: str | Path, *, progress: bool = False, plots: bool = True,
+                   animate: bool = False, on_stop: Callable[[int], None] | None = None) -> tuple[Any, Path]:
     """Continue the interrupted fed run in ``run_dir`` from its checkpoint; returns ``(result, run_dir)``.
 
     As :func:`heaptransient.output.resume_run`: what was written after the checkpoint
     is dropped, and the run goes on from the checkpoint's state, phase, events and
     step state, writing into the same files — it ends as the uninterrupted run.
+    Every file is read and checked first, as there: a damaged or foreign one raises
+    one :class:`~heaptransient.errors.RunFileError` naming it, and nothing is changed.
+    A directory whose scene has no feed is resumed by
+    :func:`~heaptransient.output.resume_run`.
     """
     from . import fed_checkpoint
     from .fed_simulation import FIELDS, prepare
-    from .scene import Scene
+    from .output import resume_run
 
-    run_dir = Path(run_dir)
-    check_resumable(run_dir)
-    scene = Scene.from_dict(json.loads((run_dir / SCENE).read_text()))
-    prepared = prepare(scene)
+    run_dir = check_resumable(run_dir)
+    scene = read_scene_file(run_dir / SCENE)
+    if scene.feed is None:
+        return resume_run(run_dir, progress=progress, plots=plots, animate=animate, on_stop=on_stop)
+    try:
+        prepared = prepare(scene)
+    except InputError as err:  # a scene.json that passed Scene.from_dict but cannot be run
+        raise RunFileError(run_dir / SCENE, f"holds a scene that cannot be run: {err}") from None
     _, eq, out_grid = prepared
     resume = fed_checkpoint.read(run_dir / CHECKPOINT)
-    resume["history"] = truncate_run(run_dir, resume["t"], FIELDS)
+    # the state vector y = (u on the grid, surface, outflux): of the scene's size in every phase
+    size = eq.cells + np.asarray(eq.extra).size
+    arrays = [resume["y"], resume["plane_y"]]
+    if resume["solver_state"] is not None:
+        arrays += [resume["solver_state"]["y"], resume["solver_state"]["f"]]
+    if any(a is not None and a.size != size for a in arrays):
+        raise RunFileError(run_dir / CHECKPOINT, f"holds states of another size than the {size} values of the scene "
+                                                 f"in {SCENE}: the files are of different runs; {REMAKE}")
+    resume["history"] = truncate_run(run_dir, resume["t"], FIELDS, cells=out_grid.cells)
     info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
     storage = file_storage(run_dir / STATES, info, append=True)
     return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate,
-                    resume=resume)
+                    resume=resume, on_stop=on_stop)
 
 
-def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, resume=None):
-    """Run with the CSV rows and the checkpoint written at every stored time; then summary, plots, animation."""
+def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, resume=None,
+             on_stop: Callable[[int], None] | None = None):
+    """Run with the CSV rows and the checkpoint written at every stored time; then summary, plots, animation.
+
+    ``on_stop(signum)`` acknowledges the first Ctrl-C / SIGTERM; the run then stops at
+    a step boundary, which ``simulate_fed`` checkpoints when it lies after the last
+    stored state (the summary's ``t_reached`` is then that boundary).
+    """
     from functools import partial
 
     from . import fed_checkpoint
@@ -122,10 +158,16 @@ def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, res
             fh.flush()
 
         checkpoints = Throttle(partial(fed_checkpoint.write, run_dir / CHECKPOINT))
+        offered = [0.0]  # the time of the latest checkpoint: where --resume goes on from
+
+        def checkpoint(snapshot):
+            offered[0] = max(offered[0], float(snapshot["t"]))
+            checkpoints.offer(snapshot)
+
         try:
-            with interrupt.graceful():  # Ctrl-C / SIGTERM stop the run between two steps
+            with interrupt.graceful(on_stop):  # Ctrl-C / SIGTERM stop the run between two steps
                 result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared,
-                                      progress=progress, resume=resume, checkpoint=checkpoints.offer)
+                                      progress=progress, resume=resume, checkpoint=checkpoint)
         except KeyboardInterrupt:  # outside py-pde's loop (its controller catches the ones inside)
             checkpoints.flush()
             storage.close()
@@ -133,17 +175,20 @@ def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, res
             raise interrupted_outside_loop(run_dir, scene, float(rows[-1]) if len(rows) else 0.0) from None
         checkpoints.flush()
     storage.close()
-    return finish_run(result, run_dir, run_data, t_reached=float(result.times[-1]) if len(result.times) else 0.0,
-                      plots=plots, animate=animate)
+    t_reached = float(result.times[-1]) if len(result.times) else 0.0
+    if result.status == "interrupted":
+        t_reached = max(t_reached, offered[0])
+    return finish_run(result, run_dir, run_data, t_reached=t_reached, plots=plots, animate=animate)
 
 
-def run_scene(scene, args, out_dir=None):
+def run_scene(scene, args, out_dir=None, on_stop=None, max_memory=None):
     """``heaptransient run`` for a fed scene (as :func:`heaptransient.commands.run_scene`); returns the summary."""
     import sys
 
     progress = (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.json
     result, run_dir = run_fed_to_directory(scene, out_dir, progress=progress, plots=not args.no_plots,
-                                           animate=args.animate)
+                                           animate=args.animate, on_stop=on_stop, overwrite=args.overwrite,
+                                           max_memory=max_memory)
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     return summary

@@ -247,9 +247,9 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
     else:
         mass0 = eq.geometry.stored_mass(eq.surface)
 
-    def snapshot():
+    def snapshot(t_now=None):  # at the last stored time, or at the step boundary a stop ended at
         state = getattr(eq, "solver_state", None)
-        t_now = recorder.times[-1]
+        t_now = recorder.times[-1] if t_now is None else t_now
         current = getattr(eq, "solver_info", None) or {}
         at_step = state is not None and state["t"] == t_now
         y = np.array(state["y"]) if at_step else eq.pack(recorder.last_u)
@@ -308,6 +308,13 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
         final, info = eq.solve(state, t_range=(t, run.t_end), dt=dt, solver="heap-fed", tracker=tracker_list,
                                ret_info=True, method=num.method, rtol=num.rtol, atol=num.atol,
                                resume_state=solver_state)
+        interrupted = info.get("controller", {}).get("stop_reason") == "User interrupted simulation"
+        stopped = getattr(eq, "solver_state", None)
+        if interrupted and checkpoint is not None and stopped is not None and stopped["f"] is not None \
+                and recorder.times and stopped["t"] > recorder.times[-1]:
+            # a stop ended the run at a step boundary after the last stored state (hours of steps on
+            # a fine grid): the checkpoint takes that boundary, --resume goes on from it
+            checkpoint(snapshot(stopped["t"]))
         solver_state = None
         solver_info = info["solver"]
         _add_solver_info(info_total, solver_info)
@@ -315,7 +322,7 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
         phases.append({**phase, "t_end": t})
         phase = None
         stop = solver_info.get("stop")
-        if info.get("controller", {}).get("stop_reason") == "User interrupted simulation":
+        if interrupted:
             status = "interrupted"
             notes.append(f"interrupted by the user at t* = {t:.6g}")
             break

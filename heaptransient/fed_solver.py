@@ -46,7 +46,7 @@ from scipy.linalg.lapack import dgtsv
 
 from . import interrupt
 from .solver import (  # the TR-BDF2 coefficients of heap-implicit
-    C_ERR, D, GAMMA, METHODS, W0, W1, line_search, shrink_after_failure, shrink_after_rejection,
+    C_ERR, D, GAMMA, METHODS, STOPPED, W0, W1, line_search, shrink_after_failure, shrink_after_rejection,
 )
 
 
@@ -190,7 +190,7 @@ class FedHeapSolver(SolverBase):
         return sc
 
     def _step(self, y0, f0, t, dt, piece):
-        """One step; returns (y1, f1, error_norm) or None if Newton failed."""
+        """One step: (y1, f1, error_norm); None if Newton failed; ``solver.STOPPED`` on a stop request."""
         mass, n = self.pde.mass, self.pde.cells
         sc = self._scales(y0)
         if self.method == "euler":
@@ -205,6 +205,8 @@ class FedHeapSolver(SolverBase):
             if stage is None:
                 return None
             yg, fg, _ = stage
+            if interrupt.requested:  # a stage takes seconds on 10^6 cells: stop at the step's start
+                return STOPPED
             out = self._newton(yg.copy(), t + dt, piece, mass * (W1 * yg - W0 * y0), D * dt, sc)
             if out is None:
                 return None
@@ -248,7 +250,9 @@ class FedHeapSolver(SolverBase):
             dt_next = info["dt_next"]
             f, f_piece = cache["f"], cache["piece"]
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-                interrupt.check()  # a requested stop happens here, between steps
+                if interrupt.requested:  # a requested stop happens here, between steps
+                    finish(state, t, y, f, f_piece, dt_next)  # the run's checkpoint takes this step boundary
+                    interrupt.check()
                 t_stop = min(t_end, schedule.next_breakpoint(t))
                 dt = min(dt_next, self.dt_max, t_stop - t)
                 last = dt >= (t_stop - t) * (1 - 1e-12)
@@ -260,6 +264,8 @@ class FedHeapSolver(SolverBase):
                     f_piece = piece
                     info["rhs_evaluations"] += 1
                 out = self._step(y, f, t, dt, piece)
+                if out is STOPPED:
+                    continue
                 if out is None:
                     dt_next = shrink_after_failure(
                         self, dt, t, "Loosen the stress regularisation (numerics.eps), refine the grid "

@@ -29,6 +29,12 @@ fig. 16
 Floor: each simulated point of figs. 10–13 lies within :data:`TOLERANCE` (relative)
 of the closed-form curve at the simulated abscissa; :func:`check_scaling_points`
 asserts it. The runs go through :func:`heaptransient.sweep.run_sweep`.
+
+Nothing is lost: the output directory is checked before the first run (writable;
+a non-empty one is refused unless ``overwrite``), every finished run's row is
+stored at once in ``DIR/progress.jsonl`` (:class:`heaptransient.sweep.RunLog`),
+and ``resume=True`` (``heaptransient figures --resume``) reuses those rows and
+runs only the others. The file is removed once the figures are written.
 """
 
 from __future__ import annotations
@@ -40,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from .scene import Scene
-from .sweep import flat_summary, run_sweep
+from .sweep import RunLog, RunsInterrupted, flat_summary, run_sweep
 
 PAPER_WIDTHS = (19.0, 57.0, 142.0, 283.0, 570.0)
 """Channel widths W* of the experiment (§2.1)."""
@@ -365,24 +371,46 @@ def fig16(rows, path, material):
 
 
 # ------------------------------------------------------------------ driver
-def make_figures(out_dir="docs/figures", *, scheduler=None, workers=None):
-    """Run the figure sweep and write every figure into ``out_dir``; returns a report dict.
+ARRAY_KEYS = ("z", "u", "u_cf", "i_samples", "mu_samples")
+"""The entries of a figure row that are arrays (stored as lists in the run log)."""
 
-    The report holds the PNG paths, the largest relative deviation per figure
-    (figs. 10–13 are asserted below :data:`TOLERANCE`), the number of runs and the wall time.
+
+def _from_log(row: dict) -> dict:
+    """A figure row as read back from the run log: its arrays as numpy arrays again."""
+    return {k: (np.asarray(v, dtype=float) if k in ARRAY_KEYS and v is not None else v) for k, v in row.items()}
+
+
+def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=None) -> list[dict]:
+    """The figure rows of ``scenes`` in their order: those stored in ``log``, the others run now.
+
+    Each finished run is stored in ``log`` at once, and every row used is the one
+    read back from it, so that a call continued with ``resume`` draws exactly what an
+    uninterrupted one draws. A failed run is not stored (a later ``resume`` runs it
+    again: the figures cannot be made without it); a run stopped by Ctrl-C raises
+    :class:`~heaptransient.sweep.RunsInterrupted`.
     """
-    start = time.perf_counter()
-    material = Scene().material
-    scaling, transition = scaling_scenes(), transition_scenes()
-    rows = run_sweep([*scaling, *transition], figure_row, scheduler=scheduler, workers=workers)
-    scaling_rows, transition_rows = rows[: len(scaling)], rows[len(scaling):]
-    worst = check_scaling_points(scaling_rows, material)
-    check_steady(transition_rows)
-    sweep_time = time.perf_counter() - start
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    fig9_rows = [r for r in scaling_rows if r["width"] in FIG9_WIDTHS and r["flux_in"] == FIG9_FLUX]
-    paths = [
+    rows = {s.name: _from_log(log.records[s.name]) for s in scenes if s.name in log.records}
+    todo = [s for s in scenes if s.name not in rows]
+    log.open()  # the directory and the file exist before the first run
+
+    def store(index, row):
+        name = todo[index].name
+        rows[name] = row if row["status"] == "failed" else _from_log(log.append(name, row))
+
+    try:
+        run_sweep(todo, figure_row, scheduler=scheduler, workers=workers, on_row=store)
+    except KeyboardInterrupt:
+        log.close()
+        stored = sum(s.name in log.records for s in scenes)
+        raise RunsInterrupted("figures", log.path, stored, len(scenes)) from None
+    log.close()
+    return [rows[s.name] for s in scenes]
+
+
+def draw_figures(out: Path, scaling_rows: list[dict], fig9_rows: list[dict], transition_rows: list[dict],
+                 material) -> list[Path]:
+    """Draw every figure from the rows into ``out`` (existing PNGs of the same names are replaced)."""
+    return [
         fig7(scaling_rows, out / "fig07_mu_of_I.png", material),
         fig9(fig9_rows, out / "fig09_profiles.png"),
         fig10(scaling_rows, out / "fig10_tan_theta.png", material),
@@ -392,7 +420,41 @@ def make_figures(out_dir="docs/figures", *, scheduler=None, workers=None):
         fig14(transition_rows, out / "fig14_plane_vs_pile.png"),
         fig16(scaling_rows, out / "fig16_hstop.png", material),
     ]
+
+
+def make_figures(out_dir: str | Path = "figures", *, scheduler=None, workers: int | None = None,
+                 overwrite: bool = False, resume: bool = False) -> dict:
+    """Run the figure sweep and write every figure into ``out_dir``; returns a report dict.
+
+    The report holds the PNG paths, the largest relative deviation per figure
+    (figs. 10–13 are asserted below :data:`TOLERANCE`), the number of runs and the wall time.
+
+    ``out_dir`` is checked before any run: it must be writable, and one that holds files
+    is refused unless ``overwrite`` (its figures are replaced; other files are left alone)
+    or ``resume`` (it holds the ``progress.jsonl`` of an interrupted call: its runs are
+    reused, the others run; the message of the refusal says when). Raises
+    :class:`~heaptransient.errors.InputError` for those, :class:`FigureCheckError` if a
+    point is off the closed form, :class:`~heaptransient.sweep.RunsInterrupted` on Ctrl-C.
+    """
+    start = time.perf_counter()
+    material = Scene().material
+    scaling, transition = scaling_scenes(), transition_scenes()
+    out = Path(out_dir)
+    # the stored rows depend only on the scenes: their names are the settings a resumed call must match
+    log = RunLog.prepare(out, {"format": 1, "scenes": [s.name for s in [*scaling, *transition]]},
+                         overwrite=overwrite, resume=resume, command="heaptransient figures")
+    rows = collect_rows([*scaling, *transition], log, scheduler=scheduler, workers=workers)
+    scaling_rows, transition_rows = rows[: len(scaling)], rows[len(scaling):]
+    worst = check_scaling_points(scaling_rows, material)
+    check_steady(transition_rows)
+    sweep_time = time.perf_counter() - start
+    fig9_rows = [r for r in scaling_rows if r["width"] in FIG9_WIDTHS and r["flux_in"] == FIG9_FLUX]
+    try:
+        paths = draw_figures(out, scaling_rows, fig9_rows, transition_rows, material)
+    except KeyboardInterrupt:  # every run is stored: --resume only draws
+        raise RunsInterrupted("figures", log.path, len(rows), len(rows)) from None
     profile_err = max(r["err_profile"] for r in [*fig9_rows, *transition_rows])
+    log.finish()  # the figures are written: the stored runs are not needed any more
     return {
         "paths": [str(p) for p in paths], "runs": len(rows), "max_deviation": worst,
         "fig7_mu_deviation": mu_deviation(scaling_rows, material), "fig9_fig14_profile_error": profile_err,

@@ -24,10 +24,11 @@ import numpy as np
 from pde import PDEBase, ScalarField
 
 from .effects import Forcing, Gravity, MuIStress, WallFriction
+from .errors import InputError
 from .grid import MAPPINGS, DepthGrid
 
 
-class ShallowGridError(ValueError):
+class ShallowGridError(InputError):
     """The grid does not reach below the flowing layer."""
 
 
@@ -62,6 +63,12 @@ def grid_depth(scene, steady=None):
     if scene.run.initial_angle is not None:
         depths.append(_initial_steady(scene).yield_depth)
     finite = [d for d in depths if math.isfinite(d) and d > 0]
+    if not finite and steady.regime == "accelerating" and scene.drive.flux is not None:
+        raise InputError(steady.reason)  # flux above Q_max: no angle to run at
+    if not finite and steady.regime == "arrested" and scene.width is not None and _starts_at_rest(scene):
+        # nothing flows and nothing will: a static pile one channel width deep (the depth over
+        # which wall friction matters) shows it, arrested from t = 0
+        return float(scene.width)
     if not finite:
         raise ShallowGridError(
             f"numerics.depth is needed: the scene (θ = {steady.theta_deg:.4g}°) has no flowing "
@@ -71,6 +78,11 @@ def grid_depth(scene, steady=None):
     if deepest != steady.yield_depth:
         return scene.numerics.depth_factor * deepest
     return _pile_depth(scene, deepest)
+
+
+def _starts_at_rest(scene):
+    run = scene.run
+    return run.initial_angle is None and (run.initial == "rest" or run.initial == 0)
 
 
 def _pile_depth(scene, h):
@@ -229,7 +241,8 @@ class HeapFlowPDE(PDEBase):
 ho(M^{-1}J)`.
 
         :math:`M^{-1}J` is similar to the symmetric tridiagonal
-        :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly.
+        :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly: the whole of
+        it up to 10⁴ cells, beyond only its two ends (by bisection, to round-off).
         """
         from scipy.linalg import eigvalsh_tridiagonal
 
@@ -237,7 +250,12 @@ ho(M^{-1}J)`.
         root = np.sqrt(self.mass)
         diag = jac[1] / self.mass
         off = jac[0, 1:] / (root[1:] * root[:-1])
-        eig = eigvalsh_tridiagonal(diag, off)
+        n = diag.size
+        if n <= 10_000:
+            eig = eigvalsh_tridiagonal(diag, off)
+        else:  # the full spectrum costs O(N²): 100 s on 10^5 cells, hours on 10^6 (in every run summary)
+            eig = np.concatenate([eigvalsh_tridiagonal(diag, off, select="i", select_range=(k, k))
+                                  for k in (0, n - 1)])
         return 2.0 / float(np.max(np.abs(eig)))
 
     # --------------------------------------------------------- initial data
@@ -255,7 +273,7 @@ ho(M^{-1}J)`.
         if run.initial == "rest":
             return np.zeros_like(z)
         if self.steady.regime not in ("pile", "plane"):
-            raise ValueError(
+            raise InputError(
                 f"run.initial = {run.initial!r} needs a steady profile, but the scene's regime is "
                 f"{self.steady.regime!r}; use initial='rest' or set run.initial_angle"
             )

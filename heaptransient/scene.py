@@ -22,11 +22,20 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import units
+from .errors import InputError
+from .paths import safe_name
 from .rheology import REGULARISATIONS
 
 
-class SceneError(ValueError):
+class SceneError(InputError):
     """An invalid scene field: the message names the field, the value and the valid range."""
+
+
+def _infinite_is_none(value):
+    """``inf`` for a length that may be absent (no side walls, no bottom) means the same as None."""
+    if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and value == math.inf:
+        return None
+    return value
 
 
 def _fail(path, value, rule):
@@ -114,7 +123,9 @@ class Channel:
 
     def __post_init__(self):
         # the continuum model needs at least a grain across; beyond 1e7 grains use width=None
-        _freeze(self, "width", _number("channel.width", self.width, lo=1, hi=1e7, lo_incl=True, hi_incl=True, optional=True))
+        # (or inf: walls infinitely far apart are no walls)
+        width = _infinite_is_none(self.width)
+        _freeze(self, "width", _number("channel.width", width, lo=1, hi=1e7, lo_incl=True, hi_incl=True, optional=True))
 
     @classmethod
     def from_cm(cls, width_cm, material):
@@ -150,7 +161,8 @@ class Bottom:
     depth: float | None = None
 
     def __post_init__(self):
-        _freeze(self, "depth", _number("bottom.depth", self.depth, lo=0, optional=True))
+        # an infinitely deep bottom is no bottom: a semi-infinite pile
+        _freeze(self, "depth", _number("bottom.depth", _infinite_is_none(self.depth), lo=0, optional=True))
 
 
 @dataclass(frozen=True)
@@ -441,6 +453,10 @@ class Scene:
     feed: Feed | None = None
 
     def __post_init__(self):
+        try:
+            safe_name(self.name, "name")  # run directories are named after the scene
+        except InputError as err:
+            raise SceneError(str(err)) from None
         for part, cls in (
             ("material", Material), ("channel", Channel), ("drive", Drive),
             ("bottom", Bottom), ("numerics", Numerics), ("run", Run),
@@ -459,6 +475,9 @@ class Scene:
     def _check_feed(self):
         if not isinstance(self.feed, Feed):
             _fail("feed", self.feed, "must be a heaptransient.Feed or None")
+        if self.numerics.regularisation == "exact":
+            _fail("numerics.regularisation", "exact", "exact yield is not supported on a moving surface (a fed "
+                  f"scene) yet; choose one of {', '.join(map(repr, REGULARISATIONS))} (e.g. regularisation=sqrt)")
         if self.feed.incline is None and self.channel.width is None:
             _fail("channel.width", None, "a fed heap needs side walls: without them a pile has no steady state "
                   "(give width=…, or feed.incline for a rough incline)")
@@ -578,6 +597,36 @@ class Scene:
                 raise SceneError(f"unknown field(s) {sorted(extra)} in feed")
             feed = Feed(**feed)
         return cls(name=data.get("name", "scene"), feed=feed, **built)
+
+
+def override_targets(key: str) -> set[tuple[str, str]]:
+    """The ``(section, field)`` pairs a flat override name sets (``angle`` and ``flux`` both set the drive)."""
+    if key in ("angle", "flux", "flux_m2s", "mass_flow"):
+        return {("drive", "angle"), ("drive", "flux")}
+    if key == "width_cm":
+        return {("channel", "width")}
+    if key in FEED_OVERRIDES:
+        return {("feed", FEED_OVERRIDES[key])}
+    if key in OVERRIDES:
+        return {OVERRIDES[key]}
+    return {("name", "name")} if key == "name" else set()
+
+
+def _flat_fields(scene) -> dict[tuple[str, str], object]:
+    """``{(section, field): value}`` of a scene; a scene without a feed has ``("feed", "flux") = None``."""
+    d = scene.to_dict()
+    feed = d.pop("feed") or {"flux": None}
+    row = {("name", "name"): d.pop("name")}
+    for section, values in [*d.items(), ("feed", feed)]:
+        row.update({(section, fname): value for fname, value in values.items()})
+    return row
+
+
+def varied_fields(scenes) -> set[tuple[str, str]]:
+    """The ``(section, field)`` pairs whose values differ among ``scenes`` (a scenario's SCENES)."""
+    rows = [_flat_fields(scene) for scene in scenes]
+    keys = set().union(*rows) if rows else set()
+    return {k for k in keys if len({repr(row.get(k)) for row in rows}) > 1}
 
 
 def _changed_feed(feed, changes):

@@ -52,6 +52,8 @@ class Result:
     surface_acceleration: float | None = None
     wall_time: float = 0.0
     notes: list = field(default_factory=list)
+    stopped_at: tuple | None = None
+    """``(t, state)`` of the step boundary where a stop (Ctrl-C, SIGTERM) ended the run; None otherwise."""
 
     @property
     def final(self):
@@ -130,7 +132,7 @@ def solver_summary(info, numerics, grid_depth):
 
 
 def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0, solver_state=None,
-             history=None):
+             history=None, max_memory: float | None = None):
     """Run ``scene`` from its initial condition to steady state or ``run.t_end``.
 
     Parameters
@@ -142,10 +144,24 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     solver_state : the ``eq.solver_state`` recorded with that state: the resumed run then
         takes exactly the steps the uninterrupted one would have taken.
     history : ``(times, diagnostics, u)`` stored before ``t_start``, prepended to the result.
+    max_memory : bytes the run may use instead of the machine's available memory.
+
+    Unless ``eq`` is given (a caller that built it checked), a run whose memory
+    estimate exceeds the available memory (or ``max_memory``) raises
+    :class:`~heaptransient.errors.InputError` before anything is allocated
+    (:func:`heaptransient.resources.check_fits`; the states are held in memory
+    unless a ``storage`` is given). A stop requested through
+    :func:`heaptransient.interrupt.graceful` ends the run at a step boundary:
+    status ``interrupted``, ``stopped_at`` that boundary.
 
     A scene with a feed (``scene.feed``) runs :func:`heaptransient.fed_simulation.simulate_fed`
     instead (its surface moves) and returns a :class:`~heaptransient.fed_simulation.FedResult`.
     """
+    if eq is None:
+        from .resources import check_fits
+
+        # microseconds; spares a scene of 10^9 cells the OOM killer (the results are the same)
+        check_fits(scene, None, max_memory=max_memory, states_in_memory=storage is None)
     if scene.feed is not None:
         from .fed_simulation import simulate_fed
 
@@ -187,23 +203,42 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     solver_info = info["solver"]
     times, series = diagnostics_tracker.arrays()
     z = eq.grid.centres
-    if t_start > 0:
-        # a storage appended to after a resume holds the earlier states too
-        u = np.array([f.data for t, f in storage.items() if t > t_start]).reshape(-1, z.size)
+    if t_start <= 0 and not len(storage):
+        u = final.data[None, :]
     else:
-        u = np.array([f.data for f in storage]) if len(storage) else final.data[None, :]
+        u = _stored_profiles(storage, z.size, t_start, None if history is None else history[2])
     if history is not None:
-        h_times, h_series, h_u = history
+        h_times, h_series, _ = history
         times = np.concatenate([h_times, times])
         series = {k: np.concatenate([np.asarray(h_series[k]), v]) for k, v in series.items()}
-        u = np.concatenate([np.asarray(h_u).reshape(-1, z.size), u])
     result = Result(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
     _decide_status(result, stop)
     if info.get("controller", {}).get("stop_reason") == "User interrupted simulation":
         # py-pde's controller catches Ctrl-C, finalises the trackers and returns what it has
         result.status = "interrupted"
-        result.notes.append(f"interrupted by the user at t* = {float(times[-1]) if len(times) else t_start:.6g}")
+        t_stop = (getattr(eq, "solver_state", None) or {}).get("t", float(times[-1]) if len(times) else t_start)
+        result.stopped_at = (float(t_stop), final)  # the solver left the state of that step boundary in final
+        result.notes.append(f"interrupted by the user at t* = {t_stop:.6g}")
     return result
+
+
+def _stored_profiles(storage, cells: int, t_start: float, history_u=None) -> np.ndarray:
+    """The profiles ``history_u`` followed by the stored states after ``t_start``, as one (count, cells) array.
+
+    A storage appended to after a resume holds the states before ``t_start`` too;
+    they are skipped (``history_u`` holds them). The array is filled row by row:
+    an array built from a list of the states held every state twice, 4 GB more
+    at the end of a run of 10^6 cells with 250 stored states (the values are the same).
+    """
+    count = len(storage)
+    stored_t = np.asarray(storage.times[:count], dtype=float)
+    rows = np.nonzero(stored_t > t_start)[0] if t_start > 0 else np.arange(count)
+    head = np.empty((0, cells)) if history_u is None else np.asarray(history_u).reshape(-1, cells)
+    out = np.empty((head.shape[0] + rows.size, cells))
+    out[:head.shape[0]] = head
+    for j, i in enumerate(rows, start=head.shape[0]):
+        out[j] = storage[int(i)].data
+    return out
 
 
 def _crossing_time(times, values, level):
@@ -223,7 +258,8 @@ def _decide_status(result, stop):
     eq = result.pde
     times, d = result.times, result.diagnostics
     creep = diag.creep_velocity(eq)
-    peak = np.max(np.abs(result.u), axis=1)
+    # max |u| of each stored state without np.abs(u), a copy of every state (the same values)
+    peak = np.maximum(np.max(result.u, axis=1), -np.min(result.u, axis=1))
     info = result.solver_info
     if stop.t_steady is not None:
         hist_t = np.array(info.get("history_t", []))

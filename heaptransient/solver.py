@@ -48,6 +48,8 @@ W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
 W0 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
 C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
 METHODS = {"trbdf2": 2, "euler": 1}
+STOPPED = object()
+"""What ``_step`` returns when a stop was requested between its stages: the step is dropped."""
 
 
 NEWTON_HINT = (
@@ -174,7 +176,7 @@ class ImplicitHeapSolver(SolverBase):
 
     # ---------------------------------------------------------------- step
     def _step(self, u0, f0, t, dt):
-        """One step of size dt; returns (u1, f1, error_norm) or None if Newton failed."""
+        """One step of size dt; returns (u1, f1, error_norm), None if Newton failed, :data:`STOPPED` on a stop."""
         mass = self.pde.mass
         sc = self.atol * self.pde.velocity_scale + self.rtol * np.abs(u0)
         if self.method == "euler":
@@ -189,6 +191,8 @@ class ImplicitHeapSolver(SolverBase):
             if stage is None:
                 return None
             ug, fg, _ = stage
+            if interrupt.requested:  # each stage takes seconds on 10^6 cells: stop at the step's start
+                return STOPPED
             out = self._newton(ug.copy(), t + dt, mass * (W1 * ug - W0 * u0), D * dt, sc)
             if out is None:
                 return None
@@ -230,10 +234,14 @@ class ImplicitHeapSolver(SolverBase):
                 f = pde.rate(u, t)
                 info["rhs_evaluations"] += 1
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
-                interrupt.check()  # a requested stop happens here, between steps
+                if interrupt.requested:  # a requested stop happens here, between steps
+                    finish(state, t, u, f, dt_next)  # the run's checkpoint takes this step boundary
+                    interrupt.check()
                 dt = min(dt_next, self.dt_max, t_end - t)
                 last = dt >= t_end - t
                 out = self._step(u, f, t, dt)
+                if out is STOPPED:
+                    continue
                 if out is None:
                     dt_next = shrink_after_failure(self, dt, t)
                     continue
@@ -252,11 +260,14 @@ class ImplicitHeapSolver(SolverBase):
                     dt_next = max(dt_next, dt * grow) if last else dt * grow
                 info["dt_last"] = dt
                 info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
+            finish(state, t, u, f, dt_next)
+            return t
+
+        def finish(state, t, u, f, dt_next):
             state.data[...] = u
             info["dt_next"] = dt_next
             # what a resumed run needs to take exactly the steps this one would have taken
             pde.solver_state = {"t": t, "dt_next": dt_next}
             cache["t"], cache["f"] = t, f
-            return t
 
         return stepper

@@ -46,8 +46,23 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .errors import InputError
 from .rheology import inertial_number
 from .units import GRAVITY
+
+
+class FluxAboveMaximum(InputError):
+    """No steady flow carries the flux: above Q_max the surface steepens past θ2 and the layer accelerates."""
+
+    def __init__(self, q: float, q_max: float, width: float | None):
+        where = "without side walls" if width is None else f"for W* = {width:g}"
+        super().__init__(
+            f"flux = {q:.6g} exceeds the largest steady flux Q_max = {q_max:.6g} {where}: no surface angle "
+            "carries it in a steady state (above Q_max the heap steepens past θ2 and the surface layer "
+            "accelerates); give a smaller flux, an angle above θ2 (angle=…) to watch that acceleration, "
+            "or feed=… for a fed heap"
+        )
+        self.q, self.q_max = q, q_max
 
 _SERIES_TERMS = 64  # ratio x/b <= 1/2: 0.5**64 ~ 5e-20
 
@@ -132,7 +147,7 @@ def velocity_profile(z, tan_theta, width, material, bottom=None):
     z = np.asarray(z, dtype=float)
     if width is None:
         if bottom is None:
-            raise ValueError("bottom: a channel without side walls needs a rigid bottom for a steady state")
+            raise InputError("bottom: a channel without side walls needs a rigid bottom for a steady state")
         rate = _bagnold_rate(tan_theta, material)
         zc = np.clip(z, 0.0, bottom)
         return 2.0 / 3.0 * rate * (bottom**1.5 - zc**1.5)
@@ -155,7 +170,7 @@ def flux(tan_theta, width, material, bottom=None):
     r"""Steady flux :math:`q = \int V dz` (eq. formulq2; §6.2 with a bottom; Bagnold without walls)."""
     if width is None:
         if bottom is None:
-            raise ValueError("bottom: a channel without side walls needs a rigid bottom for a steady state")
+            raise InputError("bottom: a channel without side walls needs a rigid bottom for a steady state")
         return 0.4 * _bagnold_rate(tan_theta, material) * bottom**2.5
     a, b, c = _shape(tan_theta, width, material)
     if a <= 0:
@@ -170,15 +185,15 @@ def angle_from_flux(q, width, material, bottom=None):
 
     The paper's control parameter is Q (eq. scaling: tanθ = f1(Q*/W*^{5/2})).
     Solved for :math:`a = h/W` on a log scale, so tiny fluxes (θ → θs, where
-    :math:`Q \propto a^{7/2}`) keep full relative precision. Raises ``ValueError``
+    :math:`Q \propto a^{7/2}`) keep full relative precision. Raises :class:`FluxAboveMaximum` (an :class:`InputError`)
     for q above the largest steady flux (that flow accelerates).
     """
     m = material
     if not q > 0:
-        raise ValueError(f"flux = {q!r}: must be > 0")
+        raise InputError(f"flux = {q!r}: must be > 0")
     if width is None:
         if bottom is None:
-            raise ValueError("bottom: a channel without side walls needs a rigid bottom for a steady state")
+            raise InputError("bottom: a channel without side walls needs a rigid bottom for a steady state")
         a_max, fun = m.mu_2 - m.mu_s, lambda t: flux(t, None, m, bottom)
         to_tan = lambda a: m.mu_s + a  # noqa: E731
     else:
@@ -187,10 +202,7 @@ def angle_from_flux(q, width, material, bottom=None):
         to_tan = lambda a: m.mu_s + m.mu_w * a  # noqa: E731
     q_top = fun(to_tan(a_max) if width is not None else to_tan(a_max * (1 - 1e-15)))
     if q > q_top:
-        raise ValueError(
-            f"flux = {q:.6g} exceeds the largest steady flux {q_top:.6g} for this channel: "
-            "the flow accelerates (regime 'accelerating')"
-        )
+        raise FluxAboveMaximum(q, q_top, width)
     if q == q_top:
         return to_tan(a_max)
 
@@ -204,7 +216,7 @@ def angle_from_flux(q, width, material, bottom=None):
     lo = hi - 1.0
     while g(lo) > 0:
         if lo <= log_a_min:
-            raise ValueError(
+            raise InputError(
                 f"flux = {q:.6g} is too small: its angle would lie within a few ulps of θs, "
                 "below what double precision resolves; use a flux ≥ "
                 f"{fun(to_tan(math.exp(log_a_min))):.3g}"
@@ -325,6 +337,8 @@ class SteadyState:
     width: float | None
     bottom: float | None
     accel_depth: float = 0.0
+    reason: str = ""
+    """Why there is no steady flow (arrested, accelerating); empty when there is one."""
 
     @property
     def theta(self):
@@ -363,13 +377,11 @@ def steady_state(material, width, tan_theta=None, q=None, bottom=None):
     if q is not None:
         try:
             tan_theta = angle_from_flux(q, width, m, bottom)
-        except ValueError as err:
-            if "exceeds" not in str(err):
-                raise
+        except FluxAboveMaximum as err:
             # no steady state: the feed drives the surface beyond θ2
             return SteadyState(
                 math.degrees(math.atan(m.mu_2)), m.mu_2, "accelerating", math.nan, math.nan,
-                math.nan, q, width, bottom, accel_depth=0.0,
+                math.nan, q, width, bottom, accel_depth=0.0, reason=str(err),
             )
     theta_deg = math.degrees(math.atan(tan_theta))
     if width is None:
@@ -377,7 +389,9 @@ def steady_state(material, width, tan_theta=None, q=None, bottom=None):
     else:
         h_yield = flowing_depth(tan_theta, width, m.mu_s, m.mu_w)
     if tan_theta <= m.mu_s:
-        return SteadyState(theta_deg, tan_theta, "arrested", 0.0, 0.0, 0.0, 0.0, width, bottom)
+        reason = (f"θ = {theta_deg:.6g}° is not above θs = {math.degrees(math.atan(m.mu_s)):.6g}°: friction "
+                  "holds the whole pile, nothing flows (a flow started above θs stops)")
+        return SteadyState(theta_deg, tan_theta, "arrested", 0.0, 0.0, 0.0, 0.0, width, bottom, reason=reason)
     # without walls μ(I) = tan θ at every depth: tan θ = μ2 needs I = ∞
     beyond = tan_theta > m.mu_2 or (width is None and tan_theta >= m.mu_2)
     if beyond or (width is None and bottom is None):
@@ -386,9 +400,20 @@ def steady_state(material, width, tan_theta=None, q=None, bottom=None):
             depth = math.inf  # no walls, no bottom: the flowing layer has no bottom
         if bottom is not None:
             depth = min(depth, bottom)
+        theta_2 = math.degrees(math.atan(m.mu_2))
+        if width is None and bottom is None and not beyond:
+            reason = ("without side walls or a rigid bottom nothing balances the weight of a layer above θs: "
+                      "the flowing layer has no bottom and accelerates")
+        elif width is None:
+            reason = (f"θ = {theta_deg:.6g}° is not below θ2 = {theta_2:.6g}°: without side walls μ(I) cannot "
+                      "reach tan θ, so the layer accelerates without a steady state")
+        else:
+            reason = (f"θ = {theta_deg:.6g}° is above θ2 = {theta_2:.6g}°: μ(I) ≤ μ2 cannot balance the weight "
+                      f"of the top {depth:.6g} d, where the side walls press too little; that layer accelerates "
+                      "without a steady state")
         return SteadyState(
             theta_deg, tan_theta, "accelerating", math.nan, h_yield, math.nan, math.nan, width, bottom,
-            accel_depth=depth,
+            accel_depth=depth, reason=reason,
         )
     on_plane = bottom is not None and bottom < h_yield
     return SteadyState(

@@ -32,11 +32,11 @@ from numba import types
 from numba.extending import intrinsic
 
 from .effects import Gravity, MuIStress, WallFriction
-from .kernels import KINDS, assemble
+from .kernels import KINDS, assemble, cached_njit
 from .model import HeapFlowPDE
 
 
-@nb.njit(cache=True)
+@cached_njit  # numba's disk cache, kept outside the package (heaptransient.kernels)
 def heap_rate(u, force, spacing, pressure, wall, mass, mu_s, mu_2, i0, eps, kind, eps_u, out):
     r"""Write :math:`\dot u_i = F_i(u)/M_i` into ``out`` (F from :func:`heaptransient.kernels.assemble`).
 

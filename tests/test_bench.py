@@ -120,3 +120,108 @@ def test_fed_section_measures_a_fed_heap_against_its_closed_form():
     assert row["status"] == "steady" and row["steps"] > 0 and row["wall_s"] > 0
     assert abs(row["err_theta_deg"]) < 1e-3 and abs(row["err_v_surf"]) < 1e-3  # second-order grid error at N = 50
     assert row["mass_error"] < 1e-12
+
+
+# ------------------------------------------------- nothing lost, nothing overwritten
+STABLE_RUN = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol", "status", "t_stop", "t_steady",
+              "steps", "rejected", "newton_iterations", "rhs_evaluations", "err_v_surf", "err_q", "err_h",
+              "err_profile", "repeats", "limit_s")
+
+
+@pytest.fixture
+def calls(monkeypatch):
+    """The configurations measured and the reference runs made during the test (real ones)."""
+    made = {"config": [], "t_end": []}
+    run_config, reference_t_end = bench.run_config, bench.reference_t_end
+
+    def counting_config(config, **kwargs):
+        made["config"].append(config.solver)
+        return run_config(config, **kwargs)
+
+    def counting_t_end(scene, *args):
+        made["t_end"].append(scene)
+        return reference_t_end(scene, *args)
+
+    monkeypatch.setattr(bench, "run_config", counting_config)
+    monkeypatch.setattr(bench, "reference_t_end", counting_t_end)
+    return made
+
+
+@pytest.mark.parametrize("out", ["/proc/heaptransient-test/bench", "plain-file/bench"])
+def test_bench_refuses_an_unwritable_out_before_any_run(out, tmp_path, monkeypatch, capsys, calls):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "plain-file").write_text("x")
+    assert main(["bench", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--out {out}" in err
+    assert calls == {"config": [], "t_end": []}
+
+
+def test_bench_refuses_a_non_empty_out_unless_overwrite(tmp_path, capsys, calls):
+    (tmp_path / "runs.csv").write_text("earlier results\n")
+    assert main(["bench", "--out", str(tmp_path), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--overwrite" in err
+    assert main(["bench", "--out", str(tmp_path), "--json", "--resume"]) == 2
+    assert "holds no interrupted" in capsys.readouterr().err
+    assert (tmp_path / "runs.csv").read_text() == "earlier results\n" and calls["config"] == []
+    assert main(["bench", "--out", str(tmp_path), "--json", "--overwrite"]) == 0
+    fields, rows = _rows(tmp_path / "runs.csv")
+    assert tuple(fields) == bench.RUN_FIELDS and len(rows) == 3
+    assert not (tmp_path / bench_progress()).exists()  # removed once the outputs are written
+
+
+def bench_progress():
+    from heaptransient.sweep import RunLog
+
+    return RunLog.NAME
+
+
+def test_interrupted_bench_resumes_from_its_stored_runs(tmp_path, monkeypatch, capsys, calls, quick_results):
+    out = tmp_path / "bench"
+    counting = bench.run_config
+
+    def stop_at_second(config, **kwargs):
+        if len(calls["config"]) == 1:
+            calls["config"].append(config.solver)
+            raise KeyboardInterrupt
+        return counting(config, **kwargs)
+
+    monkeypatch.setattr(bench, "run_config", stop_at_second)
+    assert main(["bench", "--out", str(out), "--json"]) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "1 of 3" in err and "--resume" in err
+    progress = out / bench_progress()
+    records = [json.loads(line) for line in progress.read_text().splitlines()[1:]]
+    assert [r["key"].split("|")[0] for r in records] == ["t_end", "quick"]  # stored as they were known
+    stored_row = records[1]["value"]["row"]
+
+    # a plain second call refuses to overwrite the partial result and says how to continue it
+    assert main(["bench", "--out", str(out), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "1 finished run of an interrupted heaptransient bench: continue them with --resume" in err
+
+    monkeypatch.setattr(bench, "run_config", counting)
+    calls["config"].clear()
+    calls["t_end"].clear()
+    assert main(["bench", "--out", str(out), "--json", "--resume"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["resumed_runs"] == 1
+    assert calls == {"config": ["heap-euler", "pde-scipy-sparse"], "t_end": []}  # only what was not stored
+    assert not progress.exists()
+    _, rows = _rows(out / "runs.csv")
+    _, reference = _rows(quick_results / "runs.csv")
+    assert [{k: r[k] for k in STABLE_RUN} for r in rows] == [{k: r[k] for k in STABLE_RUN} for r in reference]
+    # the stored measurement is the one in the table (its timings too), not a new one
+    assert rows[0]["stepping_wall_s"] == str(stored_row["stepping_wall_s"])
+    _, targets = _rows(out / "targets.csv")
+    assert len(targets) == len(rows) * len(bench.QUANTITIES) * len(bench.TOLERANCES)
+
+
+def test_run_plan_without_a_progress_log_is_unchanged():
+    """benchmarks/work_precision.py calls run_plan without one: nothing is stored, everything is measured."""
+    configs = [bench.Config("pile", "heap-euler", "sqrt", 25, 1e-2, 1e-2, "check")]
+    runs, targets, series, t_ends = bench.run_plan(configs, limit=5.0, repeats=1, log=lambda msg: None,
+                                                   t_ends={"pile": 50.0})
+    assert len(runs) == 1 and runs[0]["status"] in ("ok", "capped") and t_ends == {"pile": 50.0}
+    assert set(series) == {bench._key(configs[0])}

@@ -299,3 +299,88 @@ def test_subprocess_bad_input(tmp_path, argv, field):
     assert proc.stdout == ""
     assert "Traceback" not in proc.stderr
     assert_one_line_error(proc.stderr, field)
+
+
+# ------------------------------------------------- honest diagnoses (no steady state)
+def test_steady_above_q_max_says_why_without_nan_rows(capsys):
+    status, out, err = run_cli(capsys, "steady", "--width", "57", "--flux", "1e9")
+    assert status == 0 and err == ""
+    assert "accelerating" in out and "nan" not in out
+    assert f"exceeds the largest steady flux Q_max = {q_max(57.0):.6g} for W* = 57" in out
+    status, out, _ = run_cli(capsys, "steady", "--width", "57", "--flux", "1e9", "--json")
+    assert "Q_max" in one_json(out)["reason"]
+
+
+def test_steady_above_theta_2_and_below_theta_s_say_why(capsys):
+    _, out, _ = run_cli(capsys, "steady", "--angle", "40")
+    assert "nan" not in out and "is above θ2 = 32.76°" in out
+    _, out, _ = run_cli(capsys, "steady", "--angle", "20")
+    assert "is not above θs = 20.9°" in out and "nothing flows" in out
+    _, out, _ = run_cli(capsys, "steady", "--angle", "25")
+    assert "why" not in out  # a steady flow needs no excuse
+
+
+def test_run_above_q_max_is_refused_in_one_line(capsys, tmp_path):
+    status, out, err = run_cli(capsys, "run", "flux=1e12", "--out", str(tmp_path / "r"))
+    assert status == 2 and out == ""
+    assert_one_line_error(err, "flux = 1e+12 exceeds the largest steady flux Q_max", "angle=", "feed=")
+    assert not (tmp_path / "r").exists()  # refused before anything is written
+
+
+def test_run_below_theta_s_from_rest_is_arrested_at_once(capsys, tmp_path):
+    """Below θs from rest nothing flows: arrested at t = 0, on a default grid (no grid_depth needed)."""
+    status, out, err = run_cli(capsys, "run", "angle=20", "--no-plots", "--json", "--out", str(tmp_path / "r"))
+    assert status == 0, err
+    s = one_json(out)
+    assert s["status"] == "arrested" and s["t_arrest"] == 0.0
+    assert s["solver"]["grid_depth"] == 57.0  # one channel width: where wall friction acts
+
+
+@pytest.mark.parametrize("spelling", ["inf", "none"])
+def test_inf_means_no_walls_for_run_as_for_steady(capsys, tmp_path, spelling):
+    status, out, err = run_cli(capsys, "run", f"width={spelling}", "bottom=10", "angle=24", "cells=40",
+                               "t_end=1", "--no-plots", "--json", "--out", str(tmp_path / "r"))
+    assert status == 0, err
+    assert one_json(out)["width"] is None
+    status, out, _ = run_cli(capsys, "steady", "--width", spelling, "--bottom", "10", "--angle", "24", "--json")
+    assert one_json(out)["width"] is None and one_json(out)["regime"] == "plane"
+    status, out, _ = run_cli(capsys, "steady", "--bottom", "inf", "--json")
+    assert one_json(out)["bottom"] is None
+
+
+@pytest.mark.parametrize("argv, fragments", [
+    (["run", "width=19", "width=57"], ["'width' given twice"]),
+    (["run", "name=../escape"], ["name = '../escape'", "safe file name"]),
+    (["run", "name=a/b"], ["name = 'a/b'"]),
+    (["run", "feed=31.5", "regularisation=exact", "cells=20"], ["numerics.regularisation", "moving surface"]),
+])
+def test_cli_rules_bad_input(capsys, tmp_path, argv, fragments):
+    status, out, err = run_cli(capsys, *argv, "--out", str(tmp_path / "r"))
+    assert status == 2 and out == ""
+    assert_one_line_error(err, *fragments)
+    assert not (tmp_path / "r").exists()
+
+
+# ------------------------------------------------- bugs are not bad input
+def test_internal_error_shows_its_traceback_and_exit_3(capsys, monkeypatch):
+    import heaptransient.cli as cli
+
+    def broken(args):
+        raise ValueError("an internal inconsistency")  # a ValueError is not bad input by itself
+
+    monkeypatch.setattr(cli, "_steady", broken)
+    status, out, err = run_cli(capsys, "steady")
+    assert status == 3
+    assert "Traceback" in err and "an internal inconsistency" in err and "internal error" in err
+
+
+def test_closed_stdout_ends_quietly(capsys, monkeypatch):
+    import heaptransient.cli as cli
+
+    def reader_gone(args):
+        raise BrokenPipeError
+
+    monkeypatch.setattr(cli, "_steady", reader_gone)
+    monkeypatch.setattr(cli, "_silence_stdout", lambda: None)
+    status, _, err = run_cli(capsys, "steady")
+    assert status == 141 and err == ""

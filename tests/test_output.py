@@ -71,8 +71,8 @@ def test_load_run_round_trip(quick_run):
 
 
 def test_bad_scene_makes_no_directory(tmp_path):
-    with pytest.raises(ValueError, match="numerics.depth"):
-        run_to_directory(Scene().with_overrides(angle=20), tmp_path / "never")
+    with pytest.raises(ValueError, match="numerics.depth = 10 is invalid"):
+        run_to_directory(Scene().with_overrides(grid_depth=10), tmp_path / "never")
     assert not (tmp_path / "never").exists()
 
 

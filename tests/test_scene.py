@@ -144,12 +144,31 @@ REAL_FIELDS = [
 ]
 
 
-@pytest.mark.parametrize("bad", [NAN, INF, -INF], ids=["nan", "inf", "-inf"])
-@pytest.mark.parametrize("cls, name", REAL_FIELDS, ids=[f"{c.__name__.lower()}.{n}" for c, n in REAL_FIELDS])
+# lengths whose absence means "infinitely far": +inf is the same as None there
+INFINITE_IS_NONE = {(Channel, "width"), (Bottom, "depth")}
+INFINITE_IS_NONE_FIELDS = {("channel", "width"), ("bottom", "depth")}
+
+
+NON_FINITE = [(cls, name, bad, label) for cls, name in REAL_FIELDS
+              for bad, label in ((NAN, "nan"), (INF, "inf"), (-INF, "-inf"))
+              if not (bad == INF and (cls, name) in INFINITE_IS_NONE)]  # test_infinite_length_is_none
+
+
+@pytest.mark.parametrize("cls, name, bad", [c[:3] for c in NON_FINITE],
+                         ids=[f"{c.__name__.lower()}.{n}-{label}" for c, n, _, label in NON_FINITE])
 def test_non_finite_rejected(cls, name, bad):
     path = f"{cls.__name__.lower()}.{name}"
     with pytest.raises(SceneError, match=invalid(path, repr(bad), "must be finite")):
         build(cls, **{name: bad})
+
+
+@pytest.mark.parametrize("key, section, fname", [("width", "channel", "width"), ("bottom", "bottom", "depth")])
+@pytest.mark.parametrize("spelling", ["inf", "Inf", INF, "none"])
+def test_infinite_length_is_none(key, section, fname, spelling):
+    """One meaning of inf for every command: walls (or a bottom) infinitely far away are none."""
+    base = Scene().with_overrides(bottom=20) if key == "width" else Scene()
+    scene = base.with_overrides(**{key: spelling})
+    assert getattr(getattr(scene, section), fname) is None
 
 
 @pytest.mark.parametrize("bad", [NAN, INF, -INF], ids=["nan", "inf", "-inf"])
@@ -158,9 +177,12 @@ def test_non_finite_cells_rejected(bad):
         Numerics(cells=bad)
 
 
-@pytest.mark.parametrize("text", ["nan", "inf", "-inf", "NaN"])
-@pytest.mark.parametrize("key", sorted(k for k, (s, f) in OVERRIDES.items()
-                                       if k not in ("cells", "regularisation", "method", "grid")))
+NON_FINITE_TEXT = [(key, text) for key in sorted(k for k in OVERRIDES if k not in ("cells", "regularisation", "method", "grid"))
+                   for text in ("nan", "inf", "-inf", "NaN")
+                   if not (text == "inf" and OVERRIDES[key] in INFINITE_IS_NONE_FIELDS)]
+
+
+@pytest.mark.parametrize("key, text", NON_FINITE_TEXT, ids=[f"{k}-{t}" for k, t in NON_FINITE_TEXT])
 def test_non_finite_rejected_through_overrides(key, text):
     """The same check from a command-line string, with the section path in the message."""
     section, fname = OVERRIDES[key]
@@ -520,8 +542,10 @@ def test_load_scene_first_positional_override():
     assert load_scene("width=19").width == 19.0
 
 
-def test_load_scene_later_overrides_win():
-    assert load_scene("width=19", ["width=57"]).width == 57.0
+def test_load_scene_repeated_override_is_an_error():
+    """``run width=19 width=57`` used to keep the last value silently."""
+    with pytest.raises(SceneError, match=re.escape("override 'width' given twice (width=19 and width=57)")):
+        load_scene("width=19", ["width=57"])
 
 
 @pytest.mark.parametrize("items, bad", [(["width"], "width"), (["width=19", "flux"], "flux"), (["=19"], "=19")])
