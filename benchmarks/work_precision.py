@@ -5,7 +5,8 @@ Q* = 31.5 from rest; a rigid-bottom plane), heaptransient's implicit solver (TR-
 and backward Euler, each regularisation) and py-pde's explicit adaptive, implicit
 and scipy (BDF) solvers, on the same semi-discrete equation (the stock solvers get
 the numba right-hand side of heaptransient.stock_rhs). What is measured and how:
-see the docstring of heaptransient/bench.py and docs/performance.md.
+see the docstrings of heaptransient/bench.py (one measurement, the quick mode) and
+benchmarks/harness.py (the full benchmark's plan and sections), and docs/performance.md.
 
 Usage (from the repository root)::
 
@@ -30,7 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parent.parent
+HERE = Path(__file__).resolve().parent
+if str(HERE) not in sys.path:
+    sys.path.insert(0, str(HERE))  # harness.py beside this file, also when loaded by path (tests)
+
+ROOT = HERE.parent
 RESULTS = ROOT / "benchmarks" / "results"
 FIGURES = ROOT / "docs" / "figures"
 DOC = ROOT / "docs" / "performance.md"
@@ -41,7 +46,11 @@ SECTIONS = ("solvers", "plane", "regularisation", "tolerance", "scaling", "fair"
 
 # ------------------------------------------------------------------ running
 def run(sections, out, limit, repeats, solvers=None):
+    import harness
+
     from heaptransient import bench
+    from heaptransient.jsonio import write_json
+    from heaptransient.tables import write_table
 
     def log(msg):
         print(msg, flush=True)
@@ -57,7 +66,7 @@ def run(sections, out, limit, repeats, solvers=None):
         # warm numba up once, so that the first stock solver does not pay numba's own start-up
         warm = bench.Config("pile", "pde-euler", "sqrt", 25, 1e-1, 1e-3, "warm-up")
         bench.run_config(warm, t_end=1.0, limit=limit, repeats=1)
-        configs = [c for c in bench.plan("full") if c.sweep in sweeps and (solvers is None or c.solver in solvers)]
+        configs = [c for c in harness.full_plan() if c.sweep in sweeps and (solvers is None or c.solver in solvers)]
         start = time.perf_counter()
         runs, targets, series, t_ends = bench.run_plan(configs, limit=limit, repeats=repeats, log=log,
                                                        t_ends=summary.get("t_end"))
@@ -67,22 +76,22 @@ def run(sections, out, limit, repeats, solvers=None):
         _merge_csv(out / "targets.csv", targets, bench.TARGET_FIELDS)
         old = json.loads((out / "series.json").read_text()) if (out / "series.json").exists() else {}
         old.update(series)
-        (out / "series.json").write_text(json.dumps(bench.jsonable(old)))
-    summary_path.write_text(json.dumps(bench.jsonable(summary), indent=1))
+        write_json(out / "series.json", old, indent=None)
+    write_json(summary_path, summary, indent=1)
     if "physical" in sections:
-        rows = bench.physical_times(log=log)
-        bench.write_csv(out / "physical.csv", rows, list(rows[0]))
+        rows = harness.physical_times(log=log)
+        write_table(rows, out / "physical.csv", list(rows[0]))
     if "fed" in sections:
-        rows = bench.fed_work_precision(log=log)
-        bench.write_csv(out / "fed.csv", rows, list(rows[0]))
+        rows = harness.fed_work_precision(log=log)
+        write_table(rows, out / "fed.csv", list(rows[0]))
     if "coldstart" in sections:
-        cs = bench.cold_start(repeats=max(5, repeats))
-        (out / "coldstart.json").write_text(json.dumps(cs, indent=1))
+        cs = harness.cold_start(repeats=max(5, repeats))
+        write_json(out / "coldstart.json", cs, indent=1)
         log(json.dumps({k: round(v["median_s"], 3) for k, v in cs.items()}))
     if "e2e" in sections:
-        summary_path.write_text(json.dumps(bench.jsonable(summary), indent=1))
+        write_json(summary_path, summary, indent=1)
         summary["e2e"] = end_to_end(out, repeats, log)
-    summary_path.write_text(json.dumps(bench.jsonable(summary), indent=1))
+    write_json(summary_path, summary, indent=1)
 
 
 KEY = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")
@@ -90,25 +99,27 @@ KEY = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")
 
 def _merge_csv(path, rows, fields):
     """Write ``rows`` into ``path``, replacing the rows of the same configurations (others are kept)."""
-    from heaptransient import bench
+    from heaptransient.tables import write_table
 
     def key(r):
         return tuple(str(_num(str(r[k]))) for k in KEY)
 
     new = {key(r) for r in rows}
     kept = [r for r in _read(path) if key(r) not in new] if path.exists() else []
-    bench.write_csv(path, kept + [{k: r.get(k) for k in fields} for r in rows], fields)
+    write_table(kept + [{k: r.get(k) for k in fields} for r in rows], path, fields)
 
 
 def end_to_end(out, repeats, log):
     """A user's whole process (import → answer) at equal accuracy, for the fastest configuration of each solver."""
+    import harness
+
     from heaptransient import bench
 
     targets = _read(out / "targets.csv")
     result, done = {}, {}
     for quantity, tol in (("v_surf_stays", 1e-3), ("all_stays", 1e-4)):
         best = {}
-        for name in bench.E2E_SOLVERS:
+        for name in harness.E2E_SOLVERS:
             rows = [r for r in targets if r["scene"] == "pile" and r["quantity"] == quantity and r["tol"] == tol
                     and r["solver"] == name and r["status"] == "reached" and r["stepping_wall_s"] is not None]
             if rows:
@@ -121,7 +132,7 @@ def end_to_end(out, repeats, log):
             cfg = bench.Config("pile", name, row["regularisation"], int(row["cells"]), row["eps"], row["rtol"], "e2e")
             key = (cfg, row["t_target"])
             if key not in done:
-                done[key] = bench.end_to_end(cfg, row["t_target"], repeats=repeats)
+                done[key] = harness.end_to_end(cfg, row["t_target"], repeats=repeats)
             e2e = done[key]
             entry[name] = {"config": {k: row[k] for k in ("regularisation", "cells", "eps", "rtol", "t_target")},
                            "stepping_wall_s": row["stepping_wall_s"], **e2e}
@@ -541,13 +552,14 @@ def main(argv=None):
     if a.quick:
         from heaptransient import bench
         from heaptransient.errors import InputError
+        from heaptransient.jsonio import dumps
 
         try:
             s = bench.quick(a.out, overwrite=a.overwrite, resume=a.resume)
         except InputError as err:  # an --out in use or not writable: one line, as the CLI says it
             print(f"work_precision.py: error: {err}", file=sys.stderr)
             return 2
-        print(json.dumps(bench.jsonable({k: s[k] for k in ("stepping_speedup_1e-3", "wall_s")})))
+        print(dumps({k: s[k] for k in ("stepping_speedup_1e-3", "wall_s")}))
         return 0
     if not a.report_only:
         sections = [s.strip() for s in a.sections.split(",") if s.strip()]

@@ -6,8 +6,9 @@ h(t) and the closed-form h, and the time and status (relaxing, steady, arrested,
 accelerating). A second panel traces V_surf(t) and q(t) against their steady values
 with a cursor at the frame's time.
 
-Animation reads the storage after the run: it never slows the solver. MP4 uses
-matplotlib's FFMpegWriter with the ffmpeg binary of the ``imageio-ffmpeg`` wheel;
+Animation reads the storage after the run: it never slows the solver. MP4 frames
+(the blitted canvas's RGBA pixels) are piped to ffmpeg through the public
+``imageio_ffmpeg.write_frames`` of the ``imageio-ffmpeg`` wheel (H.264, yuv420p);
 where that is unavailable a GIF is written with Pillow.
 """
 
@@ -57,22 +58,57 @@ def _blit_frames(fig, frames, draw, animated):
         yield np.asarray(canvas.buffer_rgba())
 
 
-def _canvas_ffmpeg_writer(**kwargs):
-    """A matplotlib FFMpegWriter (built on use: matplotlib is imported lazily) that pipes the canvas as it is."""
-    from matplotlib.animation import FFMpegWriter
+def _even_frame(rgba):
+    """The frame padded to even width and height (libx264's yuv420p halves both for chroma).
 
-    class CanvasFFMpegWriter(FFMpegWriter):
-        """FFMpegWriter that pipes the canvas as it is.
+    An odd last row or column is repeated once, so the drawn pixels are kept as they
+    are (no rescaling); a frame of even size is returned unchanged (no copy).
+    """
+    height, width = rgba.shape[:2]
+    if height % 2 == 0 and width % 2 == 0:
+        return rgba
+    return np.pad(rgba, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
 
-        The stock ``grab_frame`` re-renders the whole figure through ``savefig``
-        (about 0.1 s a frame on a small machine); after blitting the frame is
-        already on the canvas, so its RGBA pixels go to ffmpeg unchanged.
-        """
 
-        def grab_frame(self, **savefig_kwargs):
-            self._proc.stdin.write(self.fig.canvas.buffer_rgba())
+def _write_mp4(path, frames, fps):
+    """Pipe RGBA frames (arrays of one size) to ffmpeg as an H.264/yuv420p MP4 at ``path``.
 
-    return CanvasFFMpegWriter(**kwargs)
+    Uses the public generator ``imageio_ffmpeg.write_frames``; ``macro_block_size=1``
+    keeps imageio from rescaling sizes that are not multiples of 16 (frames are
+    padded to even sizes instead). The generator is closed in every case, which
+    waits for ffmpeg to exit (no stray process); if writing fails or is interrupted
+    the partial file is removed and the error raised.
+    """
+    import imageio_ffmpeg
+
+    path = Path(path)
+    writer = None
+    size = None
+    done = False
+    try:
+        for rgba in frames:
+            rgba = _even_frame(np.asarray(rgba))
+            if writer is None:
+                size = (rgba.shape[1], rgba.shape[0])  # (width, height)
+                writer = imageio_ffmpeg.write_frames(
+                    str(path), size, fps=fps, codec="libx264", pix_fmt_in="rgba", pix_fmt_out="yuv420p",
+                    quality=None,  # libx264's default quality (crf 23), as before
+                    macro_block_size=1, ffmpeg_log_level="error")
+                writer.send(None)  # starts ffmpeg
+            elif (rgba.shape[1], rgba.shape[0]) != size:
+                raise ValueError(f"frame size {rgba.shape[1]}x{rgba.shape[0]} differs from the first {size[0]}x{size[1]}")
+            writer.send(np.ascontiguousarray(rgba, dtype=np.uint8))
+        if writer is None:
+            raise ValueError("no frames to write")
+        done = True
+    finally:
+        if writer is not None:
+            writer.close()  # closes ffmpeg's stdin and waits for it to exit
+        if not done:
+            path.unlink(missing_ok=True)
+    if not path.is_file() or path.stat().st_size == 0:
+        raise RuntimeError(f"ffmpeg wrote no video to {path}")
+    return path
 
 
 def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100):
@@ -81,8 +117,6 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
     ``fmt`` is ``"mp4"``, ``"gif"`` or ``"auto"`` (MP4 when ffmpeg is available).
     ``out`` defaults to ``RUN_DIR/animation.mp4`` (``.gif``).
     """
-    import matplotlib
-
     from .plotting import _pyplot
 
     plt = _pyplot()
@@ -151,11 +185,10 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
     out.parent.mkdir(parents=True, exist_ok=True)
     if use_mp4:
         out = out.with_suffix(".mp4")
-        matplotlib.rcParams["animation.ffmpeg_path"] = ffmpeg
-        writer = _canvas_ffmpeg_writer(fps=fps, codec="libx264", extra_args=["-pix_fmt", "yuv420p"])
-        with writer.saving(fig, out, dpi):
-            for _ in _blit_frames(fig, frames, draw, animated):
-                writer.grab_frame()
+        try:
+            _write_mp4(out, _blit_frames(fig, frames, draw, animated), fps)
+        finally:
+            plt.close(fig)
     else:
         from PIL import Image
 

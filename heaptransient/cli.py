@@ -24,6 +24,7 @@ import sys
 
 from . import commands
 from .errors import UsageError
+from .jsonio import jsonable
 
 
 def _float(text):
@@ -93,7 +94,7 @@ def _steady(args):
     out = state.to_dict(scene.material)
     out["q"] = state.q
     if args.json:
-        print(json.dumps(_jsonable(out)))
+        print(json.dumps(jsonable(out)))
         return 0
     w = "no side walls" if state.width is None else f"W* = {state.width:g}"
     print(f"regime        {state.regime}  ({w}{'' if state.bottom is None else f', bottom z_b* = {state.bottom:g}'})")
@@ -142,7 +143,7 @@ def _run(args):
 def _report(summary, args):
     """Print a run's summary: one JSON object with --json, else the human-readable lines."""
     if args.json:
-        print(json.dumps(_jsonable(summary)))
+        print(json.dumps(jsonable(summary)))
     else:
         _print_summary(summary)
         print(f"output        {summary['run_dir']}")
@@ -159,7 +160,7 @@ def _bench(args):
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
     if args.json:
-        print(json.dumps(bench.jsonable(summary)))
+        print(json.dumps(jsonable(summary)))
         return 0
     speedup = summary["stepping_speedup_1e-3"]
     print(f"wrote {args.out}/runs.csv, targets.csv, summary.json in {summary['wall_s']:.1f} s")
@@ -219,18 +220,6 @@ def _print_summary(s):
     )
     for note in s["notes"]:
         print(f"note          {note}")
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {k: _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    if hasattr(obj, "item"):
-        return _jsonable(obj.item())
-    return obj
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

@@ -114,7 +114,7 @@ def run_scenes(args):
     of one scene under three names, so it is refused.
     """
     from .scene import override_targets, varied_fields
-    from .scenarios import find_scenario, load_module, load_scene, parse_overrides
+    from .scenario_lookup import find_scenario, load_module, load_scene, parse_overrides
 
     if not args.all:
         return [load_scene(args.scenario, args.overrides)]
@@ -204,7 +204,7 @@ def _run_dir_hint(path):
 
 # ----------------------------------------------------------- scenarios
 def _scenarios(args):
-    from .scenarios import list_scenarios
+    from .scenario_lookup import list_scenarios
 
     entries = list_scenarios()
     if not entries:
@@ -269,7 +269,7 @@ def _sweep(args):
     import io
 
     from .errors import InputError
-    from .scenarios import load_scene
+    from .scenario_lookup import load_scene
     from .sweep import RunsInterrupted, SweepTable, expand, run_sweep, write_csv
 
     items = list(args.axes)
@@ -320,7 +320,7 @@ def _figures(args):
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
     if args.json:
-        from .output import jsonable
+        from .jsonio import jsonable
 
         print(json.dumps(jsonable(report)))
         return 0

@@ -182,3 +182,20 @@ def relative_error(value, reference):
     if reference is None or not math.isfinite(reference) or reference == 0:
         return None
     return float(value / reference - 1.0)
+
+
+def solver_summary(info, numerics, grid_depth):
+    """The ``"solver"`` entry of a run summary: counts of the solver's ``info`` and the numerics used."""
+    return {
+        "method": info.get("method"),
+        "steps": info.get("steps"),
+        "rejected": info.get("rejected"),
+        "newton_failures": info.get("newton_failures"),
+        "newton_iterations": info.get("newton_iterations"),
+        "mean_newton_per_step": info.get("newton_iterations", 0) / max(1, info.get("steps", 0)),
+        "cells": numerics.cells,
+        "grid_depth": float(grid_depth),
+        "regularisation": numerics.regularisation,
+        "eps": numerics.eps,
+        "dt_max": info.get("dt_max_accepted"),
+    }

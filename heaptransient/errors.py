@@ -24,7 +24,7 @@ class RunFileError(InputError):
     The message starts with the file's path and says what is wrong with it.
     """
 
-    def __init__(self, path: str | Path, problem: str):
+    def __init__(self, path: str | Path, problem: str) -> None:
         super().__init__(f"{path}: {problem}")
         self.path = Path(path)
         self.problem = problem

@@ -12,6 +12,7 @@ kinetic energy, for any step.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pde.solvers.base import SolverBase
@@ -20,14 +21,21 @@ from . import interrupt
 from .exact import ExactStep
 from .solver import ImplicitHeapSolver, shrink_after_failure, shrink_after_rejection
 
+if TYPE_CHECKING:
+    from pde.tools.typing import StepperType, TField
+
+    from .model import HeapFlowPDE
+
 
 class ExactHeapSolver(SolverBase):
     """Adaptive exact-yield backward Euler for :class:`~heaptransient.model.HeapFlowPDE` (``solver="heap-exact"``)."""
 
     name = "heap-exact"
+    pde: HeapFlowPDE
 
-    def __init__(self, pde, *, backend="numpy", adaptive=True, rtol=1e-4, atol=1e-6, dt_min=1e-12,
-                 dt_max=math.inf, method="euler", resume_state=None):
+    def __init__(self, pde: HeapFlowPDE, *, backend: str = "numpy", adaptive: bool = True, rtol: float = 1e-4,
+                 atol: float = 1e-6, dt_min: float = 1e-12, dt_max: float = math.inf, method: str = "euler",
+                 resume_state: dict[str, Any] | None = None) -> None:
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian"):
             raise TypeError("solver 'heap-exact' needs a heaptransient.HeapFlowPDE")
@@ -39,14 +47,14 @@ class ExactHeapSolver(SolverBase):
         self.tol_gamma, self.tol_u = 10.0 * num.eps, 10.0 * num.wall_velocity_scale
         self.resume_state = resume_state
 
-    def _predict(self, u0, t, dt, sc):
+    def _predict(self, u0: np.ndarray, t: float, dt: float, sc: np.ndarray) -> np.ndarray:
         self.predictor.info.update(self.info)
         out = self.predictor._newton(u0.copy(), t + dt, self.pde.mass * u0, dt, sc)
         for key in ("rhs_evaluations", "jacobian_evaluations", "newton_iterations"):
             self.info[key] = self.predictor.info[key]
         return u0 if out is None else out[0]
 
-    def make_stepper(self, state, dt=None):
+    def make_stepper(self, state: TField, dt: float | None = None) -> StepperType:
         dt = 1e-3 if dt is None else dt
         info = self.info
         info.update(
@@ -56,14 +64,14 @@ class ExactHeapSolver(SolverBase):
             history_residual=[], dt_last=float(dt), dt_max_accepted=0.0,
         )
         pde = self.pde
-        memory = {"t": None, "du": None, "dt": None}
+        memory: dict[str, Any] = {"t": None, "du": None, "dt": None}
         if self.resume_state:
             rs = self.resume_state
             info["dt_next"] = float(rs["dt_next"])
             if rs.get("du") is not None:
                 memory.update(t=float(rs["t"]), du=np.asarray(rs["du"], dtype=float), dt=float(rs["dt_prev"]))
 
-        def stepper(state, t_start, t_end):
+        def stepper(state: TField, t_start: float, t_end: float) -> float:
             u = state.data
             t = t_start
             dt_next = info["dt_next"]
@@ -110,10 +118,10 @@ class ExactHeapSolver(SolverBase):
             finish(state, t, u, dt_next)
             return t
 
-        def finish(state, t, u, dt_next):
+        def finish(state: TField, t: float, u: np.ndarray, dt_next: float) -> None:
             state.data[...] = u
             info["dt_next"] = dt_next
             memory["t"] = t
-            pde.solver_state = {"t": t, "dt_next": dt_next, "du": memory["du"], "dt_prev": memory["dt"]}
+            pde.solver_state = {"t": t, "dt_next": dt_next, "du": memory["du"], "dt_prev": memory["dt"]}  # type: ignore[attr-defined]  # a dynamic attribute
 
-        return stepper
+        return stepper  # type: ignore[return-value]  # StepperType is generic in the field

@@ -28,10 +28,11 @@ import numpy as np
 
 from . import interrupt
 from .errors import InputError, RunFileError
+from .jsonio import jsonable, write_json
 from .output import (
     clear_run_files, new_run_dir,
-    CHECKPOINT, DIAGNOSTICS, REMAKE, SCENE, STATES, RunData, Throttle, _write_json, check_resumable,
-    file_storage, finish_run, interrupted_outside_loop, jsonable, read_diagnostics,
+    CHECKPOINT, DIAGNOSTICS, REMAKE, SCENE, STATES, RunData, Throttle, check_resumable,
+    file_storage, finish_run, interrupted_outside_loop, read_diagnostics,
     read_scene_file, truncate_run,
 )
 
@@ -87,7 +88,7 @@ def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, ani
         _, eq, out_grid = prepared
         run_dir.mkdir(parents=True, exist_ok=True)
         clear_run_files(run_dir)
-        _write_json(run_dir / SCENE, scene.to_dict())
+        write_json(run_dir / SCENE, scene.to_dict())
         info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
         storage = file_storage(run_dir / STATES, info)  # closed after every state: a kill loses nothing
         with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:

@@ -8,9 +8,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import steady as st
+from .diagnostics import solver_summary
 from .fed_model import FedColumnPDE
 from .fed_steady import regime, threshold_flux
-from .simulation import solver_summary
 
 
 def _tan(deg):

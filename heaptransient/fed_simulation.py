@@ -272,7 +272,7 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
     events, phases, notes, info_total = loop["events"], loop["phases"], loop["notes"], loop["info"]
     bar = None
     if progress:
-        from .output import ProgressBar
+        from .trackers import ProgressBar
 
         # the residual of the phase that is running (eq is rebound when a plane turns into a pile)
         bar = ProgressBar(eq, FixedInterrupts(times), residual=lambda u, t_: eq.residual(eq.pack(u), t_), close_on_finalize=False)

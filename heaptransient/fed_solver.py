@@ -38,6 +38,7 @@ only explicit time dependence): it books the exact fed mass too.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pde.solvers.base import SolverBase
@@ -49,14 +50,19 @@ from .solver import (  # the TR-BDF2 coefficients of heap-implicit
     C_ERR, D, GAMMA, METHODS, STOPPED, W0, W1, line_search, shrink_after_failure, shrink_after_rejection,
 )
 
+if TYPE_CHECKING:
+    from pde.tools.typing import StepperType, TField
+
+    from .fed_model import FedColumnPDE
+
 
 class BorderedJacobian:
     r"""∂(F, ṡ, Ȧ)/∂(v, s, A) = [[T + a rᵀ, c, 0], [rᵀ, 0, 0], [wᵀ, 0, 0]] with r = −κ w."""
 
-    def __init__(self, tri, a, c, kappa, weights):
+    def __init__(self, tri: np.ndarray, a: np.ndarray, c: np.ndarray, kappa: float, weights: np.ndarray) -> None:
         self.tri, self.a, self.c, self.kappa, self.weights = tri, a, c, kappa, weights
 
-    def dense(self):
+    def dense(self) -> np.ndarray:
         """The full (N+2)² matrix (for tests)."""
         n = self.tri.shape[1]
         out = np.zeros((n + 2, n + 2))
@@ -68,7 +74,7 @@ class BorderedJacobian:
         out[n + 1, :n] = self.weights
         return out
 
-    def solve(self, mass, scale, rhs):
+    def solve(self, mass: np.ndarray, scale: float, rhs: np.ndarray) -> np.ndarray | None:
         """Solve (diag(mass) − scale·J) x = rhs in O(N); None if the tridiagonal block is singular."""
         n = self.tri.shape[1]
         h = scale
@@ -108,9 +114,11 @@ class FedHeapSolver(SolverBase):
     """
 
     name = "heap-fed"
+    pde: FedColumnPDE
 
-    def __init__(self, pde, *, backend="numpy", method="trbdf2", adaptive=True, rtol=1e-4, atol=1e-6,
-                 dt_min=1e-12, dt_max=math.inf, newton_tol=1e-3, newton_max_iter=25, resume_state=None):
+    def __init__(self, pde: FedColumnPDE, *, backend: str = "numpy", method: str = "trbdf2", adaptive: bool = True,
+                 rtol: float = 1e-4, atol: float = 1e-6, dt_min: float = 1e-12, dt_max: float = math.inf,
+                 newton_tol: float = 1e-3, newton_max_iter: int = 25, resume_state: dict[str, Any] | None = None) -> None:
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian") or not hasattr(pde, "extra"):
             raise TypeError("solver 'heap-fed' needs a heaptransient.fed_model.FedColumnPDE")
@@ -125,14 +133,16 @@ class FedHeapSolver(SolverBase):
         self.resume_state = resume_state
 
     # -------------------------------------------------------------- Newton
-    def _project(self, y, t, piece, const, scale):
+    def _project(self, y: np.ndarray, t: float, piece: int, const: np.ndarray, scale: float) -> None:
         """Solve the affine rows of s and A exactly for the current v (in place)."""
         pde, n = self.pde, self.pde.cells
         q = pde.flux(y)
         y[n] = const[n] + scale * pde.kappa * (pde.schedule.value(t, piece) - q)
         y[n + 1] = const[n + 1] + scale * q
 
-    def _newton(self, y, t, piece, const, scale, sc):
+    def _newton(
+        self, y: np.ndarray, t: float, piece: int, const: np.ndarray, scale: float, sc: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, BorderedJacobian] | None:
         """Solve R(y) = M y − scale·F(y, t) − const = 0; returns (y, F, J) or None."""
         pde, mass, info, n = self.pde, self.pde.mass, self.info, self.pde.cells
         self._project(y, t, piece, const, scale)
@@ -166,11 +176,13 @@ class FedHeapSolver(SolverBase):
                 return y, rate, jac
         return None
 
-    def _line_search(self, y, delta, g0, g1, t, piece, const, scale):
+    def _line_search(
+        self, y: np.ndarray, delta: np.ndarray, g0: float, g1: float, t: float, piece: int, const: np.ndarray, scale: float
+    ) -> float:
         """λ in (0, 1) with |δ_v·R_v(y + λδ)| ≤ |g0|/2 (:func:`heaptransient.solver.line_search`)."""
         pde, mass, n = self.pde, self.pde.mass, self.pde.cells
 
-        def g(lam):
+        def g(lam: float) -> float:
             trial = y + lam * delta
             self._project(trial, t, piece, const, scale)
             self.info["rhs_evaluations"] += 1
@@ -179,7 +191,7 @@ class FedHeapSolver(SolverBase):
         return line_search(g, g0, g1)
 
     # ---------------------------------------------------------------- step
-    def _scales(self, y0, y1=None):
+    def _scales(self, y0: np.ndarray, y1: np.ndarray | None = None) -> np.ndarray:
         pde, n = self.pde, self.pde.cells
         mag = np.abs(y0) if y1 is None else np.maximum(np.abs(y0), np.abs(y1))
         ell, _ = pde.geometry.scale(y0[n])
@@ -189,7 +201,7 @@ class FedHeapSolver(SolverBase):
         sc[n + 1] = 1.0  # the outflux is not error-controlled (it follows q)
         return sc
 
-    def _step(self, y0, f0, t, dt, piece):
+    def _step(self, y0: np.ndarray, f0: np.ndarray, t: float, dt: float, piece: int) -> tuple[np.ndarray, np.ndarray, float] | object | None:
         """One step: (y1, f1, error_norm); None if Newton failed; ``solver.STOPPED`` on a stop request."""
         mass, n = self.pde.mass, self.pde.cells
         sc = self._scales(y0)
@@ -220,7 +232,7 @@ class FedHeapSolver(SolverBase):
         return y1, f1, err
 
     # ------------------------------------------------------- py-pde contract
-    def make_stepper(self, state, dt=None):
+    def make_stepper(self, state: TField, dt: float | None = None) -> StepperType:
         """Return ``stepper(state, t_start, t_end) -> t_end``; advances ``state.data`` and ``pde.extra``."""
         dt = 1e-3 if dt is None else dt
         info, pde = self.info, self.pde
@@ -231,16 +243,16 @@ class FedHeapSolver(SolverBase):
             dt_last=float(dt), dt_next=float(dt), dt_max_accepted=0.0, stop=None, event_refinements=0,
         )
         exponent = -1.0 / (self.order + 1)
-        cache = {"t": None, "y": None, "f": None, "piece": None, "u": None}
+        cache: dict[str, Any] = {"t": None, "y": None, "f": None, "piece": None, "u": None}
         if self.resume_state:
             rs = self.resume_state
             info.update(dt_next=float(rs["dt_next"]), dt_last=float(rs["dt_last"]))
             cache.update(t=float(rs["t"]), y=np.array(rs["y"]), f=None if rs["f"] is None else np.array(rs["f"]),
                          piece=rs["piece"], u=np.array(state.data))
-        pde.solver_info = info  # read by checkpoints between steps
+        pde.solver_info = info  # type: ignore[attr-defined]  # read by checkpoints between steps
         schedule = pde.schedule
 
-        def stepper(state, t_start, t_end):
+        def stepper(state: TField, t_start: float, t_end: float) -> float:
             t = t_start
             if cache["t"] == t and np.array_equal(cache["u"], state.data):
                 y = cache["y"]
@@ -271,7 +283,10 @@ class FedHeapSolver(SolverBase):
                         self, dt, t, "Loosen the stress regularisation (numerics.eps), refine the grid "
                         "(numerics.cells) or shorten feed changes (a ramp instead of a step).")
                     continue
-                y1, f1, err = out
+                y1: np.ndarray
+                f1: np.ndarray
+                err: float
+                y1, f1, err = out  # type: ignore[misc]  # neither None nor STOPPED: (y1, f1, err)
                 if self.adaptive and err > 1.0:
                     dt_next = shrink_after_rejection(self, dt, t, err, exponent)
                     continue
@@ -297,7 +312,7 @@ class FedHeapSolver(SolverBase):
             finish(state, t, y, f, f_piece, dt_next)
             return t
 
-        def finish(state, t, y, f, f_piece, dt_next):
+        def finish(state: TField, t: float, y: np.ndarray, f: np.ndarray | None, f_piece: int | None, dt_next: float) -> None:
             u, extra = pde.unpack(y)
             state.data[...] = u
             pde.extra[...] = extra
@@ -305,7 +320,7 @@ class FedHeapSolver(SolverBase):
             info["t_reached"] = t
             cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
             # what a resumed run needs to take exactly the steps this one takes next
-            pde.solver_state = {"t": t, "y": y, "f": f, "piece": None if f_piece is None else int(f_piece), "dt_next": dt_next,
+            pde.solver_state = {"t": t, "y": y, "f": f, "piece": None if f_piece is None else int(f_piece), "dt_next": dt_next,  # type: ignore[attr-defined]  # a dynamic attribute
                                 "dt_last": info["dt_last"]}
 
-        return stepper
+        return stepper  # type: ignore[return-value]  # StepperType is generic in the field

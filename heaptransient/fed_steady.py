@@ -35,15 +35,22 @@ the slow mode of the coupled system slightly faster than this:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import steady as st
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from .scene import Material, Scene
+
 REGIMES = ("plane", "pile", "accelerating", "arrested")
 
 
-def threshold_flux(tan_b, width, material):
+def threshold_flux(tan_b: float, width: float | None, material: Material) -> float:
     r""":math:`Q_b = Q(\theta_b, W)`: the largest flux of a plane flow on an incline at :math:`\theta_b` (inf without walls)."""
     if width is None:
         return math.inf if material.mu_s < tan_b < material.mu_2 else 0.0
@@ -54,7 +61,7 @@ def threshold_flux(tan_b, width, material):
     return st.flux(tan_b, width, material)
 
 
-def plane_depth(q, tan_b, width, material):
+def plane_depth(q: float, tan_b: float, width: float | None, material: Material) -> float:
     r"""Depth H of the steady plane flow at :math:`\theta_b` carrying ``q``: the root of :math:`q(\theta_b, H) = q`.
 
     The plane flux :math:`q(H) = c W^{5/2}\mathcal B(H/W)` increases with H up to the
@@ -75,7 +82,7 @@ def plane_depth(q, tan_b, width, material):
         return (q / st.flux(tan_b, None, m, bottom=1.0)) ** 0.4
     h = st.flowing_depth(tan_b, width, m.mu_s, m.mu_w)
 
-    def g(log_h):
+    def g(log_h: float) -> float:
         return math.log(st.flux(tan_b, width, m, bottom=math.exp(log_h))) - math.log(q)
 
     hi = math.log(h)
@@ -85,7 +92,7 @@ def plane_depth(q, tan_b, width, material):
     return math.exp(st._brentq(g, lo, hi, xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200))
 
 
-def regime(q, width, material, tan_b=None):
+def regime(q: float, width: float | None, material: Material, tan_b: float | None = None) -> str:
     """Steady regime a feed ``q`` leads to: on a heap (``tan_b=None``) or an incline at ``tan_b``."""
     m = material
     if not q > 0:
@@ -99,19 +106,21 @@ def regime(q, width, material, tan_b=None):
     return "pile" if q <= st.max_flux(width, m) else "accelerating"
 
 
-def regime_map(width, material, angles_deg, fluxes):
+def regime_map(
+    width: float | None, material: Material, angles_deg: Sequence[float], fluxes: Sequence[float]
+) -> npt.NDArray[np.str_]:
     """Regime on the grid of incline angles (degrees, rows) and fluxes Q* (columns): an array of strings."""
     return np.array(
         [[regime(q, width, material, math.tan(math.radians(a))) for q in fluxes] for a in angles_deg]
     )
 
 
-def steady_for_feed(q, width, material, tan_b=None):
+def steady_for_feed(q: float, width: float | None, material: Material, tan_b: float | None = None) -> st.SteadyState:
     """The closed-form :class:`~heaptransient.steady.SteadyState` a constant feed ``q`` leads to."""
     m = material
     kind = regime(q, width, material, tan_b)
     if kind == "plane":
-        depth = plane_depth(q, tan_b, width, m)
+        depth = plane_depth(q, tan_b, width, m)  # type: ignore[arg-type]  # "plane" only with tan_b (regime)
         state = st.steady_state(m, width, tan_theta=tan_b, bottom=depth)
         return _with_flux(state, q)
     if kind == "arrested":
@@ -122,41 +131,48 @@ def steady_for_feed(q, width, material, tan_b=None):
     return st.steady_state(m, width, q=q)
 
 
-def _with_flux(state, q):
+def _with_flux(state: st.SteadyState, q: float) -> st.SteadyState:
     from dataclasses import replace
 
     return replace(state, q=q)
 
 
-def fed_steady_state(scene):
+def fed_steady_state(scene: Scene) -> st.SteadyState:
     """The steady state of a fed scene: the closed form for the feed's final value."""
     from .feed import FeedSchedule
 
-    feed = scene.feed
-    tan_b = None if feed.incline is None else math.tan(math.radians(feed.incline))
-    return steady_for_feed(FeedSchedule.from_feed(feed).final, scene.width, scene.material, tan_b)
+    feed = scene.feed  # a fed scene: Scene.steady calls this only when scene.feed is set
+    tan_b = None if feed.incline is None else math.tan(math.radians(feed.incline))  # type: ignore[union-attr]
+    return steady_for_feed(FeedSchedule.from_feed(feed).final,  # type: ignore[arg-type]
+                           scene.width, scene.material, tan_b)
 
 
 # ---------------------------------------------------------------- time scales
-def dflux_dsigma(tan_theta, width, material, tan_base=0.0, rel=1e-6):
+def dflux_dsigma(
+    tan_theta: float, width: float | None, material: Material, tan_base: float = 0.0, rel: float = 1e-6
+) -> float:
     r""":math:`dQ/d\sigma` of the pile, :math:`\sigma = \tan(\theta - \theta_{base})` (central difference)."""
     base = math.atan(tan_base)
     sigma = math.tan(math.atan(tan_theta) - base)
     ds = rel * max(abs(sigma), 1e-3)
 
-    def q(s):
+    def q(s: float) -> float:
         return st.flux(math.tan(base + math.atan(s)), width, material)
 
     return (q(sigma + ds) - q(sigma - ds)) / (2 * ds)
 
 
-def heap_relaxation_time(q, width, material, length, tan_base=0.0):
+def heap_relaxation_time(
+    q: float, width: float | None, material: Material, length: float, tan_base: float = 0.0
+) -> float:
     r"""Quasi-static relaxation time of a fed heap, :math:`\tau_\theta = L^2/(2\,dQ/d\sigma)`."""
     tan_theta = st.angle_from_flux(q, width, material)
     return length**2 / (2.0 * dflux_dsigma(tan_theta, width, material, tan_base))
 
 
-def plane_relaxation_time(q, tan_b, width, material, length, rel=1e-6):
+def plane_relaxation_time(
+    q: float, tan_b: float, width: float | None, material: Material, length: float, rel: float = 1e-6
+) -> float:
     r"""Quasi-static relaxation time of a fed plane flow, :math:`\tau_H = L/(dq/dH)`."""
     depth = plane_depth(q, tan_b, width, material)
     dh = rel * depth

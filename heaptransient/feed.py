@@ -21,14 +21,20 @@ before it.
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from .scene import Feed
 
 
 class FeedSchedule:
     """Piecewise linear :math:`Q_{in}(t)` through the knots ``(times, values)`` (times non-decreasing)."""
 
-    def __init__(self, times, values):
+    def __init__(self, times: npt.ArrayLike, values: npt.ArrayLike) -> None:
         t = np.asarray(times, dtype=float)
         v = np.asarray(values, dtype=float)
         if t.ndim != 1 or t.shape != v.shape or t.size == 0:
@@ -42,52 +48,53 @@ class FeedSchedule:
         self._cumulative = np.r_[0.0, np.cumsum(0.5 * dt * (v[1:] + v[:-1]))]
 
     @classmethod
-    def from_feed(cls, feed):
+    def from_feed(cls, feed: Feed) -> FeedSchedule:
         """The schedule of a :class:`heaptransient.scene.Feed`."""
         q0 = feed.flux
         if feed.kind == "constant":
             return cls([0.0], [q0])
         if feed.kind == "step":
-            return cls([0.0, feed.time, feed.time], [q0, q0, feed.flux_to])
+            # Feed.__post_init__ guarantees flux_to for a step or a ramp, tuples for a table
+            return cls([0.0, feed.time, feed.time], [q0, q0, feed.flux_to])  # type: ignore[arg-type]
         if feed.kind == "ramp":
-            return cls([0.0, feed.time, feed.time + feed.duration], [q0, q0, feed.flux_to])
+            return cls([0.0, feed.time, feed.time + feed.duration], [q0, q0, feed.flux_to])  # type: ignore[arg-type]
         if feed.kind == "table":
-            return cls(feed.times, feed.values)
+            return cls(feed.times, feed.values)  # type: ignore[arg-type]
         raise ValueError(f"feed.kind = {feed.kind!r} is not known")
 
     # ------------------------------------------------------------ pieces
     @property
-    def breakpoints(self):
+    def breakpoints(self) -> npt.NDArray[np.float64]:
         """The knot times (sorted, unique)."""
         return np.unique(self.times)
 
     @property
-    def last_change(self):
+    def last_change(self) -> float:
         """Time of the last knot: from then on :math:`Q_{in}` is constant."""
         return float(self.times[-1])
 
     @property
-    def final(self):
+    def final(self) -> float:
         """:math:`Q_{in}` after the last knot."""
         return float(self.values[-1])
 
-    def piece(self, t):
+    def piece(self, t: float) -> int:
         """Index k of the linear piece :math:`[t_k, t_{k+1})` holding time ``t`` (right-continuous).
 
         Index ``len(times) - 1`` is the constant tail after the last knot.
         """
         return int(np.searchsorted(self.times, t, side="right") - 1)
 
-    def piece_of_step(self, t0, t1):
+    def piece_of_step(self, t0: float, t1: float) -> int:
         """The piece in force on a step from ``t0`` to ``t1`` that crosses no knot."""
         return self.piece(0.5 * (t0 + t1))
 
-    def next_breakpoint(self, t):
+    def next_breakpoint(self, t: float) -> float:
         """The first knot time after ``t`` (``inf`` if none)."""
         later = self.times[self.times > t * (1 + 1e-14) + 1e-300]
         return float(later[0]) if later.size else math.inf
 
-    def value(self, t, piece=None):
+    def value(self, t: float, piece: int | None = None) -> float:
         """:math:`Q_{in}(t)`; with ``piece``, the linear piece ``piece`` extended to ``t``."""
         k = self.piece(t) if piece is None else piece
         t_k, v_k = self.times, self.values
@@ -101,7 +108,7 @@ class FeedSchedule:
         return float(v_k[k] + (v_k[k + 1] - v_k[k]) * (t - t_k[k]) / span)
 
     # ---------------------------------------------------------- integrals
-    def cumulative(self, t):
+    def cumulative(self, t: float) -> float:
         r"""Fed mass since t = 0: :math:`\int_0^t Q_{in}\,dt'` (exact)."""
         if t <= 0:
             return 0.0
@@ -111,15 +118,15 @@ class FeedSchedule:
         q_t = self.value(t, k)
         return float(base + 0.5 * (t - self.times[k]) * (q_k + q_t))
 
-    def integral(self, t0, t1):
+    def integral(self, t0: float, t1: float) -> float:
         r""":math:`\int_{t_0}^{t_1} Q_{in}\,dt` (exact)."""
         return self.cumulative(t1) - self.cumulative(t0)
 
-    def maximum(self, t0=0.0, t1=math.inf):
+    def maximum(self, t0: float = 0.0, t1: float = math.inf) -> float:
         """Largest :math:`Q_{in}` on [t0, t1]."""
         inside = self.values[(self.times >= t0) & (self.times <= t1)]
         return float(max([self.value(t0), self.value(min(t1, self.last_change + 1.0)), *inside]))
 
-    def __repr__(self):
+    def __repr__(self) -> str:
         knots = ", ".join(f"({t:g}, {v:g})" for t, v in zip(self.times, self.values))
         return f"FeedSchedule([{knots}])"

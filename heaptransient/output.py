@@ -47,7 +47,6 @@ import io
 import json
 import math
 import re
-import time
 import zipfile
 import zlib
 from collections.abc import Callable, Iterator, Mapping
@@ -61,6 +60,7 @@ import numpy as np
 from . import diagnostics as diag
 from . import interrupt
 from .errors import InputError, RunFileError
+from .jsonio import jsonable, write_json
 from .paths import check_writable_dir, refuse_existing_dir
 
 if TYPE_CHECKING:
@@ -85,25 +85,7 @@ class RunInterrupted(KeyboardInterrupt):
 
 
 # ------------------------------------------------------------------ helpers
-def jsonable(obj):
-    """Plain JSON types: numpy scalars unwrapped, non-finite floats as None / "inf"."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if hasattr(obj, "item") and not isinstance(obj, (str, bytes)):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None if math.isnan(obj) else ("inf" if obj > 0 else "-inf")
-    return obj
-
-
-def _write_json(path, obj):
-    tmp = Path(path).with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(jsonable(obj), indent=2) + "\n")
-    tmp.replace(path)  # atomic: a reader never sees half a file
+# jsonable (plain JSON types) and write_json (an atomic JSON file): heaptransient.jsonio
 
 
 def default_run_dir(scene, root="runs"):
@@ -165,10 +147,9 @@ def file_storage(path, info, *, append=False):
 
 
 # ----------------------------------------------------------------- trackers
-def _tracker_base():
-    from pde.trackers.base import TrackerBase
-
-    return TrackerBase
+# ProgressBar and Throttle live in heaptransient.trackers (fed runs use them too); imported here as before
+from .trackers import ProgressBar, Throttle  # noqa: E402,F401
+from .trackers import tracker_base as _tracker_base  # noqa: E402
 
 
 class CsvDiagnostics(_tracker_base()):
@@ -203,83 +184,6 @@ class CsvDiagnostics(_tracker_base()):
         if self._file is not None:
             self._file.close()
             self._file = None
-
-
-class ProgressBar(_tracker_base()):
-    """A tqdm bar (on stderr) of the way to steady state, updated in simulation time.
-
-    Progress is the larger of t/t_end and the fraction of the way, in
-    log(residual), from the first residual down to ``run.steady_tol``.
-    """
-
-    def __init__(self, eq, interrupts, *, residual=None, close_on_finalize=True):
-        super().__init__(interrupts=interrupts)
-        self.eq = eq
-        self.residual = residual if residual is not None else eq.residual  # residual(u, t)
-        self.close_on_finalize = close_on_finalize  # False: one bar over several solves (a fed run's phases)
-        self.bar = None
-        self._r0 = None
-
-    def initialize(self, field, info=None):
-        from tqdm.auto import tqdm
-
-        if self.bar is not None:
-            return super().initialize(field, info)
-        self.bar = tqdm(total=1000, desc=self.eq.scene.name, unit="‰", leave=True,
-                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]")
-        return super().initialize(field, info)
-
-    def handle(self, field, t):
-        run = self.eq.scene.run
-        res = self.residual(field.data, t)
-        frac = t / run.t_end if run.t_end > 0 else 1.0
-        if math.isfinite(res) and res > 0:
-            if self._r0 is None:
-                self._r0 = max(res, 10 * run.steady_tol)
-            span = math.log(self._r0 / run.steady_tol)
-            frac = max(frac, math.log(self._r0 / max(res, run.steady_tol)) / span)
-        self.bar.n = int(1000 * min(frac, 1.0))
-        self.bar.set_postfix_str(f"t*={t:.4g} residual={res:.2e}", refresh=False)
-        self.bar.refresh()
-
-    def finalize(self, info=None):
-        super().finalize(info)
-        if self.close_on_finalize:
-            self.close()
-
-    def close(self):
-        if self.bar is not None:
-            self.bar.close()
-            self.bar = None
-
-
-class Throttle:
-    """Writes the latest offered item at most every ``interval`` seconds of wall time; :meth:`flush` writes the rest.
-
-    Checkpoints are throttled: a resume cuts the stored states back to its
-    checkpoint and computes them again, identically, so a checkpoint a little
-    behind the storage loses nothing — while writing (and renaming) one at each of
-    the ≈ 200 stored times of a short run cost more than the run's stepping.
-    Whoever stops a run flushes, so a stop by Ctrl-C or SIGTERM leaves the
-    checkpoint of the last stored state; after a SIGKILL it is at most
-    ``interval`` behind.
-    """
-
-    def __init__(self, write, interval=0.5):
-        self.write, self.interval = write, interval
-        self.pending, self._last = None, None
-
-    def offer(self, item):
-        self.pending = item
-        now = time.monotonic()
-        if self._last is None or now - self._last >= self.interval:
-            self.flush()
-
-    def flush(self):
-        if self.pending is not None:
-            item, self.pending = self.pending, None
-            self.write(item)
-            self._last = time.monotonic()
 
 
 class Checkpoint(_tracker_base()):
@@ -476,7 +380,7 @@ def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate
         eq = HeapFlowPDE(scene)  # fails on a bad scene before any file is made
         run_dir.mkdir(parents=True, exist_ok=True)
         clear_run_files(run_dir)
-        _write_json(run_dir / SCENE, scene.to_dict())
+        write_json(run_dir / SCENE, scene.to_dict())
         storage = file_storage(run_dir / STATES, storage_info(eq))
         times = scene.run.store_times()
         csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times))
@@ -664,7 +568,7 @@ def finish_run(result, run_dir, run_data, *, t_reached, plots, animate):
     if result.status == "interrupted":
         summary["t_reached"] = t_reached
         summary["states_stored"] = _stored_length(run_dir / STATES)
-    _write_json(run_dir / SUMMARY, summary)
+    write_json(run_dir / SUMMARY, summary)
     if result.status == "interrupted":
         raise RunInterrupted(run_dir, t_reached)
     if plots:
@@ -688,7 +592,7 @@ def save_npz_atomically(path, **arrays):
 
 def interrupted_outside_loop(run_dir, scene, t):
     """Write the summary of a run stopped outside py-pde's loop (a second Ctrl-C); the error to raise."""
-    _write_json(run_dir / SUMMARY, {
+    write_json(run_dir / SUMMARY, {
         "scene": scene.name, "status": "interrupted", "t_reached": t,
         "states_stored": _stored_length(run_dir / STATES), "scene_fields": scene.to_dict(),
     })

@@ -21,13 +21,18 @@ Every function here is a vectorised pure function of numpy arrays.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
 
 REGULARISATIONS = ("sqrt", "capped", "papanastasiou")
 """Names of the regularised stresses offered by :func:`stress`."""
 
 
-def friction(inertial, mu_s, mu_2, i0):
+def friction(inertial: npt.ArrayLike, mu_s: float, mu_2: float, i0: float) -> npt.NDArray[np.float64]:
     r"""Friction coefficient :math:`\mu(I) = \mu_s + \Delta\mu\, I/(I_0 + I)`.
 
     Written with :math:`I/(I_0+I)` rather than :math:`1/(I_0/I+1)` so that
@@ -40,13 +45,13 @@ def friction(inertial, mu_s, mu_2, i0):
     return mu_s + (mu_2 - mu_s) * frac
 
 
-def friction_derivative(inertial, mu_s, mu_2, i0):
+def friction_derivative(inertial: npt.ArrayLike, mu_s: float, mu_2: float, i0: float) -> npt.NDArray[np.float64]:
     r""":math:`d\mu/dI = \Delta\mu\, I_0 / (I_0 + I)^2`."""
     inertial = np.asarray(inertial, dtype=float)
     return (mu_2 - mu_s) * i0 / (i0 + inertial) ** 2
 
 
-def inertial_number(mu, mu_s, mu_2, i0):
+def inertial_number(mu: npt.ArrayLike, mu_s: float, mu_2: float, i0: float) -> npt.NDArray[np.float64]:
     r"""Inverse of the friction law, :math:`I(\mu) = I_0 (\mu - \mu_s)/(\mu_2 - \mu)`.
 
     Defined for :math:`\mu_s \le \mu < \mu_2`; gives 0 at :math:`\mu_s` and
@@ -61,7 +66,9 @@ def inertial_number(mu, mu_s, mu_2, i0):
     return np.where(den == 0, np.inf, out)
 
 
-def _mu_and_dmu_dgamma(gamma_abs, pressure, mu_s, mu_2, i0):
+def _mu_and_dmu_dgamma(
+    gamma_abs: npt.NDArray[np.float64], pressure: npt.NDArray[np.float64], mu_s: float, mu_2: float, i0: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     r""":math:`\mu(|\dot\gamma|/\sqrt P)` and :math:`\sqrt P\,d\mu/dI`.
 
     The second factor is :math:`P\,\partial\mu/\partial|\dot\gamma|`, the piece of
@@ -77,7 +84,9 @@ def _mu_and_dmu_dgamma(gamma_abs, pressure, mu_s, mu_2, i0):
     return mu_s + (mu_2 - mu_s) * frac, p_dmu
 
 
-def stress(gamma, pressure, mu_s, mu_2, i0, eps, kind="sqrt"):
+def stress(
+    gamma: npt.ArrayLike, pressure: npt.ArrayLike, mu_s: float, mu_2: float, i0: float, eps: float, kind: str = "sqrt"
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     r"""Regularised shear stress :math:`\tau(\dot\gamma, P)` and :math:`\partial\tau/\partial\dot\gamma`.
 
     With :math:`\mu = \mu(|\dot\gamma|/\sqrt P)` and :math:`\varepsilon = \dot\gamma_\varepsilon`:
@@ -125,7 +134,7 @@ def stress(gamma, pressure, mu_s, mu_2, i0, eps, kind="sqrt"):
     return tau, dtau
 
 
-def wall_sign(u, eps_u):
+def wall_sign(u: npt.ArrayLike, eps_u: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     r"""Regularised sign of the velocity for Coulomb wall friction and its derivative.
 
     :math:`s(u) = u/\sqrt{u^2 + u_\varepsilon^2}`, :math:`s'(u) = u_\varepsilon^2/(u^2+u_\varepsilon^2)^{3/2}`.

@@ -17,7 +17,9 @@ import dataclasses
 import difflib
 import math
 import numbers
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal, NoReturn, overload
 
 import numpy as np
 
@@ -26,23 +28,39 @@ from .errors import InputError
 from .paths import safe_name
 from .rheology import REGULARISATIONS
 
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from .steady import SteadyState
+
 
 class SceneError(InputError):
     """An invalid scene field: the message names the field, the value and the valid range."""
 
 
-def _infinite_is_none(value):
+def _infinite_is_none(value: object) -> object:
     """``inf`` for a length that may be absent (no side walls, no bottom) means the same as None."""
     if isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and value == math.inf:
         return None
     return value
 
 
-def _fail(path, value, rule):
+def _fail(path: str, value: object, rule: str) -> NoReturn:
     raise SceneError(f"{path} = {value!r} is invalid: {rule}")
 
 
-def _number(path, value, *, lo=None, hi=None, lo_incl=False, hi_incl=False, optional=False):
+@overload
+def _number(path: str, value: object, *, lo: float | None = None, hi: float | None = None, lo_incl: bool = False,
+            hi_incl: bool = False, optional: Literal[False] = False) -> float: ...
+
+
+@overload
+def _number(path: str, value: object, *, lo: float | None = None, hi: float | None = None, lo_incl: bool = False,
+            hi_incl: bool = False, optional: bool) -> float | None: ...
+
+
+def _number(path: str, value: object, *, lo: float | None = None, hi: float | None = None, lo_incl: bool = False,
+            hi_incl: bool = False, optional: bool = False) -> float | None:
     """Validate a real number; returns it as float (or None when optional and absent)."""
     if value is None:
         if optional:
@@ -60,12 +78,12 @@ def _number(path, value, *, lo=None, hi=None, lo_incl=False, hi_incl=False, opti
     return value
 
 
-def _choice(path, value, choices):
+def _choice(path: str, value: object, choices: tuple[str, ...]) -> None:
     if value not in choices:
         _fail(path, value, f"choose one of {', '.join(map(repr, choices))}")
 
 
-def _freeze(obj, name, value):
+def _freeze(obj: object, name: str, value: object) -> None:
     object.__setattr__(obj, name, value)
 
 
@@ -87,7 +105,7 @@ class Material:
     d_mm: float = 0.53
     rho_s: float = 2450.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _freeze(self, "mu_s", _number("material.mu_s", self.mu_s, lo=0))
         mu_2 = _number("material.mu_2", self.mu_2, lo=0)
         if mu_2 <= self.mu_s:
@@ -100,17 +118,17 @@ class Material:
         _freeze(self, "rho_s", _number("material.rho_s", self.rho_s, lo=0))
 
     @classmethod
-    def glass_beads(cls):
+    def glass_beads(cls) -> Material:
         """The paper's glass beads: d = 0.53 mm, μs = tan 20.9°, μ2 = tan 32.76°, I0 = 0.279, μw = tan 10.4°."""
         return cls()
 
     @property
-    def theta_s_deg(self):
+    def theta_s_deg(self) -> float:
         """θs = atan μs in degrees: below it a pile does not flow."""
         return math.degrees(math.atan(self.mu_s))
 
     @property
-    def theta_2_deg(self):
+    def theta_2_deg(self) -> float:
         """θ2 = atan μ2 in degrees: above it the surface layer accelerates."""
         return math.degrees(math.atan(self.mu_2))
 
@@ -121,14 +139,14 @@ class Channel:
 
     width: float | None = 57.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         # the continuum model needs at least a grain across; beyond 1e7 grains use width=None
         # (or inf: walls infinitely far apart are no walls)
         width = _infinite_is_none(self.width)
         _freeze(self, "width", _number("channel.width", width, lo=1, hi=1e7, lo_incl=True, hi_incl=True, optional=True))
 
     @classmethod
-    def from_cm(cls, width_cm, material):
+    def from_cm(cls, width_cm: float, material: Material) -> Channel:
         """Channel of width ``width_cm`` centimetres for grains of ``material.d_mm``."""
         _number("channel.width_cm", width_cm, lo=0)
         return cls(units.width_from_cm(width_cm, material.d_mm))
@@ -145,7 +163,7 @@ class Drive:
     angle: float | None = None
     flux: float | None = 31.5
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         angle = _number("drive.angle", self.angle, lo=0, hi=90, optional=True)
         q = _number("drive.flux", self.flux, lo=0, optional=True)
         if (angle is None) == (q is None):
@@ -160,7 +178,7 @@ class Bottom:
 
     depth: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         # an infinitely deep bottom is no bottom: a semi-infinite pile
         _freeze(self, "depth", _number("bottom.depth", _infinite_is_none(self.depth), lo=0, optional=True))
 
@@ -203,7 +221,7 @@ class Numerics:
     depth: float | None = None
     grid: str = "quadratic"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if isinstance(self.cells, (bool, np.bool_)) or not isinstance(self.cells, numbers.Integral) or self.cells < 4:
             _fail("numerics.cells", self.cells, "must be an integer ≥ 4")
         _freeze(self, "cells", int(self.cells))
@@ -218,11 +236,11 @@ class Numerics:
         _choice("numerics.grid", self.grid, ("quadratic", "uniform"))
 
     @property
-    def wall_velocity_scale(self):
+    def wall_velocity_scale(self) -> float:
         """uε of the regularised wall-friction sign: ``wall_eps``, or ``eps`` when unset."""
         return self.wall_eps if self.wall_eps is not None else self.eps
 
-    def creep_velocity(self, depth):
+    def creep_velocity(self, depth: float) -> float:
         """Velocity of the creeping static bed of a regularised run on a grid ``depth`` deep: 10 (γ̇ε D + uε).
 
         Below it a flow is indistinguishable from creep (arrested); no tolerance can ask for less.
@@ -256,7 +274,7 @@ class Run:
     initial: str | float = "rest"
     initial_angle: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _freeze(self, "t_end", _number("run.t_end", self.t_end, lo=0))
         _freeze(self, "t_store", _number("run.t_store", self.t_store, lo=0, optional=True))
         _freeze(self, "steady_tol", _number("run.steady_tol", self.steady_tol, lo=0, hi=1))
@@ -268,7 +286,7 @@ class Run:
             _freeze(self, "initial", _number("run.initial", self.initial, lo=0, lo_incl=True))
         _freeze(self, "initial_angle", _number("run.initial_angle", self.initial_angle, lo=0, hi=90, optional=True))
 
-    def store_times(self, t_start=0.0):
+    def store_times(self, t_start: float = 0.0) -> npt.NDArray[np.float64]:
         """Simulation times at which states are stored and diagnosed, after ``t_start``."""
         import numpy as np
 
@@ -283,7 +301,7 @@ class Run:
 FEED_KINDS = ("constant", "step", "ramp", "table")
 
 
-def _table(path, value):
+def _table(path: str, value: Any) -> tuple[float, ...] | None:
     """A tuple of floats from a sequence or a comma-separated string (command line)."""
     if value is None:
         return None
@@ -342,7 +360,7 @@ class Feed:
     position: float | None = None
     incline: float | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         times, values = _table("feed.times", self.times), _table("feed.values", self.values)
         _freeze(self, "times", times)
         _freeze(self, "values", values)
@@ -380,7 +398,7 @@ class Feed:
         _freeze(self, "incline", _number("feed.incline", self.incline, lo=0, hi=90, optional=True))
 
     @property
-    def column_position(self):
+    def column_position(self) -> float:
         """X: the column's distance from the lip (L/2 unless set)."""
         return 0.5 * self.length if self.position is None else self.position
 
@@ -452,7 +470,7 @@ class Scene:
     name: str = "scene"
     feed: Feed | None = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         try:
             safe_name(self.name, "name")  # run directories are named after the scene
         except InputError as err:
@@ -472,7 +490,7 @@ class Scene:
                 "semi-infinite pile; give a rigid bottom depth (e.g. bottom=20)",
             )
 
-    def _check_feed(self):
+    def _check_feed(self) -> None:
         if not isinstance(self.feed, Feed):
             _fail("feed", self.feed, "must be a heaptransient.Feed or None")
         if self.numerics.regularisation == "exact":
@@ -487,10 +505,10 @@ class Scene:
 
     # ------------------------------------------------------------ derived
     @property
-    def width(self):
+    def width(self) -> float | None:
         return self.channel.width
 
-    def steady(self):
+    def steady(self) -> SteadyState:
         """The paper's closed-form steady state for this scene (:class:`heaptransient.steady.SteadyState`)."""
         from .steady import steady_state
 
@@ -504,19 +522,19 @@ class Scene:
         return steady_state(self.material, self.width, q=self.drive.flux, bottom=self.bottom.depth)
 
     @property
-    def tan_theta(self):
+    def tan_theta(self) -> float:
         """tan θ of the surface: the drive's angle, or the angle whose steady flux is the drive's flux."""
         return self.steady().tan_theta
 
     # ---------------------------------------------------------- overrides
-    def with_overrides(self, **overrides):
+    def with_overrides(self, **overrides: Any) -> Scene:
         """A copy with fields changed by flat name (:data:`OVERRIDES`, :data:`DIMENSIONAL`).
 
         Values may be strings (from a command line): numbers are parsed, ``none`` is None.
         Setting ``angle`` clears ``flux`` and the other way round.
         """
         sections = {name: getattr(self, name) for name in ("material", "channel", "drive", "bottom", "numerics", "run")}
-        changes = {name: {} for name in sections}
+        changes: dict[str, dict[str, Any]] = {name: {} for name in sections}
         name = overrides.pop("name", self.name)
         dimensional, feed_changes = {}, {}
         for key, raw in overrides.items():
@@ -570,12 +588,12 @@ class Scene:
                                  "change the feed (feed=Q*, feed_to=…), or remove it with feed=none")
         return Scene(name=name, feed=feed, **built)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         """Nested plain dict of all fields (JSON-ready)."""
         return dataclasses.asdict(self)
 
     @classmethod
-    def from_dict(cls, data):
+    def from_dict(cls, data: Mapping[str, Any]) -> Scene:
         """The inverse of :meth:`to_dict` (e.g. a run directory's scene.json); unknown keys are errors."""
         sections = {"material": Material, "channel": Channel, "drive": Drive, "bottom": Bottom,
                     "numerics": Numerics, "run": Run}
@@ -612,7 +630,7 @@ def override_targets(key: str) -> set[tuple[str, str]]:
     return {("name", "name")} if key == "name" else set()
 
 
-def _flat_fields(scene) -> dict[tuple[str, str], object]:
+def _flat_fields(scene: Scene) -> dict[tuple[str, str], object]:
     """``{(section, field): value}`` of a scene; a scene without a feed has ``("feed", "flux") = None``."""
     d = scene.to_dict()
     feed = d.pop("feed") or {"flux": None}
@@ -622,14 +640,14 @@ def _flat_fields(scene) -> dict[tuple[str, str], object]:
     return row
 
 
-def varied_fields(scenes) -> set[tuple[str, str]]:
+def varied_fields(scenes: Iterable[Scene]) -> set[tuple[str, str]]:
     """The ``(section, field)`` pairs whose values differ among ``scenes`` (a scenario's SCENES)."""
     rows = [_flat_fields(scene) for scene in scenes]
     keys = set().union(*rows) if rows else set()
     return {k for k in keys if len({repr(row.get(k)) for row in rows}) > 1}
 
 
-def _changed_feed(feed, changes):
+def _changed_feed(feed: Feed | None, changes: dict[str, Any]) -> Feed | None:
     """The feed after flat-name ``changes`` (FEED_OVERRIDES): ``flux=None`` removes it."""
     if not changes:
         return feed
@@ -648,7 +666,7 @@ def _changed_feed(feed, changes):
     return dataclasses.replace(feed, **changes)
 
 
-def _parse(key, raw, kind):
+def _parse(key: str, raw: object, kind: object) -> Any:
     """Turn a command-line string into the field's type; other values pass through."""
     if not isinstance(raw, str):
         return raw

@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import diagnostics as diag
+from .diagnostics import solver_summary  # also heaptransient.simulation.solver_summary, as before
 from .model import HeapFlowPDE
 
 
@@ -112,23 +113,6 @@ class Result:
             "wall_time_s": self.wall_time,
             "notes": list(self.notes),
         }
-
-
-def solver_summary(info, numerics, grid_depth):
-    """The ``"solver"`` entry of a run summary: counts of the solver's ``info`` and the numerics used."""
-    return {
-        "method": info.get("method"),
-        "steps": info.get("steps"),
-        "rejected": info.get("rejected"),
-        "newton_failures": info.get("newton_failures"),
-        "newton_iterations": info.get("newton_iterations"),
-        "mean_newton_per_step": info.get("newton_iterations", 0) / max(1, info.get("steps", 0)),
-        "cells": numerics.cells,
-        "grid_depth": float(grid_depth),
-        "regularisation": numerics.regularisation,
-        "eps": numerics.eps,
-        "dt_max": info.get("dt_max_accepted"),
-    }
 
 
 def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0, solver_state=None,

@@ -35,12 +35,27 @@ steady residual per accepted step.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 from pde.solvers.base import ConvergenceError, SolverBase
 from scipy.linalg.lapack import dgtsv
 
 from . import interrupt, kernels
+
+if TYPE_CHECKING:
+    from pde.tools.typing import StepperType, TField
+
+    from .model import HeapFlowPDE
+
+    class AdaptiveSolver(Protocol):
+        """What the step-size rules read: the three solvers here (static typing only)."""
+
+        name: str
+        info: dict[str, Any]
+        adaptive: bool
+        dt_min: float
 
 GAMMA = 2.0 - math.sqrt(2.0)
 D = GAMMA / 2.0
@@ -58,7 +73,7 @@ NEWTON_HINT = (
 )
 
 
-def shrink_after_failure(solver, dt, t, hint=NEWTON_HINT):
+def shrink_after_failure(solver: AdaptiveSolver, dt: float, t: float, hint: str = NEWTON_HINT) -> float:
     """Step size after a failed implicit solve: a quarter, or ConvergenceError saying what to change."""
     solver.info["newton_failures"] += 1
     dt_next = dt * 0.25
@@ -67,7 +82,7 @@ def shrink_after_failure(solver, dt, t, hint=NEWTON_HINT):
     return dt_next
 
 
-def shrink_after_rejection(solver, dt, t, err, exponent):
+def shrink_after_rejection(solver: AdaptiveSolver, dt: float, t: float, err: float, exponent: float) -> float:
     """Step size after a step whose error estimate ``err`` exceeded 1 (or ConvergenceError below dt_min)."""
     solver.info["rejected"] += 1
     dt_next = dt * max(0.2, 0.9 * err**exponent)
@@ -79,7 +94,7 @@ def shrink_after_rejection(solver, dt, t, err, exponent):
     return dt_next
 
 
-def line_search(g, g0, g1, max_iter=30):
+def line_search(g: Callable[[float], float], g0: float, g1: float, max_iter: int = 30) -> float:
     """λ in (0, 1) with |g(λ)| ≤ |g0|/2 for an increasing g with g(0) = g0 < 0 < g1 = g(1).
 
     Regula falsi with the Illinois modification (the retained end's value is halved
@@ -97,7 +112,7 @@ def line_search(g, g0, g1, max_iter=30):
     return lam
 
 
-def _solve(mass, scale, jac, rhs):
+def _solve(mass: np.ndarray, scale: float, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     """Solve (diag(mass) - scale·J) x = rhs for tridiagonal J in band layout."""
     diag = mass - scale * jac[1]
     upper = -scale * jac[0, 1:]
@@ -115,22 +130,23 @@ class ImplicitHeapSolver(SolverBase):
     """
 
     name = "heap-implicit"
+    pde: HeapFlowPDE
 
     def __init__(
         self,
-        pde,
+        pde: HeapFlowPDE,
         *,
-        backend="numpy",
-        method="trbdf2",
-        adaptive=True,
-        rtol=1e-4,
-        atol=1e-6,
-        dt_min=1e-12,
-        dt_max=math.inf,
-        newton_tol=1e-3,
-        newton_max_iter=25,
-        resume_state=None,
-    ):
+        backend: str = "numpy",
+        method: str = "trbdf2",
+        adaptive: bool = True,
+        rtol: float = 1e-4,
+        atol: float = 1e-6,
+        dt_min: float = 1e-12,
+        dt_max: float = math.inf,
+        newton_tol: float = 1e-3,
+        newton_max_iter: int = 25,
+        resume_state: dict[str, Any] | None = None,
+    ) -> None:
         super().__init__(pde, backend="numpy")
         try:
             self._kernel_args = pde.kernel_arguments  # what the compiled Newton needs
@@ -151,7 +167,7 @@ class ImplicitHeapSolver(SolverBase):
         self._counts = np.zeros(3, dtype=np.int64)
 
     # -------------------------------------------------------------- Newton
-    def _newton(self, u, t, const, scale, sc):
+    def _newton(self, u: np.ndarray, t: float, const: np.ndarray, scale: float, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Solve R(u) = M u - scale·F(u, t) - const = 0; returns (u, F(u), J) or None when it fails.
 
         R is the gradient of a strictly convex function (the stress and the wall
@@ -175,7 +191,7 @@ class ImplicitHeapSolver(SolverBase):
         return (u, rate, jac) if status == kernels.OK else None
 
     # ---------------------------------------------------------------- step
-    def _step(self, u0, f0, t, dt):
+    def _step(self, u0: np.ndarray, f0: np.ndarray, t: float, dt: float) -> tuple[np.ndarray, np.ndarray, float] | object | None:
         """One step of size dt; returns (u1, f1, error_norm), None if Newton failed, :data:`STOPPED` on a stop."""
         mass = self.pde.mass
         sc = self.atol * self.pde.velocity_scale + self.rtol * np.abs(u0)
@@ -205,7 +221,7 @@ class ImplicitHeapSolver(SolverBase):
         return u1, f1, math.sqrt(np.mean((filtered / sc1) ** 2))
 
     # ------------------------------------------------------- py-pde contract
-    def make_stepper(self, state, dt=None):
+    def make_stepper(self, state: TField, dt: float | None = None) -> StepperType:
         """Return ``stepper(state, t_start, t_end) -> t_end`` advancing ``state.data`` in place."""
         if dt is None:
             dt = 1e-3
@@ -220,9 +236,9 @@ class ImplicitHeapSolver(SolverBase):
             info["dt_next"] = float(self.resume_state["dt_next"])
         pde = self.pde
         exponent = -1.0 / (self.order + 1)
-        cache = {"t": None, "f": None}
+        cache: dict[str, Any] = {"t": None, "f": None}
 
-        def stepper(state, t_start, t_end):
+        def stepper(state: TField, t_start: float, t_end: float) -> float:
             u = state.data
             t = t_start
             # the running step lives in "dt_next": py-pde's controller reads info["dt"]
@@ -245,7 +261,10 @@ class ImplicitHeapSolver(SolverBase):
                 if out is None:
                     dt_next = shrink_after_failure(self, dt, t)
                     continue
-                u1, f1, err = out
+                u1: np.ndarray
+                f1: np.ndarray
+                err: float
+                u1, f1, err = out  # type: ignore[misc]  # neither None nor STOPPED: (u1, f1, err)
                 if self.adaptive and err > 1.0:
                     dt_next = shrink_after_rejection(self, dt, t, err, exponent)
                     continue
@@ -263,11 +282,11 @@ class ImplicitHeapSolver(SolverBase):
             finish(state, t, u, f, dt_next)
             return t
 
-        def finish(state, t, u, f, dt_next):
+        def finish(state: TField, t: float, u: np.ndarray, f: np.ndarray, dt_next: float) -> None:
             state.data[...] = u
             info["dt_next"] = dt_next
             # what a resumed run needs to take exactly the steps this one would have taken
-            pde.solver_state = {"t": t, "dt_next": dt_next}
+            pde.solver_state = {"t": t, "dt_next": dt_next}  # type: ignore[attr-defined]  # a dynamic attribute
             cache["t"], cache["f"] = t, f
 
-        return stepper
+        return stepper  # type: ignore[return-value]  # StepperType is generic in the field

@@ -42,13 +42,20 @@ depth: a rigid bottom at :math:`z_b` is then required and the profile is Bagnold
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from .errors import InputError
 from .rheology import inertial_number
 from .units import GRAVITY
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
+
+    from .scene import Material
 
 
 class FluxAboveMaximum(InputError):
@@ -68,7 +75,7 @@ _SERIES_TERMS = 64  # ratio x/b <= 1/2: 0.5**64 ~ 5e-20
 
 
 # ---------------------------------------------------------------- integrals
-def _integrals(x, a, b):
+def _integrals(x: npt.ArrayLike, a: float, b: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     r"""Return :math:`(\mathcal A(x), \mathcal B(x))` for arrays ``x`` in [0, a], scalars a > 0, b >= 0."""
     x = np.asarray(x, dtype=float)
     use_series = x <= 0.5 * b
@@ -98,19 +105,19 @@ def _integrals(x, a, b):
 
 
 # ------------------------------------------------------------ elementary laws
-def flowing_depth(tan_theta, width, mu_s, mu_w):
+def flowing_depth(tan_theta: float, width: float, mu_s: float, mu_w: float) -> float:
     r"""Yield depth of a pile, eq. (htheta): :math:`h = W(\tan\theta - \mu_s)/\mu_w` (0 below θs)."""
     return max(0.0, width * (tan_theta - mu_s) / mu_w)
 
 
-def acceleration_depth(tan_theta, width, mu_2, mu_w):
+def acceleration_depth(tan_theta: float, width: float | None, mu_2: float, mu_w: float) -> float:
     r"""Depth of the unbalanced surface layer above θ2: :math:`W(\tan\theta - \mu_2)/\mu_w` (0 below θ2, inf without walls)."""
     if tan_theta <= mu_2:
         return 0.0
     return math.inf if width is None else width * (tan_theta - mu_2) / mu_w
 
 
-def max_flux(width, material):
+def max_flux(width: float, material: Material) -> float:
     r"""Largest flux with a steady state on a pile, eq. (Qmax).
 
     :math:`Q^*_{max} = \tfrac{4}{15} I_0\sqrt{\phi\cos\theta_2}\,(\Delta\mu/\mu_w)^{5/2}\,W^{*5/2}`.
@@ -121,7 +128,7 @@ def max_flux(width, material):
 
 
 # -------------------------------------------------------------- the profiles
-def _shape(tan_theta, width, material):
+def _shape(tan_theta: float, width: float, material: Material) -> tuple[float, float, float]:
     """(a, b, c) of the module docstring for a walled channel."""
     m = material
     a = (tan_theta - m.mu_s) / m.mu_w
@@ -131,14 +138,16 @@ def _shape(tan_theta, width, material):
     return a, b, c
 
 
-def _bagnold_rate(tan_theta, material):
+def _bagnold_rate(tan_theta: float, material: Material) -> float:
     r""":math:`I_\theta\sqrt{\phi\cos\theta}` of the wall-free (Bagnold) profile."""
     m = material
     i_theta = float(inertial_number(tan_theta, m.mu_s, m.mu_2, m.i0))
     return i_theta * math.sqrt(m.phi / math.sqrt(1.0 + tan_theta**2))
 
 
-def velocity_profile(z, tan_theta, width, material, bottom=None):
+def velocity_profile(
+    z: npt.ArrayLike, tan_theta: float, width: float | None, material: Material, bottom: float | None = None
+) -> npt.NDArray[np.float64]:
     r"""Steady velocity :math:`V(z)` for μs < tanθ ≤ μ2 (eqs. formulv3, velocity3, §6.2).
 
     ``width=None`` is the wall-free channel and needs ``bottom``. Zero below the
@@ -161,12 +170,12 @@ def velocity_profile(z, tan_theta, width, material, bottom=None):
     return c * width**1.5 * (a_top - a_x)
 
 
-def surface_velocity(tan_theta, width, material, bottom=None):
+def surface_velocity(tan_theta: float, width: float | None, material: Material, bottom: float | None = None) -> float:
     """Steady surface velocity V(0)."""
     return float(velocity_profile(0.0, tan_theta, width, material, bottom))
 
 
-def flux(tan_theta, width, material, bottom=None):
+def flux(tan_theta: float, width: float | None, material: Material, bottom: float | None = None) -> float:
     r"""Steady flux :math:`q = \int V dz` (eq. formulq2; §6.2 with a bottom; Bagnold without walls)."""
     if width is None:
         if bottom is None:
@@ -180,7 +189,7 @@ def flux(tan_theta, width, material, bottom=None):
     return float(c * width**2.5 * b_top)
 
 
-def angle_from_flux(q, width, material, bottom=None):
+def angle_from_flux(q: float, width: float | None, material: Material, bottom: float | None = None) -> float:
     r"""Inverse of :func:`flux`: the tan θ at which the steady flux is ``q``.
 
     The paper's control parameter is Q (eq. scaling: tanθ = f1(Q*/W*^{5/2})).
@@ -206,7 +215,7 @@ def angle_from_flux(q, width, material, bottom=None):
     if q == q_top:
         return to_tan(a_max)
 
-    def g(log_a):
+    def g(log_a: float) -> float:
         return math.log(fun(to_tan(math.exp(log_a)))) - math.log(q)
 
     hi = math.log(a_max) if width is not None else math.log(a_max * (1 - 1e-15))
@@ -226,7 +235,7 @@ def angle_from_flux(q, width, material, bottom=None):
     return to_tan(math.exp(root))
 
 
-def _brentq(f, xa, xb, xtol, rtol, maxiter):
+def _brentq(f: Callable[[float], float], xa: float, xb: float, xtol: float, rtol: float, maxiter: int) -> float:
     """Root of ``f`` bracketed by [xa, xb]: Brent's method, step for step as scipy.optimize.brentq.
 
     The same algorithm and floating-point operations as scipy's C routine
@@ -275,22 +284,22 @@ def _brentq(f, xa, xb, xtol, rtol, maxiter):
 
 
 # --------------------------------------------------- scaling functions (eq. f1)
-def f1(X, material):
+def f1(X: float, material: Material) -> float:
     r"""tan θ as a function of :math:`X = Q^*/W^{*5/2}` (eq. scalingapp)."""
     return angle_from_flux(X, 1.0, material)
 
 
-def f3(X, material):
+def f3(X: float, material: Material) -> float:
     r""":math:`h^*/W^*` as a function of :math:`X = Q^*/W^{*5/2}`."""
     return (f1(X, material) - material.mu_s) / material.mu_w
 
 
-def f2(x, X, material):
+def f2(x: npt.ArrayLike, X: float, material: Material) -> npt.NDArray[np.float64]:
     r""":math:`V^*/W^{*3/2}` at :math:`x = z^*/W^*` as a function of X (eq. scalingapp)."""
     return velocity_profile(np.asarray(x, dtype=float), f1(X, material), 1.0, material)
 
 
-def lowflux_surface_velocity(X, material):
+def lowflux_surface_velocity(X: npt.ArrayLike, material: Material) -> npt.NDArray[np.float64]:
     r"""Low-flux power law for :math:`V^*_{surf}/W^{*3/2}` (appendix C, eq. approxvq, corrected).
 
     .. math:: \tfrac{4}{15}\left(\tfrac{35}{4}\right)^{5/7}\left(I_0\sqrt{\phi\cos\theta_s}\,\mu_w/\Delta\mu\right)^{2/7} X^{5/7}
@@ -302,13 +311,13 @@ def lowflux_surface_velocity(X, material):
     return 4.0 / 15.0 * (35.0 / 4.0) ** (5.0 / 7.0) * k ** (2.0 / 7.0) * np.asarray(X, dtype=float) ** (5.0 / 7.0)
 
 
-def lowflux_depth(X, material):
+def lowflux_depth(X: npt.ArrayLike, material: Material) -> npt.NDArray[np.float64]:
     r"""Low-flux power law :math:`h^*/W^* \approx (\tfrac{4}{35} I_0\sqrt{\phi\cos\theta_s}\,\mu_w/\Delta\mu)^{-2/7} X^{2/7}` (eq. approxhq)."""
     k = _lowflux_coefficient(material)
     return (4.0 / 35.0 * k) ** (-2.0 / 7.0) * np.asarray(X, dtype=float) ** (2.0 / 7.0)
 
 
-def _lowflux_coefficient(material):
+def _lowflux_coefficient(material: Material) -> float:
     m = material
     cos_s = 1.0 / math.sqrt(1.0 + m.mu_s**2)
     return m.i0 * math.sqrt(m.phi * cos_s) * m.mu_w / (m.mu_2 - m.mu_s)
@@ -341,15 +350,15 @@ class SteadyState:
     """Why there is no steady flow (arrested, accelerating); empty when there is one."""
 
     @property
-    def theta(self):
+    def theta(self) -> float:
         return math.radians(self.theta_deg)
 
     @property
-    def scaled_flux(self):
+    def scaled_flux(self) -> float:
         r""":math:`Q^*/W^{*5/2}` (nan without walls)."""
         return math.nan if self.width is None else self.q / self.width**2.5
 
-    def to_dict(self, material=None):
+    def to_dict(self, material: Material | None = None) -> dict[str, Any]:
         """Plain dict; with ``material``, dimensional values are added (SI)."""
         out = asdict(self)
         out["scaled_flux"] = self.scaled_flux
@@ -369,7 +378,13 @@ class SteadyState:
         return out
 
 
-def steady_state(material, width, tan_theta=None, q=None, bottom=None):
+def steady_state(
+    material: Material,
+    width: float | None,
+    tan_theta: float | None = None,
+    q: float | None = None,
+    bottom: float | None = None,
+) -> SteadyState:
     """Closed-form steady state for a fixed angle (``tan_theta``) or a fixed flux (``q``)."""
     m = material
     if (tan_theta is None) == (q is None):
@@ -383,6 +398,7 @@ def steady_state(material, width, tan_theta=None, q=None, bottom=None):
                 math.degrees(math.atan(m.mu_2)), m.mu_2, "accelerating", math.nan, math.nan,
                 math.nan, q, width, bottom, accel_depth=0.0, reason=str(err),
             )
+    assert tan_theta is not None  # for mypy: given, or set from q just above
     theta_deg = math.degrees(math.atan(tan_theta))
     if width is None:
         h_yield = math.inf if tan_theta > m.mu_s else 0.0
@@ -420,7 +436,7 @@ def steady_state(material, width, tan_theta=None, q=None, bottom=None):
         theta_deg,
         tan_theta,
         "plane" if on_plane else "pile",
-        bottom if on_plane else h_yield,
+        bottom if on_plane else h_yield,  # type: ignore[arg-type]  # on_plane means bottom is not None
         h_yield,
         surface_velocity(tan_theta, width, m, bottom),
         flux(tan_theta, width, m, bottom) if q is None else q,

@@ -46,6 +46,7 @@ from .errors import InputError, RunFileError
 from .paths import atomic_write_text, check_writable_dir, check_writable_file, is_empty_dir, refuse_existing_dir, \
     refuse_existing_file
 from .scene import Scene
+from .tables import cells as row_cells, csv_text, write_table
 
 SUMMARY_COLUMNS = (
     "scene", "status", "regime", "width", "bottom", "flux_in", "angle_in", "theta_deg", "tan_theta",
@@ -202,34 +203,17 @@ def _run_dask(scenes, func, scheduler, deliver):
             client.close()
 
 
-def _cells(row: dict, columns: Sequence[str]) -> list:
-    """The CSV cells of ``row`` (None as empty); keys beyond ``columns`` are dropped."""
-    return ["" if row.get(k) is None else row.get(k) for k in columns]
-
-
 def write_csv(rows, path, columns=None):
-    """Write ``rows`` (dicts) as one CSV table to a path or an open text file; returns the path (or file).
+    """Write ``rows`` (dicts) as one CSV table to a path (atomically) or an open text file; returns the path (or file).
 
-    Columns are :data:`SUMMARY_COLUMNS` then any others the rows have; missing values are empty.
+    Columns are :data:`SUMMARY_COLUMNS` (or ``columns``) then any others the rows have; missing
+    values are empty (:func:`heaptransient.tables.write_table`).
     """
+    rows = list(rows)
     columns = list(columns or SUMMARY_COLUMNS)
     for row in rows:
         columns += [k for k in row if k not in columns]
-
-    def write(f):
-        writer = csv.DictWriter(f, fieldnames=columns, restval="")
-        writer.writeheader()
-        for row in rows:
-            writer.writerow({k: ("" if row.get(k) is None else row.get(k)) for k in columns})
-
-    if hasattr(path, "write"):
-        write(path)
-        return path
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with path.open("w", newline="") as f:
-        write(f)
-    return path
+    return write_table(rows, path, columns)
 
 
 def read_csv(path):
@@ -365,13 +349,13 @@ class SweepTable:
         todo = [s for s in self.scenes if s.name not in self.done]
         self.path.parent.mkdir(parents=True, exist_ok=True)
         # the kept rows only: a row a crash cut short must not have the next one appended to it
-        atomic_write_text(self.path, _csv_text(self.columns, self.done.values()))
+        atomic_write_text(self.path, csv_text(self.done.values(), self.columns))
         new: dict[str, dict] = {}
         with self.path.open("a", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
 
             def store(index, row):
-                writer.writerow(_cells(row, self.columns))
+                writer.writerow(row_cells(row, self.columns))
                 fh.flush()
                 os.fsync(fh.fileno())  # on disk before the next run: survives a crash of the machine too
                 new[todo[index].name] = row
@@ -383,17 +367,8 @@ class SweepTable:
                 raise RunsInterrupted("sweep", self.path, len(self.done) + self.computed, len(self.scenes)) from None
         rows = [new[s.name] if s.name in new else self.done[s.name] for s in self.scenes]
         # deterministic final table: scene order, whatever order the runs finished in
-        atomic_write_text(self.path, _csv_text(self.columns, rows))
+        atomic_write_text(self.path, csv_text(rows, self.columns))
         return rows
-
-
-def _csv_text(columns: Sequence[str], rows: Iterable[dict]) -> str:
-    buffer = io.StringIO(newline="")
-    writer = csv.writer(buffer)
-    writer.writerow(columns)
-    for row in rows:
-        writer.writerow(_cells(row, columns))
-    return buffer.getvalue()
 
 
 def _plain(obj: Any) -> Any:

@@ -1,6 +1,7 @@
 """The work–precision benchmark: its quick mode runs and writes well-formed CSV and JSON.
 
-Speed is measured by ``benchmarks/work_precision.py``, never asserted here.
+Speed is measured by ``benchmarks/work_precision.py``, never asserted here. The full benchmark's own
+parts (``benchmarks/harness.py``) are tested in test_benchmark_harness.py.
 """
 
 from __future__ import annotations
@@ -112,14 +113,6 @@ def test_checkpoints_and_targets():
 def test_tridiagonal_pattern():
     pattern = bench.tridiagonal_pattern(5).toarray()
     assert np.array_equal(pattern, (np.abs(np.subtract.outer(np.arange(5), np.arange(5))) <= 1).astype(float))
-
-
-def test_fed_section_measures_a_fed_heap_against_its_closed_form():
-    rows = bench.fed_work_precision(cells=(50,), rtols=(1e-2,), log=lambda msg: None)
-    (row,) = rows
-    assert row["status"] == "steady" and row["steps"] > 0 and row["wall_s"] > 0
-    assert abs(row["err_theta_deg"]) < 1e-3 and abs(row["err_v_surf"]) < 1e-3  # second-order grid error at N = 50
-    assert row["mass_error"] < 1e-12
 
 
 # ------------------------------------------------- nothing lost, nothing overwritten

@@ -160,10 +160,10 @@ def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
 
 
 def test_throttle_writes_the_first_then_at_most_one_per_interval_and_the_last_on_flush(monkeypatch):
-    from heaptransient import output
+    from heaptransient import output, trackers
 
     clock = [100.0]
-    monkeypatch.setattr(output.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(trackers.time, "monotonic", lambda: clock[0])  # Throttle lives in trackers
     written = []
     throttle = output.Throttle(written.append, interval=0.5)
     for k in range(5):  # five stored times within 0.4 s
