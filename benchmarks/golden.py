@@ -60,9 +60,10 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any
 
 import numpy as np
 
@@ -99,18 +100,31 @@ FAST_SCENES: dict[str, dict[str, Any]] = {
     # fed
     "fed-heap": dict(feed=31.5, length=1000, initial_angle=24.5, cells=40, t_end=200),
     "fed-step": dict(width=57, feed=20, feed_to=31.5, feed_time=100, length=600, initial="steady", t_end=3000),
-    "fed-table": dict(width=19, feed_times="0,50,2000,2050,20000", feed_values="0,10,10,0,0", length=1000,
-                      initial_angle=22),
+    "fed-table": dict(
+        width=19, feed_times="0,50,2000,2050,20000", feed_values="0,10,10,0,0", length=1000, initial_angle=22
+    ),
     "fed-incline-nucleates": dict(width=57, feed=40, incline=25, length=400, bottom=20, initial="steady"),
-    "fed-incline-no-walls": dict(width=None, incline=25, feed=5, bottom=10, initial="steady", length=1000,
-                                 t_end=1e5),
-    "fed-incline-erodes": dict(width=57, incline=25, feed_times="0,3000,3001", feed_values="40,40,10", bottom=20,
-                               initial="steady", length=1000, t_end=1e5),
+    "fed-incline-no-walls": dict(width=None, incline=25, feed=5, bottom=10, initial="steady", length=1000, t_end=1e5),
+    "fed-incline-erodes": dict(
+        width=57,
+        incline=25,
+        feed_times="0,3000,3001",
+        feed_values="40,40,10",
+        bottom=20,
+        initial="steady",
+        length=1000,
+        t_end=1e5,
+    ),
 }
 """``label -> overrides of Scene()``: fast scenes of the tests (each < 10 s)."""
 
-BENCH_MODULES = ("heaptransient.bench", "heaptransient.tools.bench", "heaptransient.benchmarks.bench",
-                 "heaptransient.cli.bench", "heaptransient.commands.bench")
+BENCH_MODULES = (
+    "heaptransient.bench",
+    "heaptransient.tools.bench",
+    "heaptransient.benchmarks.bench",
+    "heaptransient.cli.bench",
+    "heaptransient.commands.bench",
+)
 """Import paths tried, in order, for the module with ``quick(out_dir, log=...)``."""
 
 BENCH_KEY = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")
@@ -151,8 +165,9 @@ def scenario_cases(directory: Path, shorten: dict[str, float] = SHORTEN) -> list
         names = [s.name for s in extra]
         scenes = [(f"scenario:{path.stem}", module.SCENE)]
         # keyed by name (robust to a reordered SCENES), by index where names repeat
-        scenes += [(f"scenario:{path.stem}[{s.name if names.count(s.name) == 1 else i}]", s)
-                   for i, s in enumerate(extra)]
+        scenes += [
+            (f"scenario:{path.stem}[{s.name if names.count(s.name) == 1 else i}]", s) for i, s in enumerate(extra)
+        ]
         for key, scene in scenes:
             if key in shorten:
                 scene = scene.with_overrides(t_end=shorten[key])
@@ -162,8 +177,10 @@ def scenario_cases(directory: Path, shorten: dict[str, float] = SHORTEN) -> list
 
 def fast_cases() -> list[Case]:
     """The scenes of :data:`FAST_SCENES`, each named after its label."""
-    return [Case(f"fast:{label}", "FAST_SCENES", Scene(name=f"golden-{label}").with_overrides(**over))
-            for label, over in FAST_SCENES.items()]
+    return [
+        Case(f"fast:{label}", "FAST_SCENES", Scene(name=f"golden-{label}").with_overrides(**over))
+        for label, over in FAST_SCENES.items()
+    ]
 
 
 def all_cases(scenarios: Path, only: str | None) -> list[Case]:
@@ -219,14 +236,25 @@ def run_case(case: Case) -> Outcome:
         result = simulate(case.scene)
         summary = json.loads(json.dumps(result.summary(), default=_jsonable))
     except Exception as err:  # noqa: BLE001  (reported, and a failed check)
-        return Outcome(case.key, kind, scene_dict(case.scene), None, {}, time.perf_counter() - start,
-                       error=f"{type(err).__name__}: {err}")
+        return Outcome(
+            case.key,
+            kind,
+            scene_dict(case.scene),
+            None,
+            {},
+            time.perf_counter() - start,
+            error=f"{type(err).__name__}: {err}",
+        )
     wall = time.perf_counter() - start
-    arrays = {"u": np.asarray(result.u, dtype=float), "times": np.asarray(result.times, dtype=float),
-              "z": np.asarray(result.z, dtype=float)}
+    arrays = {
+        "u": np.asarray(result.u, dtype=float),
+        "times": np.asarray(result.times, dtype=float),
+        "z": np.asarray(result.z, dtype=float),
+    }
     diagnostics = {str(k): np.asarray(v, dtype=float) for k, v in (getattr(result, "diagnostics", {}) or {}).items()}
-    return Outcome(case.key, kind, scene_dict(case.scene), summary, solver_counts(summary, result), wall,
-                   arrays, diagnostics)
+    return Outcome(
+        case.key, kind, scene_dict(case.scene), summary, solver_counts(summary, result), wall, arrays, diagnostics
+    )
 
 
 def run_all(cases: Iterable[Case], log: Callable[[str], None] = print) -> list[Outcome]:
@@ -276,8 +304,13 @@ def run_bench(log: Callable[[str], None] = print) -> dict:
         try:
             module.quick(out_dir, log=lambda msg: log(f"  bench: {msg}"))
         except Exception as err:  # noqa: BLE001
-            return {"status": "failed", "module": name, "note": f"{type(err).__name__}: {err}", "rows": [],
-                    "wall_s": time.perf_counter() - start}
+            return {
+                "status": "failed",
+                "module": name,
+                "note": f"{type(err).__name__}: {err}",
+                "rows": [],
+                "wall_s": time.perf_counter() - start,
+            }
         found = sorted(Path(tmp).rglob("runs.csv"))
         if not found:
             return {"status": "failed", "module": name, "note": "quick() wrote no runs.csv", "rows": []}
@@ -310,18 +343,26 @@ def provenance(scenarios: Path) -> dict:
         "commit": _git(package.parent, "rev-parse", "HEAD"),
         "uncommitted_changes": None if dirty is None else bool(dirty),
         "scenarios": str(Path(scenarios).resolve()),
-        "python": sys.version.split()[0], "numpy": np.__version__, "py-pde": pde.__version__,
-        "numba": numba.__version__, "scipy": scipy.__version__, "machine": platform.platform(),
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+        "py-pde": pde.__version__,
+        "numba": numba.__version__,
+        "scipy": scipy.__version__,
+        "machine": platform.platform(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S"),
     }
 
 
 def print_provenance(meta: dict, label: str) -> None:
     print(f"{label}: heaptransient.__file__ = {meta['heaptransient_file']}")
-    print(f"{label}: commit {meta['commit']} (uncommitted changes: {meta['uncommitted_changes']}), "
-          f"scenarios from {meta['scenarios']}")
-    print(f"{label}: python {meta['python']}, numpy {meta['numpy']}, py-pde {meta['py-pde']}, "
-          f"numba {meta['numba']}, scipy {meta['scipy']}")
+    print(
+        f"{label}: commit {meta['commit']} (uncommitted changes: {meta['uncommitted_changes']}), "
+        f"scenarios from {meta['scenarios']}"
+    )
+    print(
+        f"{label}: python {meta['python']}, numpy {meta['numpy']}, py-pde {meta['py-pde']}, "
+        f"numba {meta['numba']}, scipy {meta['scipy']}"
+    )
 
 
 # ------------------------------------------------------------ the npz file
@@ -331,8 +372,16 @@ def save_golden(path: Path, meta: dict, outcomes: list[Outcome], bench: dict | N
     data: dict[str, np.ndarray] = {}
     index = []
     for i, out in enumerate(outcomes):
-        index.append({"key": out.key, "kind": out.kind, "counts": out.counts, "wall_s": out.wall_s,
-                      "error": out.error, "diagnostics": sorted(out.diagnostics)})
+        index.append(
+            {
+                "key": out.key,
+                "kind": out.kind,
+                "counts": out.counts,
+                "wall_s": out.wall_s,
+                "error": out.error,
+                "diagnostics": sorted(out.diagnostics),
+            }
+        )
         data[f"scene{i}"] = np.array(json.dumps(out.scene, default=_jsonable))
         data[f"summary{i}"] = np.array(json.dumps(out.summary, default=_jsonable))
         for name, arr in out.arrays.items():
@@ -358,9 +407,19 @@ def load_golden(path: Path) -> tuple[dict, list[Outcome], dict | None]:
         for i, entry in enumerate(json.loads(str(npz["cases"]))):
             arrays = {name: npz[f"{name}{i}"] for name in ("u", "times", "z") if f"{name}{i}" in npz.files}
             diagnostics = {name: npz[f"diag{i}.{name}"] for name in entry["diagnostics"]}
-            outcomes.append(Outcome(entry["key"], entry["kind"], json.loads(str(npz[f"scene{i}"])),
-                                    json.loads(str(npz[f"summary{i}"])), entry["counts"], entry["wall_s"],
-                                    arrays, diagnostics, entry["error"]))
+            outcomes.append(
+                Outcome(
+                    entry["key"],
+                    entry["kind"],
+                    json.loads(str(npz[f"scene{i}"])),
+                    json.loads(str(npz[f"summary{i}"])),
+                    entry["counts"],
+                    entry["wall_s"],
+                    arrays,
+                    diagnostics,
+                    entry["error"],
+                )
+            )
     return meta, outcomes, bench
 
 
@@ -444,8 +503,11 @@ class Comparison:
 def _count_failures(kind: str, old: dict, new: dict) -> list[str]:
     """Fixed drive: identical steps, rejected steps and Newton iterations; fed: steps within 1 %."""
     if kind == "fixed":
-        return [f"{k} {old.get(k)} -> {new.get(k)}" for k in ("steps", "rejected", "newton_iterations")
-                if old.get(k) != new.get(k)]
+        return [
+            f"{k} {old.get(k)} -> {new.get(k)}"
+            for k in ("steps", "rejected", "newton_iterations")
+            if old.get(k) != new.get(k)
+        ]
     s0, s1 = old.get("steps"), new.get("steps")
     if s0 is None or s1 is None or abs(s1 - s0) > FED_STEP_FRACTION * s0:
         return [f"steps {s0} -> {s1} (> {FED_STEP_FRACTION:.0%})"]
@@ -497,13 +559,14 @@ def compare_bench(old: dict | None, new: dict | None) -> tuple[list[str], list[s
     if not old or old.get("status") != "ok":
         return [f"bench: not in the golden set ({(old or {}).get('note', 'not recorded')})"], []
     if not new or new.get("status") != "ok":
-        return [f"bench: {(new or {}).get('status', 'not run')} ({(new or {}).get('note', '')})"], \
-               ["bench did not run"]
+        return [f"bench: {(new or {}).get('status', 'not run')} ({(new or {}).get('note', '')})"], ["bench did not run"]
     lines, failures = [], []
     new_rows = {tuple(r.get(k) for k in BENCH_KEY): r for r in new["rows"]}
     lines.append(f"bench ({old.get('module')} -> {new.get('module')}):")
-    lines.append(f"  {'solver':<22} {'status':<14} {'steps':>11} {'rejected':>9} {'newton':>13} {'rhs':>13} "
-                 f"{'max err diff':>12} {'t_stop diff':>11}")
+    lines.append(
+        f"  {'solver':<22} {'status':<14} {'steps':>11} {'rejected':>9} {'newton':>13} {'rhs':>13} "
+        f"{'max err diff':>12} {'t_stop diff':>11}"
+    )
     for row in old["rows"]:
         key = tuple(row.get(k) for k in BENCH_KEY)
         other = new_rows.get(key)
@@ -514,15 +577,29 @@ def compare_bench(old: dict | None, new: dict | None) -> tuple[list[str], list[s
             continue
         stock = str(row["solver"]).startswith(BENCH_STOCK_PREFIX)
         comparable = not stock and not ({row["status"], other["status"]} & set(BENCH_WALL_DEPENDENT))
-        err = max((abs(float(other[k]) - float(row[k])) if row[k] is not None and other[k] is not None
-                   else (0.0 if row[k] == other[k] else math.inf)) for k in BENCH_ERRORS)
+        err = max(
+            (
+                abs(float(other[k]) - float(row[k]))
+                if row[k] is not None and other[k] is not None
+                else (0.0 if row[k] == other[k] else math.inf)
+            )
+            for k in BENCH_ERRORS
+        )
         times = max(rel_diff(row[k], other[k]) for k in BENCH_TIMES)
         counts = {k: f"{row[k]}/{other[k]}" for k in BENCH_COUNTS}
         status = f"{row['status']}/{other['status']}"
-        lines.append(f"  {name:<22} {status:<14} {counts['steps']:>11} {counts['rejected']:>9} "
-                     f"{counts['newton_iterations']:>13} {counts['rhs_evaluations']:>13} {_fmt(err):>12} "
-                     f"{_fmt(times):>11}" + ("" if comparable else "  (py-pde stock solver: not compared)" if stock
-                                             else "  (wall-clock limited: not compared)"))
+        lines.append(
+            f"  {name:<22} {status:<14} {counts['steps']:>11} {counts['rejected']:>9} "
+            f"{counts['newton_iterations']:>13} {counts['rhs_evaluations']:>13} {_fmt(err):>12} "
+            f"{_fmt(times):>11}"
+            + (
+                ""
+                if comparable
+                else "  (py-pde stock solver: not compared)"
+                if stock
+                else "  (wall-clock limited: not compared)"
+            )
+        )
         if not comparable:
             continue
         bad = [k for k in BENCH_COUNTS if row[k] != other[k]]
@@ -537,8 +614,7 @@ def compare_bench(old: dict | None, new: dict | None) -> tuple[list[str], list[s
     return lines, failures
 
 
-COLUMNS = ("u_final", "u_all", "v_surf", "q", "h", "t_steady", "steps", "rejected", "newton", "status", "other",
-           "diag")
+COLUMNS = ("u_final", "u_all", "v_surf", "q", "h", "t_steady", "steps", "rejected", "newton", "status", "other", "diag")
 
 
 def print_table(rows: list[Comparison]) -> None:
@@ -549,8 +625,11 @@ def print_table(rows: list[Comparison]) -> None:
         verdict = "FAIL: " + "; ".join(r.failures) if r.failures else "ok"
         if r.notes:
             verdict += " (" + "; ".join(r.notes) + ")"
-        print(f"{r.key:<{width}} {r.kind:<5} " + " ".join(f"{r.cells.get(c, '-'):>{widths[c]}}" for c in COLUMNS)
-              + f"  {verdict}")
+        print(
+            f"{r.key:<{width}} {r.kind:<5} "
+            + " ".join(f"{r.cells.get(c, '-'):>{widths[c]}}" for c in COLUMNS)
+            + f"  {verdict}"
+        )
 
 
 # ----------------------------------------------------------------- commands
@@ -565,14 +644,21 @@ def record(out: Path, scenarios: Path, bench: bool, only: str | None) -> int:
     if bench and only is None:
         print("bench quick mode:")
         bench_data = run_bench()
-        print(f"  bench: {bench_data['status']} ({bench_data.get('module')}), {len(bench_data['rows'])} rows, "
-              f"{bench_data.get('wall_s', 0):.1f} s {bench_data.get('note', '')}")
-    meta.update(shorten=SHORTEN, tolerances={"fixed": FIXED_TOL, "fed": FED_TOL, "fed_steps": FED_STEP_FRACTION},
-                record_wall_s=time.perf_counter() - start)
+        print(
+            f"  bench: {bench_data['status']} ({bench_data.get('module')}), {len(bench_data['rows'])} rows, "
+            f"{bench_data.get('wall_s', 0):.1f} s {bench_data.get('note', '')}"
+        )
+    meta.update(
+        shorten=SHORTEN,
+        tolerances={"fixed": FIXED_TOL, "fed": FED_TOL, "fed_steps": FED_STEP_FRACTION},
+        record_wall_s=time.perf_counter() - start,
+    )
     save_golden(out, meta, outcomes, bench_data)
     failed = [o.key for o in outcomes if o.error]
-    print(f"recorded {len(outcomes)} scenes{' and the bench' if bench_data else ''} into {out} "
-          f"in {meta['record_wall_s']:.1f} s" + (f"; FAILED runs: {', '.join(failed)}" if failed else ""))
+    print(
+        f"recorded {len(outcomes)} scenes{' and the bench' if bench_data else ''} into {out} "
+        f"in {meta['record_wall_s']:.1f} s" + (f"; FAILED runs: {', '.join(failed)}" if failed else "")
+    )
     return 1 if failed else 0
 
 
@@ -590,12 +676,17 @@ def check(golden: Path, scenarios: Path, bench: bool, only: str | None) -> int:
             try:
                 case = Case(old.key, "stored scene dict", Scene.from_dict(old.scene))
             except Exception as err:  # noqa: BLE001  (the scene itself changed shape)
-                sys.exit(f"golden scene {old.key} is not defined any more and Scene.from_dict cannot rebuild it: "
-                         f"{type(err).__name__}: {err}")
+                sys.exit(
+                    f"golden scene {old.key} is not defined any more and Scene.from_dict cannot rebuild it: "
+                    f"{type(err).__name__}: {err}"
+                )
             missing.append(old.key)
         cases.append(case)
-    print(f"rerunning {len(cases)} scenes" + (f" ({len(missing)} from their stored dict: {', '.join(missing)})"
-                                              if missing else "") + ":")
+    print(
+        f"rerunning {len(cases)} scenes"
+        + (f" ({len(missing)} from their stored dict: {', '.join(missing)})" if missing else "")
+        + ":"
+    )
     outcomes = run_all(cases)
     rows = [compare(old, new) for old, new in zip(old_outcomes, outcomes)]
     print()
@@ -609,21 +700,29 @@ def check(golden: Path, scenarios: Path, bench: bool, only: str | None) -> int:
         lines, bench_failures = compare_bench(old_bench, run_bench(log=lambda msg: None))
         print("\n".join(lines))
         failures += bench_failures
-    print(f"\nchecked {len(rows)} scenes in {time.perf_counter() - start:.1f} s: "
-          + ("all agree" if not failures else f"{len(failures)} FAILED"))
+    print(
+        f"\nchecked {len(rows)} scenes in {time.perf_counter() - start:.1f} s: "
+        + ("all agree" if not failures else f"{len(failures)} FAILED")
+    )
     for f in failures:
         print(f"  FAIL {f}")
     return 1 if failures else 0
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("command", choices=("record", "check"))
-    parser.add_argument("path", nargs="?", type=Path, default=DEFAULT_GOLDEN,
-                        help=f"the golden .npz (default {DEFAULT_GOLDEN})")
-    parser.add_argument("--scenarios", type=Path, default=DEFAULT_SCENARIOS,
-                        help=f"folder of the scenario files (default {DEFAULT_SCENARIOS})")
+    parser.add_argument(
+        "path", nargs="?", type=Path, default=DEFAULT_GOLDEN, help=f"the golden .npz (default {DEFAULT_GOLDEN})"
+    )
+    parser.add_argument(
+        "--scenarios",
+        type=Path,
+        default=DEFAULT_SCENARIOS,
+        help=f"folder of the scenario files (default {DEFAULT_SCENARIOS})",
+    )
     parser.add_argument("--no-bench", action="store_true", help="leave out the bench quick mode")
     parser.add_argument("--only", help="only the scenes whose key contains this text (and no bench)")
     args = parser.parse_args(argv)

@@ -52,7 +52,7 @@ def full_plan():
     # 2. plane (rigid bottom): fewer points
     for s in HEAP + ("pde-euler", "pde-scipy", "pde-scipy-sparse"):
         for n in (50, 100, 200):
-            for eps in ((1e-2, 1e-3) if s.startswith("pde") else (1e-2, 1e-4, 1e-6)):
+            for eps in (1e-2, 1e-3) if s.startswith("pde") else (1e-2, 1e-4, 1e-6):
                 out.append(C("plane", s, "sqrt", n, eps, 1e-4, "plane"))
     # 3. regularisations x strengths (heaptransient, N = 200)
     for reg in ("sqrt", "capped", "papanastasiou"):
@@ -93,7 +93,6 @@ def full_plan():
     return out
 
 
-
 # ------------------------------------------------------------ physical time
 def physical_times(widths=(19, 57, 142, 283, 570), scaled_fluxes=(1e-4, 1e-3, 1e-2), log=print, t_end=1e6):
     """Time to steady state of heaptransient's default run, in √(d/g) and in seconds (d = 0.53 mm)."""
@@ -112,15 +111,26 @@ def physical_times(widths=(19, 57, 142, 283, 570), scaled_fluxes=(1e-4, 1e-3, 1e
             times, v = res.times, res.diagnostics["v_surf"]
             within = {tol: _first(times, np.abs(v / res.closed_form.v_surf - 1) <= tol) for tol in (1e-2, 1e-3)}
             row = {
-                "width": w, "scaled_flux": x, "flux": q, "theta_deg": res.closed_form.theta_deg,
-                "h": res.closed_form.h, "v_surf": res.closed_form.v_surf, "status": res.status,
-                "t_steady": res.t_steady, "t_steady_s": None if res.t_steady is None else res.t_steady * ts,
-                "t_v1e-2": within[1e-2], "t_v1e-2_s": None if within[1e-2] is None else within[1e-2] * ts,
-                "t_v1e-3": within[1e-3], "t_v1e-3_s": None if within[1e-3] is None else within[1e-3] * ts,
-                "wall_s": wall, "steps": res.solver_info["steps"],
+                "width": w,
+                "scaled_flux": x,
+                "flux": q,
+                "theta_deg": res.closed_form.theta_deg,
+                "h": res.closed_form.h,
+                "v_surf": res.closed_form.v_surf,
+                "status": res.status,
+                "t_steady": res.t_steady,
+                "t_steady_s": None if res.t_steady is None else res.t_steady * ts,
+                "t_v1e-2": within[1e-2],
+                "t_v1e-2_s": None if within[1e-2] is None else within[1e-2] * ts,
+                "t_v1e-3": within[1e-3],
+                "t_v1e-3_s": None if within[1e-3] is None else within[1e-3] * ts,
+                "wall_s": wall,
+                "steps": res.solver_info["steps"],
             }
             rows.append(row)
-            log(f"W*={w} Q*/W*^2.5={x:g}: {res.status} t_steady*={_fmt(res.t_steady)} ({_fmt(row['t_steady_s'])} s), wall {wall:.3f} s")
+            log(
+                f"W*={w} Q*/W*^2.5={x:g}: {res.status} t_steady*={_fmt(res.t_steady)} ({_fmt(row['t_steady_s'])} s), wall {wall:.3f} s"
+            )
     return rows
 
 
@@ -136,17 +146,29 @@ def fed_work_precision(cells=(50, 100, 200, 400), rtols=(1e-2, 1e-3, 1e-4), log=
     rows = []
     for n in cells:
         for rtol in rtols:
-            scene = Scene(name="fed_heap").with_overrides(width=57, feed=31.5, length=2000, initial_angle=24,
-                                                          t_end=1e5, cells=n, rtol=rtol)
+            scene = Scene(name="fed_heap").with_overrides(
+                width=57, feed=31.5, length=2000, initial_angle=24, t_end=1e5, cells=n, rtol=rtol
+            )
             res = simulate_fed(scene)
             err = res.errors()
-            row = {"cells": n, "rtol": rtol, "status": res.status, "t_steady": res.t_steady,
-                   "steps": res.solver_info["steps"], "wall_s": res.wall_time,
-                   "err_theta_deg": err["theta_deg"], "err_v_surf": err["v_surf"], "err_q": err["q"],
-                   "err_h": err["h"], "mass_error": res.mass_error}
+            row = {
+                "cells": n,
+                "rtol": rtol,
+                "status": res.status,
+                "t_steady": res.t_steady,
+                "steps": res.solver_info["steps"],
+                "wall_s": res.wall_time,
+                "err_theta_deg": err["theta_deg"],
+                "err_v_surf": err["v_surf"],
+                "err_q": err["q"],
+                "err_h": err["h"],
+                "mass_error": res.mass_error,
+            }
             rows.append(row)
-            log(f"fed heap N={n} rtol={rtol:g}: {res.status} t_steady*={_fmt(res.t_steady)}, "
-                f"err θ {_fmt(err['theta_deg'])}° V {_fmt(err['v_surf'])}, {res.wall_time:.3f} s")
+            log(
+                f"fed heap N={n} rtol={rtol:g}: {res.status} t_steady*={_fmt(res.t_steady)}, "
+                f"err θ {_fmt(err['theta_deg'])}° V {_fmt(err['v_surf'])}, {res.wall_time:.3f} s"
+            )
     return rows
 
 
@@ -176,9 +198,25 @@ def e2e_child(argv):
 
 def end_to_end(config, t_end, repeats=3):
     """Wall time of a fresh Python process that imports, builds and solves ``config`` to ``t_end`` (median of ``repeats``)."""
-    cmd = [sys.executable, str(Path(__file__).resolve()), "e2e", "--solver", config.solver, "--scene", config.scene,
-           "--cells", str(config.cells), "--eps", repr(config.eps), "--rtol", repr(config.rtol),
-           "--regularisation", config.regularisation, "--t-end", repr(t_end)]
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "e2e",
+        "--solver",
+        config.solver,
+        "--scene",
+        config.scene,
+        "--cells",
+        str(config.cells),
+        "--eps",
+        repr(config.eps),
+        "--rtol",
+        repr(config.rtol),
+        "--regularisation",
+        config.regularisation,
+        "--t-end",
+        repr(t_end),
+    ]
     walls, out = [], None
     for _ in range(repeats):
         start = time.perf_counter()
@@ -235,18 +273,29 @@ def cold_start(repeats=5, run_args=(), extra_runs=(("--no-plots",), ("--no-plots
         out[name] = {"median_s": statistics.median(walls), "min_s": min(walls), "walls_s": walls}
     first, done = [], []
     for _ in range(repeats):
-        proc = subprocess.run([sys.executable, "-c", FIRST_STEP_CHILD, repr(time.time()), *run_args],
-                              capture_output=True, text=True, check=True, cwd=scratch.name)
+        proc = subprocess.run(
+            [sys.executable, "-c", FIRST_STEP_CHILD, repr(time.time()), *run_args],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=scratch.name,
+        )
         for line in proc.stderr.splitlines():
             if line.startswith("FIRST_STEP"):
                 first.append(float(line.split()[1]))
             if line.startswith("DONE"):
                 done.append(float(line.split()[1]))
     scratch.cleanup()
-    out["heaptransient run: launch to first step"] = {"median_s": statistics.median(first), "min_s": min(first),
-                                                      "walls_s": first}
-    out["heaptransient run: launch to exit (same child)"] = {"median_s": statistics.median(done), "min_s": min(done),
-                                                             "walls_s": done}
+    out["heaptransient run: launch to first step"] = {
+        "median_s": statistics.median(first),
+        "min_s": min(first),
+        "walls_s": first,
+    }
+    out["heaptransient run: launch to exit (same child)"] = {
+        "median_s": statistics.median(done),
+        "min_s": min(done),
+        "walls_s": done,
+    }
     return out
 
 

@@ -40,8 +40,19 @@ RESULTS = ROOT / "benchmarks" / "results"
 FIGURES = ROOT / "docs" / "figures"
 DOC = ROOT / "docs" / "performance.md"
 POOL = ("solvers", "tolerance", "scaling", "fair", "best")  # pile sweeps compared at equal accuracy
-SECTIONS = ("solvers", "plane", "regularisation", "tolerance", "scaling", "fair", "best", "physical", "fed", "coldstart",
-            "e2e")
+SECTIONS = (
+    "solvers",
+    "plane",
+    "regularisation",
+    "tolerance",
+    "scaling",
+    "fair",
+    "best",
+    "physical",
+    "fed",
+    "coldstart",
+    "e2e",
+)
 
 
 # ------------------------------------------------------------------ running
@@ -61,15 +72,18 @@ def run(sections, out, limit, repeats, solvers=None):
     summary["machine"] = bench.machine_info()
     summary["limit_s"] = limit
     summary["repeats"] = repeats
-    sweeps = [s for s in sections if s in ("solvers", "plane", "regularisation", "tolerance", "scaling", "fair", "best")]
+    sweeps = [
+        s for s in sections if s in ("solvers", "plane", "regularisation", "tolerance", "scaling", "fair", "best")
+    ]
     if sweeps:
         # warm numba up once, so that the first stock solver does not pay numba's own start-up
         warm = bench.Config("pile", "pde-euler", "sqrt", 25, 1e-1, 1e-3, "warm-up")
         bench.run_config(warm, t_end=1.0, limit=limit, repeats=1)
         configs = [c for c in harness.full_plan() if c.sweep in sweeps and (solvers is None or c.solver in solvers)]
         start = time.perf_counter()
-        runs, targets, series, t_ends = bench.run_plan(configs, limit=limit, repeats=repeats, log=log,
-                                                       t_ends=summary.get("t_end"))
+        runs, targets, series, t_ends = bench.run_plan(
+            configs, limit=limit, repeats=repeats, log=log, t_ends=summary.get("t_end")
+        )
         summary["t_end"] = t_ends
         summary["sweep_wall_s"] = time.perf_counter() - start
         _merge_csv(out / "runs.csv", runs, bench.RUN_FIELDS)
@@ -120,8 +134,16 @@ def end_to_end(out, repeats, log):
     for quantity, tol in (("v_surf_stays", 1e-3), ("all_stays", 1e-4)):
         best = {}
         for name in harness.E2E_SOLVERS:
-            rows = [r for r in targets if r["scene"] == "pile" and r["quantity"] == quantity and r["tol"] == tol
-                    and r["solver"] == name and r["status"] == "reached" and r["stepping_wall_s"] is not None]
+            rows = [
+                r
+                for r in targets
+                if r["scene"] == "pile"
+                and r["quantity"] == quantity
+                and r["tol"] == tol
+                and r["solver"] == name
+                and r["status"] == "reached"
+                and r["stepping_wall_s"] is not None
+            ]
             if rows:
                 best[name] = min(rows, key=lambda r: r["stepping_wall_s"])
         # every heaptransient method, and the three stock solvers fastest in stepping
@@ -134,8 +156,11 @@ def end_to_end(out, repeats, log):
             if key not in done:
                 done[key] = harness.end_to_end(cfg, row["t_target"], repeats=repeats)
             e2e = done[key]
-            entry[name] = {"config": {k: row[k] for k in ("regularisation", "cells", "eps", "rtol", "t_target")},
-                           "stepping_wall_s": row["stepping_wall_s"], **e2e}
+            entry[name] = {
+                "config": {k: row[k] for k in ("regularisation", "cells", "eps", "rtol", "t_target")},
+                "stepping_wall_s": row["stepping_wall_s"],
+                **e2e,
+            }
             log(f"e2e {quantity} {tol:g} {name}: {e2e['wall_s']:.3f} s (stepping {row['stepping_wall_s']:.4g} s)")
         result[f"{quantity}@{tol:g}"] = entry
     return result
@@ -165,8 +190,14 @@ def _read(path):
 
 # ------------------------------------------------------------------ figures
 COLORS = {
-    "heap-trbdf2": "C0", "heap-euler": "C9", "pde-euler": "C3", "pde-rk45": "C1",
-    "pde-implicit": "C5", "pde-scipy": "C2", "pde-scipy-sparse": "C4", "heap-exact": "C6",
+    "heap-trbdf2": "C0",
+    "heap-euler": "C9",
+    "pde-euler": "C3",
+    "pde-rk45": "C1",
+    "pde-implicit": "C5",
+    "pde-scipy": "C2",
+    "pde-scipy-sparse": "C4",
+    "heap-exact": "C6",
 }
 
 
@@ -191,9 +222,16 @@ def figures(out, fig_dir=FIGURES):
         fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.8))
         for name, spec in bench.SOLVERS.items():
             # (a) error at steady state vs stepping time to steady state, all configurations, Pareto front
-            pts = sorted((r["stepping_wall_s"], _err(r)) for r in runs
-                         if r["scene"] == scene and r["sweep"] == sweep and r["solver"] == name
-                         and r["status"] == "ok" and r["t_steady"] is not None and _err(r))
+            pts = sorted(
+                (r["stepping_wall_s"], _err(r))
+                for r in runs
+                if r["scene"] == scene
+                and r["sweep"] == sweep
+                and r["solver"] == name
+                and r["status"] == "ok"
+                and r["t_steady"] is not None
+                and _err(r)
+            )
             if pts:
                 xs, ys = zip(*pts)
                 axes[0].scatter(xs, ys, s=8, color=COLORS[name], alpha=0.35)
@@ -213,10 +251,20 @@ def figures(out, fig_dir=FIGURES):
             if curve:
                 xs, ys = zip(*curve)
                 axes[1].plot(xs, ys, "o-", color=COLORS[name], label=spec["label"], ms=4)
-        axes[0].set(xscale="log", yscale="log", xlabel="stepping time to steady state [s]",
-                    ylabel="error at steady state (max of V_surf, q, h)", title=f"{scene}: error vs cost")
-        axes[1].set(xscale="log", yscale="log", xlabel="fastest stepping time to reach it [s]",
-                    ylabel="accuracy target (V_surf, q, h)", title=f"{scene}: time to accuracy")
+        axes[0].set(
+            xscale="log",
+            yscale="log",
+            xlabel="stepping time to steady state [s]",
+            ylabel="error at steady state (max of V_surf, q, h)",
+            title=f"{scene}: error vs cost",
+        )
+        axes[1].set(
+            xscale="log",
+            yscale="log",
+            xlabel="fastest stepping time to reach it [s]",
+            ylabel="accuracy target (V_surf, q, h)",
+            title=f"{scene}: time to accuracy",
+        )
         for ax in axes:
             ax.grid(True, which="major", alpha=0.3)
         if axes[1].get_legend_handles_labels()[0]:
@@ -230,16 +278,30 @@ def figures(out, fig_dir=FIGURES):
     # cost scaling in N
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.6))
     for name in ("heap-trbdf2", "heap-euler", "pde-scipy-sparse"):
-        rows = sorted((r for r in runs if r["sweep"] == "scaling" and r["solver"] == name and r["status"] == "ok"),
-                      key=lambda r: r["cells"])
+        rows = sorted(
+            (r for r in runs if r["sweep"] == "scaling" and r["solver"] == name and r["status"] == "ok"),
+            key=lambda r: r["cells"],
+        )
         if not rows:
             continue
         n = [r["cells"] for r in rows]
         if rows[0]["time_per_step_s"] is not None:
-            axes[0].loglog(n, [r["time_per_step_s"] for r in rows], "o-", color=COLORS[name],
-                           label=bench.SOLVERS[name]["label"], ms=4)
-        axes[1].loglog(n, [r["stepping_wall_s"] for r in rows], "o-", color=COLORS[name],
-                       label=f"{bench.SOLVERS[name]['label']} (eps={rows[0]['eps']:g})", ms=4)
+            axes[0].loglog(
+                n,
+                [r["time_per_step_s"] for r in rows],
+                "o-",
+                color=COLORS[name],
+                label=bench.SOLVERS[name]["label"],
+                ms=4,
+            )
+        axes[1].loglog(
+            n,
+            [r["stepping_wall_s"] for r in rows],
+            "o-",
+            color=COLORS[name],
+            label=f"{bench.SOLVERS[name]['label']} (eps={rows[0]['eps']:g})",
+            ms=4,
+        )
     for ax in axes:
         if ax.lines:
             lo = min(min(line.get_ydata()) for line in ax.lines)
@@ -259,8 +321,17 @@ def figures(out, fig_dir=FIGURES):
     # regularisation floor
     fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.6))
     for reg, color in (("sqrt", "C0"), ("capped", "C1"), ("papanastasiou", "C2")):
-        rows = sorted((r for r in runs if r["sweep"] == "regularisation" and r["solver"] == "heap-trbdf2"
-                       and r["regularisation"] == reg and r["status"] == "ok"), key=lambda r: r["eps"])
+        rows = sorted(
+            (
+                r
+                for r in runs
+                if r["sweep"] == "regularisation"
+                and r["solver"] == "heap-trbdf2"
+                and r["regularisation"] == reg
+                and r["status"] == "ok"
+            ),
+            key=lambda r: r["eps"],
+        )
         if not rows:
             continue
         eps = [r["eps"] for r in rows]
@@ -321,117 +392,342 @@ def tables(out):
     # solvers side by side: time to V_surf within 1e-3 (issue's definition and "stays"), per N and eps
     rows = []
     for name in bench.SOLVERS:
-        for r in sorted((r for r in runs if r["sweep"] == "solvers" and r["solver"] == name),
-                        key=lambda r: (r["cells"], -r["eps"])):
-            tg = {(t["quantity"], t["tol"]): t for t in targets if t["sweep"] == "solvers" and t["solver"] == name
-                  and t["cells"] == r["cells"] and t["eps"] == r["eps"] and t["rtol"] == r["rtol"]}
-            rows.append([
-                name, r["cells"], _f(r["eps"]), r["status"], _f(r["setup_wall_s"]),
-                _time_cell(tg.get(("v_surf", 1e-3)), limit), _time_cell(tg.get(("v_surf_stays", 1e-3)), limit),
-                _time_cell(tg.get(("all_stays", 1e-4)), limit),
-                _f(r["stepping_wall_s"]) if r["status"] == "ok" else (f"> {limit:g}" if r["status"] in ("capped", "skipped") else r["status"]),
-                _f(r["steps"]), _f(r["newton_iterations"]), _f(r["rhs_evaluations"]),
-                _f(r["err_v_surf"], 2), _f(r["err_q"], 2), _f(r["err_h"], 2), _f(r["err_profile"], 2),
-            ])
+        for r in sorted(
+            (r for r in runs if r["sweep"] == "solvers" and r["solver"] == name), key=lambda r: (r["cells"], -r["eps"])
+        ):
+            tg = {
+                (t["quantity"], t["tol"]): t
+                for t in targets
+                if t["sweep"] == "solvers"
+                and t["solver"] == name
+                and t["cells"] == r["cells"]
+                and t["eps"] == r["eps"]
+                and t["rtol"] == r["rtol"]
+            }
+            rows.append(
+                [
+                    name,
+                    r["cells"],
+                    _f(r["eps"]),
+                    r["status"],
+                    _f(r["setup_wall_s"]),
+                    _time_cell(tg.get(("v_surf", 1e-3)), limit),
+                    _time_cell(tg.get(("v_surf_stays", 1e-3)), limit),
+                    _time_cell(tg.get(("all_stays", 1e-4)), limit),
+                    _f(r["stepping_wall_s"])
+                    if r["status"] == "ok"
+                    else (f"> {limit:g}" if r["status"] in ("capped", "skipped") else r["status"]),
+                    _f(r["steps"]),
+                    _f(r["newton_iterations"]),
+                    _f(r["rhs_evaluations"]),
+                    _f(r["err_v_surf"], 2),
+                    _f(r["err_q"], 2),
+                    _f(r["err_h"], 2),
+                    _f(r["err_profile"], 2),
+                ]
+            )
     blocks["solvers"] = _table(
-        ["solver", "N", "γ̇ε", "status", "set-up [s]", "V first ≤1e-3 [s]", "V stays ≤1e-3 [s]", "all stay ≤1e-4 [s]",
-         "to steady [s]", "steps", "Newton", "rhs", "err V", "err q", "err h", "err profile"], rows)
+        [
+            "solver",
+            "N",
+            "γ̇ε",
+            "status",
+            "set-up [s]",
+            "V first ≤1e-3 [s]",
+            "V stays ≤1e-3 [s]",
+            "all stay ≤1e-4 [s]",
+            "to steady [s]",
+            "steps",
+            "Newton",
+            "rhs",
+            "err V",
+            "err q",
+            "err h",
+            "err profile",
+        ],
+        rows,
+    )
 
     # fastest per solver at equal accuracy
     rows = []
-    for quantity, tol in (("v_surf", 1e-2), ("v_surf", 1e-3), ("v_surf_stays", 1e-3), ("all_stays", 1e-3),
-                          ("all_stays", 1e-4), ("all_stays", 1e-5)):
+    for quantity, tol in (
+        ("v_surf", 1e-2),
+        ("v_surf", 1e-3),
+        ("v_surf_stays", 1e-3),
+        ("all_stays", 1e-3),
+        ("all_stays", 1e-4),
+        ("all_stays", 1e-5),
+    ):
         for name in bench.SOLVERS:
-            r = bench.fastest([t for t in targets if t["sweep"] in POOL],
-                              quantity, tol, (name,))
+            r = bench.fastest([t for t in targets if t["sweep"] in POOL], quantity, tol, (name,))
             if r is None:
-                rows.append([f"{quantity} ≤ {tol:g}", name, "not reached within the limit / at any setting tried",
-                             "", "", "", "", ""])
+                rows.append(
+                    [
+                        f"{quantity} ≤ {tol:g}",
+                        name,
+                        "not reached within the limit / at any setting tried",
+                        "",
+                        "",
+                        "",
+                        "",
+                        "",
+                    ]
+                )
                 continue
-            rows.append([f"{quantity} ≤ {tol:g}", name,
-                         f"{r['regularisation']}, N={r['cells']}, γ̇ε={_f(r['eps'])}, rtol={_f(r['rtol'])}",
-                         _f(r["t_target"], 4), _f(r["stepping_wall_s"]), _f(r["stepping_cpu_s"]),
-                         _f(r["steps"]), _f(r["rhs_evaluations"])])
-    blocks["fastest"] = _table(["target", "solver", "fastest setting", "t* reached", "stepping wall [s]",
-                                "stepping CPU [s]", "steps", "rhs"], rows)
+            rows.append(
+                [
+                    f"{quantity} ≤ {tol:g}",
+                    name,
+                    f"{r['regularisation']}, N={r['cells']}, γ̇ε={_f(r['eps'])}, rtol={_f(r['rtol'])}",
+                    _f(r["t_target"], 4),
+                    _f(r["stepping_wall_s"]),
+                    _f(r["stepping_cpu_s"]),
+                    _f(r["steps"]),
+                    _f(r["rhs_evaluations"]),
+                ]
+            )
+    blocks["fastest"] = _table(
+        ["target", "solver", "fastest setting", "t* reached", "stepping wall [s]", "stepping CPU [s]", "steps", "rhs"],
+        rows,
+    )
 
     # plane
     rows = []
     for r in sorted((r for r in runs if r["sweep"] == "plane"), key=lambda r: (r["solver"], r["cells"], -r["eps"])):
-        tg = {(t["quantity"], t["tol"]): t for t in targets if t["sweep"] == "plane" and t["solver"] == r["solver"]
-              and t["cells"] == r["cells"] and t["eps"] == r["eps"]}
-        rows.append([r["solver"], r["cells"], _f(r["eps"]), r["status"], _f(r["setup_wall_s"]),
-                     _time_cell(tg.get(("all_stays", 1e-3)), limit),
-                     _f(r["stepping_wall_s"]) if r["status"] == "ok" else f"> {limit:g}",
-                     _f(r["err_v_surf"], 2), _f(r["err_q"], 2), _f(r["err_profile"], 2)])
-    blocks["plane"] = _table(["solver", "N", "γ̇ε", "status", "set-up [s]", "all stay ≤1e-3 [s]", "to steady [s]",
-                              "err V", "err q", "err profile"], rows)
+        tg = {
+            (t["quantity"], t["tol"]): t
+            for t in targets
+            if t["sweep"] == "plane"
+            and t["solver"] == r["solver"]
+            and t["cells"] == r["cells"]
+            and t["eps"] == r["eps"]
+        }
+        rows.append(
+            [
+                r["solver"],
+                r["cells"],
+                _f(r["eps"]),
+                r["status"],
+                _f(r["setup_wall_s"]),
+                _time_cell(tg.get(("all_stays", 1e-3)), limit),
+                _f(r["stepping_wall_s"]) if r["status"] == "ok" else f"> {limit:g}",
+                _f(r["err_v_surf"], 2),
+                _f(r["err_q"], 2),
+                _f(r["err_profile"], 2),
+            ]
+        )
+    blocks["plane"] = _table(
+        [
+            "solver",
+            "N",
+            "γ̇ε",
+            "status",
+            "set-up [s]",
+            "all stay ≤1e-3 [s]",
+            "to steady [s]",
+            "err V",
+            "err q",
+            "err profile",
+        ],
+        rows,
+    )
 
     # regularisations
     rows = []
-    for r in sorted((r for r in runs if r["sweep"] == "regularisation"),
-                    key=lambda r: (r["regularisation"], r["solver"], -r["eps"])):
-        rows.append([r["regularisation"], r["solver"], _f(r["eps"]), r["status"], _f(r["stepping_wall_s"]),
-                     _f(r["steps"]), _f(r["newton_iterations"]), _f(r["err_v_surf"], 2), _f(r["err_q"], 2),
-                     _f(r["err_h"], 2)])
-    blocks["regularisation"] = _table(["regularisation", "solver", "γ̇ε", "status", "to steady [s]", "steps",
-                                       "Newton", "err V", "err q", "err h"], rows)
+    for r in sorted(
+        (r for r in runs if r["sweep"] == "regularisation"), key=lambda r: (r["regularisation"], r["solver"], -r["eps"])
+    ):
+        rows.append(
+            [
+                r["regularisation"],
+                r["solver"],
+                _f(r["eps"]),
+                r["status"],
+                _f(r["stepping_wall_s"]),
+                _f(r["steps"]),
+                _f(r["newton_iterations"]),
+                _f(r["err_v_surf"], 2),
+                _f(r["err_q"], 2),
+                _f(r["err_h"], 2),
+            ]
+        )
+    blocks["regularisation"] = _table(
+        ["regularisation", "solver", "γ̇ε", "status", "to steady [s]", "steps", "Newton", "err V", "err q", "err h"],
+        rows,
+    )
 
     # tolerances
     rows = []
     for r in sorted((r for r in runs if r["sweep"] == "tolerance"), key=lambda r: (r["solver"], -r["rtol"])):
-        rows.append([r["solver"], r["cells"], _f(r["eps"]), _f(r["rtol"]), r["status"], _f(r["stepping_wall_s"]),
-                     _f(r["steps"]), _f(r["rhs_evaluations"]), _f(r["err_v_surf"], 2), _f(r["err_q"], 2),
-                     _f(r["err_profile"], 2)])
-    blocks["tolerance"] = _table(["solver", "N", "γ̇ε", "rtol", "status", "to steady [s]", "steps", "rhs",
-                                  "err V", "err q", "err profile"], rows)
+        rows.append(
+            [
+                r["solver"],
+                r["cells"],
+                _f(r["eps"]),
+                _f(r["rtol"]),
+                r["status"],
+                _f(r["stepping_wall_s"]),
+                _f(r["steps"]),
+                _f(r["rhs_evaluations"]),
+                _f(r["err_v_surf"], 2),
+                _f(r["err_q"], 2),
+                _f(r["err_profile"], 2),
+            ]
+        )
+    blocks["tolerance"] = _table(
+        ["solver", "N", "γ̇ε", "rtol", "status", "to steady [s]", "steps", "rhs", "err V", "err q", "err profile"], rows
+    )
 
     # scaling
     rows = []
     for r in sorted((r for r in runs if r["sweep"] == "scaling"), key=lambda r: (r["solver"], r["cells"])):
-        rows.append([r["solver"], r["cells"], _f(r["eps"]), r["status"], _f(r["steps"]),
-                     _f(None if r["time_per_step_s"] is None else 1e3 * r["time_per_step_s"]),
-                     _f(None if r["time_per_step_s"] is None else 1e6 * r["time_per_step_s"] / r["cells"]),
-                     _f(r["stepping_wall_s"]), _f(r["err_v_surf"], 2), _f(r["err_q"], 2)])
-    blocks["scaling"] = _table(["solver", "N", "γ̇ε", "status", "steps", "ms / step", "µs / step / cell",
-                                "to steady [s]", "err V", "err q"], rows)
+        rows.append(
+            [
+                r["solver"],
+                r["cells"],
+                _f(r["eps"]),
+                r["status"],
+                _f(r["steps"]),
+                _f(None if r["time_per_step_s"] is None else 1e3 * r["time_per_step_s"]),
+                _f(None if r["time_per_step_s"] is None else 1e6 * r["time_per_step_s"] / r["cells"]),
+                _f(r["stepping_wall_s"]),
+                _f(r["err_v_surf"], 2),
+                _f(r["err_q"], 2),
+            ]
+        )
+    blocks["scaling"] = _table(
+        ["solver", "N", "γ̇ε", "status", "steps", "ms / step", "µs / step / cell", "to steady [s]", "err V", "err q"],
+        rows,
+    )
 
     # best route to 1e-4
-    best = sorted((t for t in targets if t["sweep"] == "best" and t["quantity"] == "all_stays" and t["tol"] == 1e-4
-                   and t["status"] == "reached"), key=lambda t: t["stepping_wall_s"])[:12]
+    best = sorted(
+        (
+            t
+            for t in targets
+            if t["sweep"] == "best" and t["quantity"] == "all_stays" and t["tol"] == 1e-4 and t["status"] == "reached"
+        ),
+        key=lambda t: t["stepping_wall_s"],
+    )[:12]
     rows = []
     for t in best:
-        r = next(r for r in runs if r["sweep"] == "best" and all(r[k] == t[k] for k in
-                 ("solver", "regularisation", "cells", "eps", "rtol")))
-        rows.append([t["solver"], t["regularisation"], t["cells"], _f(t["eps"]), _f(t["rtol"]), _f(t["t_target"], 4),
-                     _f(t["stepping_wall_s"]), _f(r["stepping_wall_s"]), _f(r["err_v_surf"], 2), _f(r["err_q"], 2),
-                     _f(r["err_h"], 2)])
-    blocks["best"] = _table(["solver", "regularisation", "N", "γ̇ε", "rtol", "t* all stay ≤1e-4",
-                             "stepping to it [s]", "to steady [s]", "err V at steady", "err q", "err h"], rows)
+        r = next(
+            r
+            for r in runs
+            if r["sweep"] == "best" and all(r[k] == t[k] for k in ("solver", "regularisation", "cells", "eps", "rtol"))
+        )
+        rows.append(
+            [
+                t["solver"],
+                t["regularisation"],
+                t["cells"],
+                _f(t["eps"]),
+                _f(t["rtol"]),
+                _f(t["t_target"], 4),
+                _f(t["stepping_wall_s"]),
+                _f(r["stepping_wall_s"]),
+                _f(r["err_v_surf"], 2),
+                _f(r["err_q"], 2),
+                _f(r["err_h"], 2),
+            ]
+        )
+    blocks["best"] = _table(
+        [
+            "solver",
+            "regularisation",
+            "N",
+            "γ̇ε",
+            "rtol",
+            "t* all stay ≤1e-4",
+            "stepping to it [s]",
+            "to steady [s]",
+            "err V at steady",
+            "err q",
+            "err h",
+        ],
+        rows,
+    )
 
     # physical time to steady state
     if (out / "physical.csv").exists():
         rows = []
         for r in _read(out / "physical.csv"):
-            rows.append([r["width"], _f(r["scaled_flux"]), _f(r["flux"], 4), _f(r["theta_deg"], 4), _f(r["h"], 4),
-                         _f(r["v_surf"], 4), r["status"], _f(r["t_v1e-2"], 4), _f(r["t_v1e-2_s"], 3),
-                         _f(r["t_steady"], 4), _f(r["t_steady_s"], 3), _f(r["wall_s"], 3)])
-        blocks["physical"] = _table(["W*", "Q*/W*^5/2", "Q*", "θ [°]", "h*", "V_surf*", "status",
-                                     "t* V within 1e-2", "[s]", "t* steady", "[s]", "solver wall [s]"], rows)
+            rows.append(
+                [
+                    r["width"],
+                    _f(r["scaled_flux"]),
+                    _f(r["flux"], 4),
+                    _f(r["theta_deg"], 4),
+                    _f(r["h"], 4),
+                    _f(r["v_surf"], 4),
+                    r["status"],
+                    _f(r["t_v1e-2"], 4),
+                    _f(r["t_v1e-2_s"], 3),
+                    _f(r["t_steady"], 4),
+                    _f(r["t_steady_s"], 3),
+                    _f(r["wall_s"], 3),
+                ]
+            )
+        blocks["physical"] = _table(
+            [
+                "W*",
+                "Q*/W*^5/2",
+                "Q*",
+                "θ [°]",
+                "h*",
+                "V_surf*",
+                "status",
+                "t* V within 1e-2",
+                "[s]",
+                "t* steady",
+                "[s]",
+                "solver wall [s]",
+            ],
+            rows,
+        )
 
     # fed heap (heaptransient only)
     if (out / "fed.csv").exists():
-        rows = [[r["cells"], _f(r["rtol"]), r["status"], _f(r["t_steady"], 4), r["steps"], _f(r["wall_s"], 3),
-                 _f(r["err_theta_deg"]), _f(r["err_v_surf"]), _f(r["err_q"]), _f(r["err_h"]), _f(r["mass_error"])]
-                for r in _read(out / "fed.csv")]
-        blocks["fed"] = _table(["N", "rtol", "status", "t* steady", "steps", "wall [s]", "err θ [°]", "err V",
-                                "err q", "err h", "mass error"], rows)
+        rows = [
+            [
+                r["cells"],
+                _f(r["rtol"]),
+                r["status"],
+                _f(r["t_steady"], 4),
+                r["steps"],
+                _f(r["wall_s"], 3),
+                _f(r["err_theta_deg"]),
+                _f(r["err_v_surf"]),
+                _f(r["err_q"]),
+                _f(r["err_h"]),
+                _f(r["mass_error"]),
+            ]
+            for r in _read(out / "fed.csv")
+        ]
+        blocks["fed"] = _table(
+            [
+                "N",
+                "rtol",
+                "status",
+                "t* steady",
+                "steps",
+                "wall [s]",
+                "err θ [°]",
+                "err V",
+                "err q",
+                "err h",
+                "mass error",
+            ],
+            rows,
+        )
 
     # cold start
     if (out / "coldstart.json").exists():
         cs = json.loads((out / "coldstart.json").read_text())
-        blocks["coldstart"] = _table(["command (fresh process)", "median wall [s]", "min [s]"],
-                                     [[k, _f(v["median_s"]), _f(v["min_s"])] for k, v in cs.items()])
+        blocks["coldstart"] = _table(
+            ["command (fresh process)", "median wall [s]", "min [s]"],
+            [[k, _f(v["median_s"]), _f(v["min_s"])] for k, v in cs.items()],
+        )
 
     # end to end
     e2e = summary.get("e2e")
@@ -440,25 +736,51 @@ def tables(out):
         for key, entry in e2e.items():
             for name, v in entry.items():
                 c = v["config"]
-                rows.append([key, name, f"{c['regularisation']}, N={c['cells']}, γ̇ε={_f(c['eps'])}, rtol={_f(c['rtol'])}",
-                             _f(c["t_target"], 4), _f(v["stepping_wall_s"]), _f(v["wall_s"]),
-                             _f(max(v["err_v_surf"], v["err_q"], v["err_h"]), 2)])
-        blocks["e2e"] = _table(["target", "solver", "setting", "t*", "stepping [s]", "whole process [s]",
-                                "error at t* (max V, q, h)"], rows)
+                rows.append(
+                    [
+                        key,
+                        name,
+                        f"{c['regularisation']}, N={c['cells']}, γ̇ε={_f(c['eps'])}, rtol={_f(c['rtol'])}",
+                        _f(c["t_target"], 4),
+                        _f(v["stepping_wall_s"]),
+                        _f(v["wall_s"]),
+                        _f(max(v["err_v_surf"], v["err_q"], v["err_h"]), 2),
+                    ]
+                )
+        blocks["e2e"] = _table(
+            ["target", "solver", "setting", "t*", "stepping [s]", "whole process [s]", "error at t* (max V, q, h)"],
+            rows,
+        )
 
     blocks["floors"] = floors(runs, targets, summary, out)
 
     m = summary.get("machine", {})
-    blocks["machine"] = _table(["", ""], [
-        ["nproc", m.get("nproc")], ["CPU", m.get("cpu")], ["platform", m.get("platform")],
-        ["python", m.get("python")], ["numpy", m.get("numpy")], ["scipy", m.get("scipy")],
-        ["py-pde", m.get("py-pde")], ["numba", m.get("numba")], ["OPENBLAS_CORETYPE", m.get("OPENBLAS_CORETYPE") or "unset"],
-        ["BLAS", "; ".join(f"{b['internal_api']} {b['version']} {b['architecture']} ×{b['num_threads']}"
-                          for b in (m.get("blas") or [])) or "–"],
-        ["load average at start", ", ".join(f"{x:.2f}" for x in (m.get("load_average") or []))],
-        ["wall-time limit per run", f"{limit:g} s"], ["repeats (median of)", summary.get("repeats")],
-        ["t_end (pile, plane)", ", ".join(f"{k}: {v:.4g}" for k, v in (summary.get("t_end") or {}).items())],
-    ])
+    blocks["machine"] = _table(
+        ["", ""],
+        [
+            ["nproc", m.get("nproc")],
+            ["CPU", m.get("cpu")],
+            ["platform", m.get("platform")],
+            ["python", m.get("python")],
+            ["numpy", m.get("numpy")],
+            ["scipy", m.get("scipy")],
+            ["py-pde", m.get("py-pde")],
+            ["numba", m.get("numba")],
+            ["OPENBLAS_CORETYPE", m.get("OPENBLAS_CORETYPE") or "unset"],
+            [
+                "BLAS",
+                "; ".join(
+                    f"{b['internal_api']} {b['version']} {b['architecture']} ×{b['num_threads']}"
+                    for b in (m.get("blas") or [])
+                )
+                or "–",
+            ],
+            ["load average at start", ", ".join(f"{x:.2f}" for x in (m.get("load_average") or []))],
+            ["wall-time limit per run", f"{limit:g} s"],
+            ["repeats (median of)", summary.get("repeats")],
+            ["t_end (pile, plane)", ", ".join(f"{k}: {v:.4g}" for k, v in (summary.get("t_end") or {}).items())],
+        ],
+    )
     return blocks
 
 
@@ -473,13 +795,24 @@ def floors(runs, targets, summary, out):
         stock = bench.fastest(pool, quantity, tol, bench.STOCK)
         if heap and stock:
             ratio = stock["stepping_wall_s"] / heap["stepping_wall_s"]
-            rows.append([f"stepping, {quantity} ≤ {tol:g}", "≥ 20×",
-                         f"{ratio:.3g}× ({_f(stock['stepping_wall_s'])} s {stock['solver']} / "
-                         f"{_f(heap['stepping_wall_s'])} s {heap['solver']})", "yes" if ratio >= 20 else "no"])
+            rows.append(
+                [
+                    f"stepping, {quantity} ≤ {tol:g}",
+                    "≥ 20×",
+                    f"{ratio:.3g}× ({_f(stock['stepping_wall_s'])} s {stock['solver']} / "
+                    f"{_f(heap['stepping_wall_s'])} s {heap['solver']})",
+                    "yes" if ratio >= 20 else "no",
+                ]
+            )
         elif heap:
-            rows.append([f"stepping, {quantity} ≤ {tol:g}", "≥ 20×",
-                         f"no stock solver reached it within the limit; heaptransient {_f(heap['stepping_wall_s'])} s",
-                         "yes (stock > limit)"])
+            rows.append(
+                [
+                    f"stepping, {quantity} ≤ {tol:g}",
+                    "≥ 20×",
+                    f"no stock solver reached it within the limit; heaptransient {_f(heap['stepping_wall_s'])} s",
+                    "yes (stock > limit)",
+                ]
+            )
     e2e = summary.get("e2e") or {}
     for key, entry in e2e.items():
         heap = [v for k, v in entry.items() if k.startswith("heap")]
@@ -488,38 +821,76 @@ def floors(runs, targets, summary, out):
             h = min(heap, key=lambda v: v["wall_s"])
             name, s_ = min(stock.items(), key=lambda kv: kv[1]["wall_s"])
             ratio = s_["wall_s"] / h["wall_s"]
-            rows.append([f"end to end (fresh process), {key.replace('@', ' ≤ ')}", "≥ 100×",
-                         f"{ratio:.3g}× ({_f(s_['wall_s'])} s {name} / {_f(h['wall_s'])} s)",
-                         "yes" if ratio >= 100 else "no"])
+            rows.append(
+                [
+                    f"end to end (fresh process), {key.replace('@', ' ≤ ')}",
+                    "≥ 100×",
+                    f"{ratio:.3g}× ({_f(s_['wall_s'])} s {name} / {_f(h['wall_s'])} s)",
+                    "yes" if ratio >= 100 else "no",
+                ]
+            )
     best = bench.fastest(pool, "all_stays", 1e-4, bench.HEAP)
     if best:
-        r = next(r for r in runs if all(r[k] == best[k] for k in
-                 ("sweep", "solver", "regularisation", "cells", "eps", "rtol")))
+        r = next(
+            r
+            for r in runs
+            if all(r[k] == best[k] for k in ("sweep", "solver", "regularisation", "cells", "eps", "rtol"))
+        )
         ok_steady = r["stepping_wall_s"] <= 0.1 and max(r["err_v_surf"], r["err_q"], r["err_h"]) <= 1e-4
-        rows.append(["1e-4 in V_surf, q, h from rest (first time they stay within it)", "≤ 0.1 s",
-                     f"{_f(best['stepping_wall_s'])} s ({best['solver']}, {best['regularisation']}, N={best['cells']}, "
-                     f"γ̇ε={_f(best['eps'])}, rtol={_f(best['rtol'])})", "yes" if best["stepping_wall_s"] <= 0.1 else "no"])
-        rows.append(["… and on to the steady state (residual < 1e-7) of that setting", "≤ 0.1 s",
-                     f"{_f(r['stepping_wall_s'])} s, errors at steady V {_f(r['err_v_surf'], 2)}, q {_f(r['err_q'], 2)}, "
-                     f"h {_f(r['err_h'], 2)}", "yes" if ok_steady else "no"])
+        rows.append(
+            [
+                "1e-4 in V_surf, q, h from rest (first time they stay within it)",
+                "≤ 0.1 s",
+                f"{_f(best['stepping_wall_s'])} s ({best['solver']}, {best['regularisation']}, N={best['cells']}, "
+                f"γ̇ε={_f(best['eps'])}, rtol={_f(best['rtol'])})",
+                "yes" if best["stepping_wall_s"] <= 0.1 else "no",
+            ]
+        )
+        rows.append(
+            [
+                "… and on to the steady state (residual < 1e-7) of that setting",
+                "≤ 0.1 s",
+                f"{_f(r['stepping_wall_s'])} s, errors at steady V {_f(r['err_v_surf'], 2)}, q {_f(r['err_q'], 2)}, "
+                f"h {_f(r['err_h'], 2)}",
+                "yes" if ok_steady else "no",
+            ]
+        )
     for name in bench.HEAP:
-        sc = sorted((r for r in runs if r["sweep"] == "scaling" and r["solver"] == name and r["status"] == "ok"
-                     and r["time_per_step_s"]), key=lambda r: r["cells"])
+        sc = sorted(
+            (
+                r
+                for r in runs
+                if r["sweep"] == "scaling" and r["solver"] == name and r["status"] == "ok" and r["time_per_step_s"]
+            ),
+            key=lambda r: r["cells"],
+        )
         if len(sc) >= 3:
             n = np.log([r["cells"] for r in sc if r["cells"] >= 400])
             t = np.log([r["time_per_step_s"] for r in sc if r["cells"] >= 400])
             slope = float(np.polyfit(n, t, 1)[0]) if n.size >= 2 else float("nan")
             ratio = sc[-1]["time_per_step_s"] / sc[0]["time_per_step_s"]
-            rows.append([f"cost per step linear in N ({name})", "exponent ≤ 1 up to 3200",
-                         f"exponent {slope:.2f} for N = 400…{sc[-1]['cells']}; ×{ratio:.3g} from N = {sc[0]['cells']} "
-                         f"to {sc[-1]['cells']}", "yes" if slope <= 1.1 else "no"])
+            rows.append(
+                [
+                    f"cost per step linear in N ({name})",
+                    "exponent ≤ 1 up to 3200",
+                    f"exponent {slope:.2f} for N = 400…{sc[-1]['cells']}; ×{ratio:.3g} from N = {sc[0]['cells']} "
+                    f"to {sc[-1]['cells']}",
+                    "yes" if slope <= 1.1 else "no",
+                ]
+            )
     if (out / "coldstart.json").exists():
         cs = json.loads((out / "coldstart.json").read_text())
         for cmd, target in (("heaptransient steady", 0.5), ("heaptransient run", 3.0)):
             if cmd in cs:
                 v = cs[cmd]["median_s"]
-                rows.append([f"`{cmd}` from a cold start", f"≤ {target:g} s", f"{v:.3g} s (median)",
-                             "yes" if v <= target else "no"])
+                rows.append(
+                    [
+                        f"`{cmd}` from a cold start",
+                        f"≤ {target:g} s",
+                        f"{v:.3g} s (median)",
+                        "yes" if v <= target else "no",
+                    ]
+                )
     return _table(["floor", "target", "measured", "met"], rows)
 
 

@@ -13,8 +13,18 @@ from .scene import Bottom, Channel, Drive, Material, Numerics, Run, Scene, Scene
 __version__ = "0.1.0"
 
 __all__ = [
-    "Bottom", "Channel", "Drive", "Material", "Numerics", "Run", "Scene", "SceneError",
-    "simulate", "HeapFlowPDE", "ImplicitHeapSolver", "steady",
+    "Bottom",
+    "Channel",
+    "Drive",
+    "Material",
+    "Numerics",
+    "Run",
+    "Scene",
+    "SceneError",
+    "simulate",
+    "HeapFlowPDE",
+    "ImplicitHeapSolver",
+    "steady",
 ]
 
 

@@ -91,12 +91,21 @@ def _write_mp4(path, frames, fps):
             if writer is None:
                 size = (rgba.shape[1], rgba.shape[0])  # (width, height)
                 writer = imageio_ffmpeg.write_frames(
-                    str(path), size, fps=fps, codec="libx264", pix_fmt_in="rgba", pix_fmt_out="yuv420p",
+                    str(path),
+                    size,
+                    fps=fps,
+                    codec="libx264",
+                    pix_fmt_in="rgba",
+                    pix_fmt_out="yuv420p",
                     quality=None,  # libx264's default quality (crf 23), as before
-                    macro_block_size=1, ffmpeg_log_level="error")
+                    macro_block_size=1,
+                    ffmpeg_log_level="error",
+                )
                 writer.send(None)  # starts ffmpeg
             elif (rgba.shape[1], rgba.shape[0]) != size:
-                raise ValueError(f"frame size {rgba.shape[1]}x{rgba.shape[0]} differs from the first {size[0]}x{size[1]}")
+                raise ValueError(
+                    f"frame size {rgba.shape[1]}x{rgba.shape[0]} differs from the first {size[0]}x{size[1]}"
+                )
             writer.send(np.ascontiguousarray(rgba, dtype=np.uint8))
         if writer is None:
             raise ValueError("no frames to write")
@@ -153,15 +162,27 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
     ax.set_xlabel("u*")
     ax.set_ylabel("z*  (depth)")
     ax.legend(fontsize=7, loc="lower right")
-    label = ax.text(0.03, 0.04, "", transform=ax.transAxes, fontsize=9, family="monospace",
-                    bbox=dict(boxstyle="round", fc="w", alpha=0.8))
+    label = ax.text(
+        0.03,
+        0.04,
+        "",
+        transform=ax.transAxes,
+        fontsize=9,
+        family="monospace",
+        bbox=dict(boxstyle="round", fc="w", alpha=0.8),
+    )
     ax.set_title(data.name, fontsize=10)
 
     keep = t > 0 if _log_time(t) else np.ones_like(t, dtype=bool)
     for key, colour, ref in (("v_surf", "C0", cf.get("v_surf")), ("q", "C1", cf.get("q"))):
         scale = ref if ref is not None and np.isfinite(ref) and ref > 0 else max(1e-300, float(np.max(np.abs(d[key]))))
-        ax_t.plot(t[keep], d[key][keep] / scale, color=colour, lw=1.5,
-                  label=f"{key} / {'steady' if scale == ref else 'max'} ({scale:.4g})")
+        ax_t.plot(
+            t[keep],
+            d[key][keep] / scale,
+            color=colour,
+            lw=1.5,
+            label=f"{key} / {'steady' if scale == ref else 'max'} ({scale:.4g})",
+        )
     ax_t.axhline(1.0, color="k", ls="--", lw=0.8)
     if _log_time(t):
         ax_t.set_xscale("log")
@@ -193,8 +214,10 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
         from PIL import Image
 
         out = out.with_suffix(".gif")
-        images = [Image.fromarray(rgba).convert("P", palette=Image.Palette.ADAPTIVE)
-                  for rgba in _blit_frames(fig, frames, draw, animated)]
+        images = [
+            Image.fromarray(rgba).convert("P", palette=Image.Palette.ADAPTIVE)
+            for rgba in _blit_frames(fig, frames, draw, animated)
+        ]
         images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
     plt.close(fig)
     return out

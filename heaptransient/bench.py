@@ -96,15 +96,55 @@ STEADY_TOL = 1e-7
 ATOL = 1e-6
 
 RUN_FIELDS = (
-    "sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol", "status", "note",
-    "setup_wall_s", "setup_cpu_s", "t_stop", "t_steady", "stepping_wall_s", "stepping_cpu_s",
-    "steps", "rejected", "newton_iterations", "rhs_evaluations", "time_per_step_s",
-    "err_v_surf", "err_q", "err_h", "err_profile", "repeats", "limit_s",
+    "sweep",
+    "scene",
+    "solver",
+    "regularisation",
+    "cells",
+    "eps",
+    "rtol",
+    "status",
+    "note",
+    "setup_wall_s",
+    "setup_cpu_s",
+    "t_stop",
+    "t_steady",
+    "stepping_wall_s",
+    "stepping_cpu_s",
+    "steps",
+    "rejected",
+    "newton_iterations",
+    "rhs_evaluations",
+    "time_per_step_s",
+    "err_v_surf",
+    "err_q",
+    "err_h",
+    "err_profile",
+    "repeats",
+    "limit_s",
 )
 TARGET_FIELDS = (
-    "sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol", "quantity", "tol", "status",
-    "t_target", "stepping_wall_s", "stepping_cpu_s", "steps", "rhs_evaluations", "newton_iterations",
-    "err_v_surf", "err_q", "err_h", "err_profile", "repeats",
+    "sweep",
+    "scene",
+    "solver",
+    "regularisation",
+    "cells",
+    "eps",
+    "rtol",
+    "quantity",
+    "tol",
+    "status",
+    "t_target",
+    "stepping_wall_s",
+    "stepping_cpu_s",
+    "steps",
+    "rhs_evaluations",
+    "newton_iterations",
+    "err_v_surf",
+    "err_q",
+    "err_h",
+    "err_profile",
+    "repeats",
 )
 
 
@@ -122,8 +162,15 @@ class Config:
 
     def scene_object(self, t_end):
         over = dict(SCENES[self.scene]["overrides"])
-        over.update(cells=self.cells, eps=self.eps, regularisation=self.regularisation, rtol=self.rtol,
-                    t_end=t_end, steady_tol=STEADY_TOL, atol=ATOL)
+        over.update(
+            cells=self.cells,
+            eps=self.eps,
+            regularisation=self.regularisation,
+            rtol=self.rtol,
+            t_end=t_end,
+            steady_tol=STEADY_TOL,
+            atol=ATOL,
+        )
         if SOLVERS[self.solver]["family"] == "heap":
             method = SOLVERS[self.solver]["method"]
             over["method"] = "euler" if method == "exact" else method  # exact mode steps with backward Euler
@@ -140,8 +187,10 @@ def errors(eq, u):
     h_ref = cf.yield_depth if cf.regime == "pile" else cf.h
     prof = float(np.max(np.abs(u - eq.closed_form())) / cf.v_surf)
     return {
-        "err_v_surf": abs(v / cf.v_surf - 1.0), "err_q": abs(q / cf.q - 1.0),
-        "err_h": abs(h / h_ref - 1.0), "err_profile": prof,
+        "err_v_surf": abs(v / cf.v_surf - 1.0),
+        "err_q": abs(q / cf.q - 1.0),
+        "err_h": abs(h / h_ref - 1.0),
+        "err_profile": prof,
     }
 
 
@@ -229,12 +278,18 @@ class _Runner:
         info = self.solver.info
         if self.spec["family"] == "heap":
             return {
-                "steps": info["steps"], "rejected": info["rejected"],
-                "newton_iterations": info["newton_iterations"], "rhs_evaluations": info["rhs_evaluations"],
+                "steps": info["steps"],
+                "rejected": info["rejected"],
+                "newton_iterations": info["newton_iterations"],
+                "rhs_evaluations": info["rhs_evaluations"],
             }
         steps = None if self.spec["name"] == "scipy" else info.get("steps")  # py-pde stores nfev as "steps"
-        return {"steps": steps, "rejected": None, "newton_iterations": None,
-                "rhs_evaluations": int(self.eq.rhs_calls[0])}
+        return {
+            "steps": steps,
+            "rejected": None,
+            "newton_iterations": None,
+            "rhs_evaluations": int(self.eq.rhs_calls[0]),
+        }
 
 
 def tridiagonal_pattern(n):
@@ -269,7 +324,7 @@ def _first_to_stay(times, mask):
 
 QUANTITIES = {
     "v_surf": "V_surf first within tol of the closed form (the issue's definition; a regularised run "
-              "whose steady V_surf misses by more than tol can still cross the closed-form value on its way)",
+    "whose steady V_surf misses by more than tol can still cross the closed-form value on its way)",
     "v_surf_stays": "V_surf within tol from then on until steady state",
     "all_stays": "V_surf, q and h all within tol from then on until steady state",
 }
@@ -277,8 +332,7 @@ QUANTITIES = {
 
 
 def _target_series(ser, worst):
-    return (("v_surf", ser["err_v_surf"], False), ("v_surf_stays", ser["err_v_surf"], True),
-            ("all_stays", worst, True))
+    return (("v_surf", ser["err_v_surf"], False), ("v_surf_stays", ser["err_v_surf"], True), ("all_stays", worst, True))
 
 
 def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
@@ -324,8 +378,11 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
             break
         # stop before the next interval would carry the run far past the limit
         n = len(series["t"])
-        rate = clock.wall / max(t, 1e-300) if n < 2 else (
-            (series["wall"][-1] - series["wall"][-2]) / max(series["t"][-1] - series["t"][-2], 1e-300))
+        rate = (
+            clock.wall / max(t, 1e-300)
+            if n < 2
+            else ((series["wall"][-1] - series["wall"][-2]) / max(series["t"][-1] - series["t"][-2], 1e-300))
+        )
         nxt = times[min(np.searchsorted(times, t, side="right"), times.size - 1)]
         if clock.wall > limit or clock.wall + rate * (nxt - t) > 1.5 * limit:
             status = "capped"
@@ -377,8 +434,18 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
             tg.update(
                 stepping_wall_s=statistics.median(r["wall"] for r in recs),
                 stepping_cpu_s=statistics.median(r["cpu"] for r in recs),
-                **{k: recs[-1][k] for k in ("steps", "rhs_evaluations", "newton_iterations",
-                                            "err_v_surf", "err_q", "err_h", "err_profile")},
+                **{
+                    k: recs[-1][k]
+                    for k in (
+                        "steps",
+                        "rhs_evaluations",
+                        "newton_iterations",
+                        "err_v_surf",
+                        "err_q",
+                        "err_h",
+                        "err_profile",
+                    )
+                },
                 repeats=n_rep,
             )
     if row["steps"]:
@@ -447,7 +514,9 @@ HEAP = ("heap-trbdf2", "heap-euler")
 
 def quick_plan():
     """Configurations of the quick mode, in run order (the full plan: ``benchmarks/harness.py``)."""
-    return [Config("pile", s, "sqrt", 50, 1e-5, 1e-4, "quick") for s in ("heap-trbdf2", "heap-euler", "pde-scipy-sparse")]
+    return [
+        Config("pile", s, "sqrt", 50, 1e-5, 1e-4, "quick") for s in ("heap-trbdf2", "heap-euler", "pde-scipy-sparse")
+    ]
 
 
 def _hopeless(config, capped):
@@ -476,8 +545,10 @@ def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None):
             if key.startswith("t_end|"):
                 scene = key.split("|", 1)[1]
                 if t_ends.setdefault(scene, value) != value:
-                    raise InputError(f"{progress.path}: its runs of scene {scene!r} used t_end = {value:.6g}, "
-                                     f"not {t_ends[scene]:.6g}; give a new directory, or --overwrite to start again")
+                    raise InputError(
+                        f"{progress.path}: its runs of scene {scene!r} used t_end = {value:.6g}, "
+                        f"not {t_ends[scene]:.6g}; give a new directory, or --overwrite to start again"
+                    )
     runs, targets, series = [], [], {}
     capped = []
     for i, c in enumerate(configs):
@@ -489,15 +560,23 @@ def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None):
         dominated = _hopeless(c, capped) if SOLVERS[c.solver]["family"] == "pde" else None
         if dominated is not None:
             row = dict.fromkeys(RUN_FIELDS)
-            row.update({k: getattr(c, k) for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")})
-            row.update(status="skipped", limit_s=limit, repeats=0,
-                       note=f"> {limit:g} s: costlier than cells={dominated.cells}, eps={dominated.eps:g}, "
-                            f"rtol={dominated.rtol:g}, which passed the limit")
+            row.update(
+                {k: getattr(c, k) for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")}
+            )
+            row.update(
+                status="skipped",
+                limit_s=limit,
+                repeats=0,
+                note=f"> {limit:g} s: costlier than cells={dominated.cells}, eps={dominated.eps:g}, "
+                f"rtol={dominated.rtol:g}, which passed the limit",
+            )
             runs.append(row)
             for quantity in QUANTITIES:
                 for tol in TOLERANCES:
                     out = dict.fromkeys(TARGET_FIELDS)
-                    out.update({k: row[k] for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")})
+                    out.update(
+                        {k: row[k] for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")}
+                    )
                     out.update(quantity=quantity, tol=tol, status=f"> {limit:g} s")
                     targets.append(out)
             log(f"[{i + 1}/{len(configs)}] {c.solver} N={c.cells} eps={c.eps:g} rtol={c.rtol:g}: skipped (> limit)")
@@ -550,17 +629,23 @@ def machine_info():
     except OSError:
         pass
     info = {
-        "nproc": os.cpu_count(), "cpu": cpu, "platform": platform.platform(),
-        "python": platform.python_version(), "numpy": np.__version__, "scipy": scipy.__version__,
-        "py-pde": pde.__version__, "numba": numba.__version__,
+        "nproc": os.cpu_count(),
+        "cpu": cpu,
+        "platform": platform.platform(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "scipy": scipy.__version__,
+        "py-pde": pde.__version__,
+        "numba": numba.__version__,
         "OPENBLAS_CORETYPE": os.environ.get("OPENBLAS_CORETYPE"),
         "load_average": os.getloadavg() if hasattr(os, "getloadavg") else None,
     }
     try:
         from threadpoolctl import threadpool_info
 
-        info["blas"] = [{k: p.get(k) for k in ("internal_api", "version", "architecture", "num_threads")}
-                        for p in threadpool_info()]
+        info["blas"] = [
+            {k: p.get(k) for k in ("internal_api", "version", "architecture", "num_threads")} for p in threadpool_info()
+        ]
     except ImportError:
         info["blas"] = None
     return info
@@ -583,8 +668,16 @@ def write_outputs(out_dir, runs, targets, summary, series=None):
 
 def fastest(targets, quantity, tol, solvers, scene="pile"):
     """Fastest reached target row (by stepping wall time) among ``solvers``."""
-    rows = [r for r in targets if r["scene"] == scene and r["quantity"] == quantity and r["tol"] == tol
-            and r["solver"] in solvers and r["status"] == "reached" and r["stepping_wall_s"] is not None]
+    rows = [
+        r
+        for r in targets
+        if r["scene"] == scene
+        and r["quantity"] == quantity
+        and r["tol"] == tol
+        and r["solver"] in solvers
+        and r["status"] == "reached"
+        and r["stepping_wall_s"] is not None
+    ]
     return min(rows, key=lambda r: r["stepping_wall_s"]) if rows else None
 
 
@@ -604,8 +697,14 @@ def quick(out_dir, log=print, limit=10.0, *, overwrite=False, resume=False):
     configs = quick_plan()
     # the settings the stored measurements depend on: a resumed call must use the same
     header = {"mode": "quick", "limit_s": limit, "repeats": 1, "configs": [_key(c) for c in configs]}
-    progress = RunLog.prepare(out_dir, header, overwrite=overwrite, resume=resume, command="heaptransient bench",
-                              is_run=lambda key: not key.startswith("t_end|"))
+    progress = RunLog.prepare(
+        out_dir,
+        header,
+        overwrite=overwrite,
+        resume=resume,
+        command="heaptransient bench",
+        is_run=lambda key: not key.startswith("t_end|"),
+    )
     resumed = sum(_key(c) in progress.records for c in configs)
     progress.open()  # the directory and the file exist before the first run
     start = time.perf_counter()
@@ -619,14 +718,19 @@ def quick(out_dir, log=print, limit=10.0, *, overwrite=False, resume=False):
     best_heap = fastest(targets, "v_surf_stays", 1e-3, HEAP)
     best_stock = fastest(targets, "v_surf_stays", 1e-3, STOCK)
     summary = {
-        "mode": "quick", "machine": machine_info(), "t_end": t_ends, "limit_s": limit,
+        "mode": "quick",
+        "machine": machine_info(),
+        "t_end": t_ends,
+        "limit_s": limit,
         "fastest_to_1e-3": {"heaptransient": best_heap, "py-pde": best_stock},
-        "stepping_speedup_1e-3": (best_stock["stepping_wall_s"] / best_heap["stepping_wall_s"]
-                                  if best_heap and best_stock and best_heap["stepping_wall_s"] else None),
-        "wall_s": time.perf_counter() - start, "resumed_runs": resumed,
+        "stepping_speedup_1e-3": (
+            best_stock["stepping_wall_s"] / best_heap["stepping_wall_s"]
+            if best_heap and best_stock and best_heap["stepping_wall_s"]
+            else None
+        ),
+        "wall_s": time.perf_counter() - start,
+        "resumed_runs": resumed,
     }
     write_outputs(out_dir, runs, targets, summary)
     progress.finish()  # the outputs hold everything now
     return summary
-
-

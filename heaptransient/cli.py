@@ -58,24 +58,42 @@ def build_parser():
     commands.add_run_options(run)
 
     steady = sub.add_parser("steady", help="closed-form steady state of the paper")
-    steady.add_argument("--width", type=_length_or_none, default=57.0,
-                        help="channel width W* = W/d (none or inf: no side walls; default 57)")
+    steady.add_argument(
+        "--width",
+        type=_length_or_none,
+        default=57.0,
+        help="channel width W* = W/d (none or inf: no side walls; default 57)",
+    )
     group = steady.add_mutually_exclusive_group()
     group.add_argument("--flux", type=_float, help="flux per unit width Q*")
     group.add_argument("--angle", type=_float, help="surface angle in degrees")
-    steady.add_argument("--bottom", type=_length_or_none, default=None,
-                        help="depth z_b* of a rigid bottom (default none: a semi-infinite pile)")
+    steady.add_argument(
+        "--bottom",
+        type=_length_or_none,
+        default=None,
+        help="depth z_b* of a rigid bottom (default none: a semi-infinite pile)",
+    )
     steady.add_argument("--json", action="store_true", help="print one JSON object")
 
     bench = sub.add_parser("bench", help="quick work-precision benchmark against py-pde's stock solvers")
-    bench.add_argument("--out", default="benchmarks/results/quick", metavar="DIR",
-                       help="directory for runs.csv, targets.csv, summary.json (default benchmarks/results/quick)")
+    bench.add_argument(
+        "--out",
+        default="benchmarks/results/quick",
+        metavar="DIR",
+        help="directory for runs.csv, targets.csv, summary.json (default benchmarks/results/quick)",
+    )
     bench.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     keep = bench.add_mutually_exclusive_group()
-    keep.add_argument("--overwrite", action="store_true",
-                      help="write into a non-empty --out directory, replacing its results (default: refuse)")
-    keep.add_argument("--resume", action="store_true",
-                      help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl")
+    keep.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="write into a non-empty --out directory, replacing its results (default: refuse)",
+    )
+    keep.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl",
+    )
     commands.add_parsers(sub)  # scenarios, animate, sweep, figures
     parser.subcommands = sub.choices  # name -> parser, for parse_args
     return parser
@@ -154,8 +172,9 @@ def _bench(args):
     from .sweep import RunsInterrupted
 
     try:  # --out is checked before the first run; each finished run is stored at once
-        summary = bench.quick(args.out, log=(lambda msg: None) if args.json else print, overwrite=args.overwrite,
-                              resume=args.resume)
+        summary = bench.quick(
+            args.out, log=(lambda msg: None) if args.json else print, overwrite=args.overwrite, resume=args.resume
+        )
     except RunsInterrupted as err:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
@@ -176,8 +195,13 @@ def _resume(args):
 
     progress = args.progress if args.progress is not None else _sys.stderr.isatty()
     try:
-        result, run_dir = resume_run(args.resume, progress=progress and not args.json, plots=not args.no_plots,
-                                     animate=args.animate, on_stop=commands.acknowledge_stop)
+        result, run_dir = resume_run(
+            args.resume,
+            progress=progress and not args.json,
+            plots=not args.no_plots,
+            animate=args.animate,
+            on_stop=commands.acknowledge_stop,
+        )
     except RunInterrupted as err:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
@@ -190,7 +214,9 @@ def _resume(args):
 def _fed_run_scene(scene, args, out_dir):
     from .fed_output import run_scene
 
-    return run_scene(scene, args, out_dir, on_stop=commands.acknowledge_stop, max_memory=commands.max_memory_bytes(args))
+    return run_scene(
+        scene, args, out_dir, on_stop=commands.acknowledge_stop, max_memory=commands.max_memory_bytes(args)
+    )
 
 
 def _print_summary(s):
@@ -201,18 +227,26 @@ def _print_summary(s):
 
     print(f"scene         {s['scene']}   regime {s['regime']}")
     when = {"steady": s["t_steady"], "arrested": s["t_arrest"], "accelerating": s["t_accel"]}.get(s["status"])
-    print(f"status        {s['status']}" + ("" if when is None else f" at t* = {when:.6g}") + f"   (t_end reached {s['t_end']:.6g})")
+    print(
+        f"status        {s['status']}"
+        + ("" if when is None else f" at t* = {when:.6g}")
+        + f"   (t_end reached {s['t_end']:.6g})"
+    )
     print(f"theta         {s['theta_deg']:.6f} deg")
     print(f"V_surf*       {s['v_surf']:.6g}{rel('v_surf')}")
     print(f"q*            {s['q']:.6g}{rel('q')}")
     print(f"h*            {s['h']:.6g}{rel('h')}")
     if "mass_error" in s:  # a fed scene (heaptransient.fed_simulation)
-        print(f"fed           Q_in {s['feed']['q_in_final']:.6g}, H* at the column {s['feed']['surface']:.6g}, "
-              f"mass error {s['mass_error']:.2e}, closed-form θ {cf['theta_deg']:.6f} deg")
+        print(
+            f"fed           Q_in {s['feed']['q_in_final']:.6g}, H* at the column {s['feed']['surface']:.6g}, "
+            f"mass error {s['mass_error']:.2e}, closed-form θ {cf['theta_deg']:.6f} deg"
+        )
         if s.get("nucleation"):
             nuc = s["nucleation"]
-            print(f"nucleation    static layer at t* = {nuc['t']:.6g}, Q_in = {nuc['q']:.6g} "
-                  f"(Q(θ_b, W) = {nuc['q_threshold']:.6g})")
+            print(
+                f"nucleation    static layer at t* = {nuc['t']:.6g}, Q_in = {nuc['q']:.6g} "
+                f"(Q(θ_b, W) = {nuc['q_threshold']:.6g})"
+            )
     sv = s["solver"]
     print(
         f"solver        {sv['method']}: {sv['steps']} steps, {sv['rejected']} rejected, "
@@ -274,8 +308,10 @@ def main(argv: list[str] | None = None) -> int:
         import traceback
 
         traceback.print_exc()
-        print("heaptransient: internal error (a bug, not your input): please report it with the traceback above",
-              file=sys.stderr)
+        print(
+            "heaptransient: internal error (a bug, not your input): please report it with the traceback above",
+            file=sys.stderr,
+        )
         return 3
 
 
@@ -284,8 +320,10 @@ def _is_run_failure(err: Exception) -> bool:
 
     Looked up in ``sys.modules`` so that this module imports neither py-pde nor the figures.
     """
-    kinds = [getattr(sys.modules.get(module), name, None) for module, name in
-             (("pde.solvers.base", "ConvergenceError"), ("heaptransient.figures", "FigureCheckError"))]
+    kinds = [
+        getattr(sys.modules.get(module), name, None)
+        for module, name in (("pde.solvers.base", "ConvergenceError"), ("heaptransient.figures", "FigureCheckError"))
+    ]
     return any(kind is not None and isinstance(err, kind) for kind in kinds)
 
 

@@ -29,18 +29,34 @@ import sys
 def add_run_options(run):
     """Options of ``heaptransient run`` for its output directory."""
     run.add_argument("--out", default=None, metavar="DIR", help="run directory (default: runs/<scene>-<timestamp>/)")
-    run.add_argument("--resume", default=None, metavar="RUN_DIR",
-                     help="continue an interrupted run from its last stored state (no scenario or overrides)")
+    run.add_argument(
+        "--resume",
+        default=None,
+        metavar="RUN_DIR",
+        help="continue an interrupted run from its last stored state (no scenario or overrides)",
+    )
     run.add_argument("--animate", action="store_true", help="also write animation.mp4 (GIF without ffmpeg)")
     run.add_argument("--all", action="store_true", help="run every scene in the scenario's SCENES (into DIR/<name>/)")
     run.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
-    run.add_argument("--overwrite", action="store_true",
-                     help="replace the run files in a non-empty --out directory (default: refuse)")
-    run.add_argument("--max-memory", type=float, default=None, metavar="GB",
-                     help="memory the run may use, in GB (10^9 bytes), instead of what the machine has available: "
-                          "lets a run the memory estimate refuses try anyway")
-    run.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                     help="progress bar on stderr (default: when stderr is a terminal; never with --json)")
+    run.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run files in a non-empty --out directory (default: refuse)",
+    )
+    run.add_argument(
+        "--max-memory",
+        type=float,
+        default=None,
+        metavar="GB",
+        help="memory the run may use, in GB (10^9 bytes), instead of what the machine has available: "
+        "lets a run the memory estimate refuses try anyway",
+    )
+    run.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar on stderr (default: when stderr is a terminal; never with --json)",
+    )
 
 
 def add_parsers(sub):
@@ -59,32 +75,58 @@ def add_parsers(sub):
     sweep.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: the default scene)")
     sweep.add_argument("axes", nargs="*", help="key=v1,v2,... (cartesian product), e.g. width=19,57 flux=1,31.5")
     _parallel_options(sweep)
-    sweep.add_argument("--out", default=None, metavar="FILE",
-                       help="CSV file, a row appended as each run finishes (default: the table on stdout)")
+    sweep.add_argument(
+        "--out",
+        default=None,
+        metavar="FILE",
+        help="CSV file, a row appended as each run finishes (default: the table on stdout)",
+    )
     keep = sweep.add_mutually_exclusive_group()
     keep.add_argument("--overwrite", action="store_true", help="replace an existing --out file (default: refuse)")
-    keep.add_argument("--resume", action="store_true",
-                      help="continue the table in --out FILE: run only the scenes that have no row in it yet")
+    keep.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the table in --out FILE: run only the scenes that have no row in it yet",
+    )
 
     figures = sub.add_parser("figures", help="regenerate the paper's figures from simulations")
-    figures.add_argument("--out", default="figures", metavar="DIR",
-                         help="directory for the PNGs (default ./figures; the committed ones in a checkout: "
-                              "--out docs/figures --overwrite)")
+    figures.add_argument(
+        "--out",
+        default="figures",
+        metavar="DIR",
+        help="directory for the PNGs (default ./figures; the committed ones in a checkout: "
+        "--out docs/figures --overwrite)",
+    )
     keep = figures.add_mutually_exclusive_group()
-    keep.add_argument("--overwrite", action="store_true",
-                      help="write into a non-empty --out directory, replacing the figures there (default: refuse)")
-    keep.add_argument("--resume", action="store_true",
-                      help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl")
+    keep.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="write into a non-empty --out directory, replacing the figures there (default: refuse)",
+    )
+    keep.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl",
+    )
     _parallel_options(figures)
     figures.add_argument("--json", action="store_true", help="print the report as one JSON object")
 
 
 def _parallel_options(parser: argparse.ArgumentParser) -> None:
     """--workers and --scheduler of sweep and figures."""
-    parser.add_argument("--workers", type=_workers, default=None, metavar="N",
-                        help="local processes, at least 1 (default: one per core)")
-    parser.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                        help="Dask scheduler address (tcp://host:8786) instead of local processes")
+    parser.add_argument(
+        "--workers",
+        type=_workers,
+        default=None,
+        metavar="N",
+        help="local processes, at least 1 (default: one per core)",
+    )
+    parser.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="Dask scheduler address (tcp://host:8786) instead of local processes",
+    )
 
 
 def _workers(text: str) -> int:
@@ -95,7 +137,8 @@ def _workers(text: str) -> int:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number; give N ≥ 1, e.g. --workers 4") from None
     if value < 1:
         raise argparse.ArgumentTypeError(
-            f"{value} is less than 1; give N ≥ 1 (or leave --workers out for one process per core)")
+            f"{value} is less than 1; give N ≥ 1 (or leave --workers out for one process per core)"
+        )
     return value
 
 
@@ -113,8 +156,8 @@ def run_scenes(args):
     not what they differ in: ``fig9_profiles width=19 --all`` would run three copies
     of one scene under three names, so it is refused.
     """
-    from .scene import override_targets, varied_fields
     from .scenario_lookup import find_scenario, load_module, load_scene, parse_overrides
+    from .scene import override_targets, varied_fields
 
     if not args.all:
         return [load_scene(args.scenario, args.overrides)]
@@ -137,8 +180,9 @@ def run_scenes(args):
     return [scene.with_overrides(**overrides) for scene in scenes]
 
 
-STOP_NOTICE = ("heaptransient: stop requested; finishing the current step and saving "
-               "(press Ctrl-C again to stop at once)")
+STOP_NOTICE = (
+    "heaptransient: stop requested; finishing the current step and saving (press Ctrl-C again to stop at once)"
+)
 
 
 def acknowledge_stop(signum: int) -> None:
@@ -152,9 +196,16 @@ def run_scene(scene, args, out_dir=None):
 
     progress = args.progress if args.progress is not None else sys.stderr.isatty()
     progress = progress and not args.json
-    result, run_dir = run_to_directory(scene, out_dir, progress=progress, plots=not args.no_plots,
-                                       animate=args.animate, on_stop=acknowledge_stop, overwrite=args.overwrite,
-                                       max_memory=max_memory_bytes(args))
+    result, run_dir = run_to_directory(
+        scene,
+        out_dir,
+        progress=progress,
+        plots=not args.no_plots,
+        animate=args.animate,
+        on_stop=acknowledge_stop,
+        overwrite=args.overwrite,
+        max_memory=max_memory_bytes(args),
+    )
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     return summary
@@ -281,13 +332,18 @@ def _sweep(args):
     scenes = expand(base, **sweep_axes(items))  # bad names and values fail here, before any run
     if args.out is None:
         if args.overwrite or args.resume:
-            raise InputError("--overwrite and --resume refer to the table in --out FILE: give --out "
-                         "(without it the table goes to stdout)")
+            raise InputError(
+                "--overwrite and --resume refer to the table in --out FILE: give --out "
+                "(without it the table goes to stdout)"
+            )
         try:
             rows = run_sweep(scenes, scheduler=args.scheduler, workers=args.workers)
         except KeyboardInterrupt:
-            print("heaptransient: sweep interrupted; nothing was kept: give --out FILE to store each row "
-                  "as its run finishes (and --resume to continue)", file=sys.stderr)
+            print(
+                "heaptransient: sweep interrupted; nothing was kept: give --out FILE to store each row "
+                "as its run finishes (and --resume to continue)",
+                file=sys.stderr,
+            )
             return 130
         buffer = io.StringIO()
         write_csv(rows, buffer)
@@ -314,8 +370,9 @@ def _figures(args):
     from .sweep import RunsInterrupted
 
     try:
-        report = make_figures(args.out, scheduler=args.scheduler, workers=args.workers, overwrite=args.overwrite,
-                              resume=args.resume)
+        report = make_figures(
+            args.out, scheduler=args.scheduler, workers=args.workers, overwrite=args.overwrite, resume=args.resume
+        )
     except RunsInterrupted as err:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130

@@ -104,7 +104,9 @@ class ExactStep:
         below_yield = self.yield_stress[below] * sigma[below] * below_sheared
         rhs_p = rhs_p + below_yield - np.concatenate([[0.0], below_yield[:-1]])
         spacing = self.spacing[below]
-        U = np.where(moving, np.bincount(cell_plug, weights=guess * self.mass) / np.bincount(cell_plug, weights=self.mass), 0.0)
+        U = np.where(
+            moving, np.bincount(cell_plug, weights=guess * self.mass) / np.bincount(cell_plug, weights=self.mass), 0.0
+        )
 
         def residual(U):
             nxt = np.append(U[1:], 0.0)  # plug below (the wall after the last)
@@ -181,7 +183,9 @@ class ExactStep:
                 return None
             U, starts, stops = out
             u = np.repeat(U, stops - starts + 1)
-            changed, sheared, sigma, moving_new, rho_new = self._update(u0, h, g, u, U, starts, stops, sheared, sigma, moving, rho)
+            changed, sheared, sigma, moving_new, rho_new = self._update(
+                u0, h, g, u, U, starts, stops, sheared, sigma, moving, rho
+            )
             self.passes += 1
             if not changed:
                 return u

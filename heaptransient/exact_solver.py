@@ -33,9 +33,19 @@ class ExactHeapSolver(SolverBase):
     name = "heap-exact"
     pde: HeapFlowPDE
 
-    def __init__(self, pde: HeapFlowPDE, *, backend: str = "numpy", adaptive: bool = True, rtol: float = 1e-4,
-                 atol: float = 1e-6, dt_min: float = 1e-12, dt_max: float = math.inf, method: str = "euler",
-                 resume_state: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        pde: HeapFlowPDE,
+        *,
+        backend: str = "numpy",
+        adaptive: bool = True,
+        rtol: float = 1e-4,
+        atol: float = 1e-6,
+        dt_min: float = 1e-12,
+        dt_max: float = math.inf,
+        method: str = "euler",
+        resume_state: dict[str, Any] | None = None,
+    ) -> None:
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian"):
             raise TypeError("solver 'heap-exact' needs a heaptransient.HeapFlowPDE")
@@ -58,10 +68,24 @@ class ExactHeapSolver(SolverBase):
         dt = 1e-3 if dt is None else dt
         info = self.info
         info.update(
-            dt=float(dt), dt_next=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
-            rhs_evaluations=0, jacobian_evaluations=0, active_set_passes=0, dt_adaptive=self.adaptive,
-            method="exact-euler", order=1, stochastic=False, backend="numpy", history_t=[],
-            history_residual=[], dt_last=float(dt), dt_max_accepted=0.0,
+            dt=float(dt),
+            dt_next=float(dt),
+            steps=0,
+            rejected=0,
+            newton_failures=0,
+            newton_iterations=0,
+            rhs_evaluations=0,
+            jacobian_evaluations=0,
+            active_set_passes=0,
+            dt_adaptive=self.adaptive,
+            method="exact-euler",
+            order=1,
+            stochastic=False,
+            backend="numpy",
+            history_t=[],
+            history_residual=[],
+            dt_last=float(dt),
+            dt_max_accepted=0.0,
         )
         pde = self.pde
         memory: dict[str, Any] = {"t": None, "du": None, "dt": None}
@@ -92,7 +116,8 @@ class ExactHeapSolver(SolverBase):
                 info["active_set_passes"] += self.exact.passes - passes
                 if u1 is None or not np.all(np.isfinite(u1)):
                     dt_next = shrink_after_failure(
-                        self, dt, t, "Try a smaller initial dt or the regularised mode (regularisation='sqrt').")
+                        self, dt, t, "Try a smaller initial dt or the regularised mode (regularisation='sqrt')."
+                    )
                     continue
                 du = u1 - u
                 err = 0.0

@@ -44,11 +44,28 @@ def write(path, snapshot):
     save_npz_atomically(path, **arrays)
 
 
-_LAYOUT = {"meta": "text", "y": "vector", "plane_y": "vector?", "info_history_t": "vector",
-           "info_history_residual": "vector", "solver_y": "vector?", "solver_f": "vector?"}
+_LAYOUT = {
+    "meta": "text",
+    "y": "vector",
+    "plane_y": "vector?",
+    "info_history_t": "vector",
+    "info_history_residual": "vector",
+    "solver_y": "vector?",
+    "solver_f": "vector?",
+}
 # what the loop takes over from the snapshot (fed_simulation.simulate_fed), by JSON kind; "?": may be null
-_META = {"t": "number", "mass0": "number", "dt": "number", "phase": "object?", "events": "object",
-         "phases": "array", "notes": "array", "monitor": "object", "info": "object", "solver_state": "object?"}
+_META = {
+    "t": "number",
+    "mass0": "number",
+    "dt": "number",
+    "phase": "object?",
+    "events": "object",
+    "phases": "array",
+    "notes": "array",
+    "monitor": "object",
+    "info": "object",
+    "solver_state": "object?",
+}
 _INFO_COUNTS = ("steps", "rejected", "newton_failures", "newton_iterations", "rhs_evaluations", "dt_max_accepted")
 _KINDS = {"number": (int, float), "object": dict, "array": list}
 
@@ -78,12 +95,12 @@ def read(path: str | Path) -> dict:
             raise RunFileError(path, f"its meta field {key!r} is missing or not a JSON {spec.rstrip('?')}: {damaged}")
     info = snapshot["info"]
     if not all(isinstance(info.get(k), (int, float)) and not isinstance(info.get(k), bool) for k in _INFO_COUNTS):
-        raise RunFileError(path, f"its meta field 'info' lacks the step counters ({', '.join(_INFO_COUNTS)}): "
-                                 f"{damaged}")
+        raise RunFileError(
+            path, f"its meta field 'info' lacks the step counters ({', '.join(_INFO_COUNTS)}): {damaged}"
+        )
     if not {"flowed", "ratio"} <= snapshot["monitor"].keys():
         raise RunFileError(path, f"its meta field 'monitor' lacks 'flowed' and 'ratio': {damaged}")
-    if not math.isfinite(snapshot["t"]) or snapshot["t"] < 0 or ck["y"].size == 0 \
-            or not np.all(np.isfinite(ck["y"])):
+    if not math.isfinite(snapshot["t"]) or snapshot["t"] < 0 or ck["y"].size == 0 or not np.all(np.isfinite(ck["y"])):
         raise RunFileError(path, f"its time or its state y is not finite: {damaged}")
     for name in _ARRAYS:
         snapshot[name] = ck.get(name)

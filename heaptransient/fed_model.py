@@ -62,7 +62,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from pde import PDEBase, ScalarField
+from pde import PDEBase
 
 from .fed_solver import BorderedJacobian
 from .grid import DepthGrid
@@ -198,7 +198,8 @@ class FedColumnPDE(PDEBase):
         self.walls = scene.width is not None
         self.wall_coefficient = (
             2.0 * m.mu_w / scene.width * m.phi * 0.5 * (grid.faces[1:] ** 2 - grid.faces[:-1] ** 2)
-            if self.walls else np.zeros(grid.cells)
+            if self.walls
+            else np.zeros(grid.cells)
         )
         self.wall_eps = num.wall_velocity_scale
         self.mass = np.concatenate([m.phi * grid.widths, [1.0, 1.0]])
@@ -384,7 +385,6 @@ class FedColumnPDE(PDEBase):
 
     def diagnose(self, y, t):
         """Scalar diagnostics of state ``y`` at time ``t`` (see :data:`heaptransient.fed_simulation.FIELDS`)."""
-        n = self.cells
         u, (s, outflux) = self.unpack(y)
         theta, _ = self.geometry.angle(s)
         ell, _ = self.geometry.scale(s)

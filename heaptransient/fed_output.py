@@ -30,22 +30,48 @@ from . import interrupt
 from .errors import InputError, RunFileError
 from .jsonio import jsonable, write_json
 from .output import (
-    clear_run_files, new_run_dir,
-    CHECKPOINT, DIAGNOSTICS, REMAKE, SCENE, STATES, RunData, Throttle, check_resumable,
-    file_storage, finish_run, interrupted_outside_loop, read_diagnostics,
-    read_scene_file, truncate_run,
+    CHECKPOINT,
+    DIAGNOSTICS,
+    REMAKE,
+    SCENE,
+    STATES,
+    RunData,
+    Throttle,
+    check_resumable,
+    clear_run_files,
+    file_storage,
+    finish_run,
+    interrupted_outside_loop,
+    new_run_dir,
+    read_diagnostics,
+    read_scene_file,
+    truncate_run,
 )
 
 
 def _closed_form(target):
-    return {"regime": target.regime, "v_surf": target.v_surf, "q": target.q, "h": target.h,
-            "yield_depth": target.yield_depth, "theta_deg": target.theta_deg, "accel_depth": target.accel_depth}
+    return {
+        "regime": target.regime,
+        "v_surf": target.v_surf,
+        "q": target.q,
+        "h": target.h,
+        "yield_depth": target.yield_depth,
+        "theta_deg": target.theta_deg,
+        "accel_depth": target.accel_depth,
+    }
 
 
 def storage_info(scene, out_grid, target, profile):
     """HDF5 attributes: the output depths, the closed form the feed leads to, the scene."""
-    return jsonable({"z": out_grid.centres, "z_faces": out_grid.faces, "closed_form_u": profile,
-                     "closed_form": _closed_form(target), "scene": scene.to_dict()})
+    return jsonable(
+        {
+            "z": out_grid.centres,
+            "z_faces": out_grid.faces,
+            "closed_form_u": profile,
+            "closed_form": _closed_form(target),
+            "scene": scene.to_dict(),
+        }
+    )
 
 
 def _target_profile(scene, target, z):
@@ -59,16 +85,31 @@ def _target_profile(scene, target, z):
 def run_data(result):
     """The :class:`heaptransient.output.RunData` of a :class:`~heaptransient.fed_result.FedResult`."""
     profile = result.closed_form_profile()
-    return RunData(name=result.scene.name, times=np.asarray(result.times), z=np.asarray(result.z),
-                   u=np.asarray(result.u), diagnostics={k: np.asarray(v) for k, v in result.diagnostics.items()},
-                   closed_form_u=None if profile is None else np.asarray(profile),
-                   closed_form=jsonable(_closed_form(result.closed_form)), summary=jsonable(result.summary()),
-                   scene=jsonable(result.scene.to_dict()))
+    return RunData(
+        name=result.scene.name,
+        times=np.asarray(result.times),
+        z=np.asarray(result.z),
+        u=np.asarray(result.u),
+        diagnostics={k: np.asarray(v) for k, v in result.diagnostics.items()},
+        closed_form_u=None if profile is None else np.asarray(profile),
+        closed_form=jsonable(_closed_form(result.closed_form)),
+        summary=jsonable(result.summary()),
+        scene=jsonable(result.scene.to_dict()),
+    )
 
 
-def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs",
-                         max_memory: float | None = None, on_stop: Callable[[int], None] | None = None,
-                         overwrite: bool = False):
+def run_fed_to_directory(
+    scene,
+    out_dir=None,
+    *,
+    progress=False,
+    plots=True,
+    animate=False,
+    root="runs",
+    max_memory: float | None = None,
+    on_stop: Callable[[int], None] | None = None,
+    overwrite: bool = False,
+):
     """Run the fed ``scene`` and write its directory (module docstring); returns ``(result, run_dir)``.
 
     As :func:`heaptransient.output.run_to_directory`: first
@@ -93,12 +134,19 @@ def run_fed_to_directory(scene, out_dir=None, *, progress=False, plots=True, ani
         storage = file_storage(run_dir / STATES, info)  # closed after every state: a kill loses nothing
         with (run_dir / DIAGNOSTICS).open("w", newline="") as fh:
             csv.writer(fh).writerow(["t", *FIELDS])
-        return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate,
-                        on_stop=on_stop)
+        return _execute(
+            scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate, on_stop=on_stop
+        )
 
 
-def resume_fed_run(run_dir: str | Path, *, progress: bool = False, plots: bool = True,
-                   animate: bool = False, on_stop: Callable[[int], None] | None = None) -> tuple[Any, Path]:
+def resume_fed_run(
+    run_dir: str | Path,
+    *,
+    progress: bool = False,
+    plots: bool = True,
+    animate: bool = False,
+    on_stop: Callable[[int], None] | None = None,
+) -> tuple[Any, Path]:
     """Continue the interrupted fed run in ``run_dir`` from its checkpoint; returns ``(result, run_dir)``.
 
     As :func:`heaptransient.output.resume_run`: what was written after the checkpoint
@@ -129,17 +177,39 @@ def resume_fed_run(run_dir: str | Path, *, progress: bool = False, plots: bool =
     if resume["solver_state"] is not None:
         arrays += [resume["solver_state"]["y"], resume["solver_state"]["f"]]
     if any(a is not None and a.size != size for a in arrays):
-        raise RunFileError(run_dir / CHECKPOINT, f"holds states of another size than the {size} values of the scene "
-                                                 f"in {SCENE}: the files are of different runs; {REMAKE}")
+        raise RunFileError(
+            run_dir / CHECKPOINT,
+            f"holds states of another size than the {size} values of the scene "
+            f"in {SCENE}: the files are of different runs; {REMAKE}",
+        )
     resume["history"] = truncate_run(run_dir, resume["t"], FIELDS, cells=out_grid.cells)
     info = storage_info(scene, out_grid, eq.target, _target_profile(scene, eq.target, out_grid.centres))
     storage = file_storage(run_dir / STATES, info, append=True)
-    return _execute(scene, prepared, run_dir, storage, progress=progress, plots=plots, animate=animate,
-                    resume=resume, on_stop=on_stop)
+    return _execute(
+        scene,
+        prepared,
+        run_dir,
+        storage,
+        progress=progress,
+        plots=plots,
+        animate=animate,
+        resume=resume,
+        on_stop=on_stop,
+    )
 
 
-def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, resume=None,
-             on_stop: Callable[[int], None] | None = None):
+def _execute(
+    scene,
+    prepared,
+    run_dir,
+    storage,
+    *,
+    progress,
+    plots,
+    animate,
+    resume=None,
+    on_stop: Callable[[int], None] | None = None,
+):
     """Run with the CSV rows and the checkpoint written at every stored time; then summary, plots, animation.
 
     ``on_stop(signum)`` acknowledges the first Ctrl-C / SIGTERM; the run then stops at
@@ -167,8 +237,15 @@ def _execute(scene, prepared, run_dir, storage, *, progress, plots, animate, res
 
         try:
             with interrupt.graceful(on_stop):  # Ctrl-C / SIGTERM stop the run between two steps
-                result = simulate_fed(scene, storage=storage, on_record=on_record, prepared=prepared,
-                                      progress=progress, resume=resume, checkpoint=checkpoint)
+                result = simulate_fed(
+                    scene,
+                    storage=storage,
+                    on_record=on_record,
+                    prepared=prepared,
+                    progress=progress,
+                    resume=resume,
+                    checkpoint=checkpoint,
+                )
         except KeyboardInterrupt:  # outside py-pde's loop (its controller catches the ones inside)
             checkpoints.flush()
             storage.close()
@@ -187,9 +264,16 @@ def run_scene(scene, args, out_dir=None, on_stop=None, max_memory=None):
     import sys
 
     progress = (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.json
-    result, run_dir = run_fed_to_directory(scene, out_dir, progress=progress, plots=not args.no_plots,
-                                           animate=args.animate, on_stop=on_stop, overwrite=args.overwrite,
-                                           max_memory=max_memory)
+    result, run_dir = run_fed_to_directory(
+        scene,
+        out_dir,
+        progress=progress,
+        plots=not args.no_plots,
+        animate=args.animate,
+        on_stop=on_stop,
+        overwrite=args.overwrite,
+        max_memory=max_memory,
+    )
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
     return summary

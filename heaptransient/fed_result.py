@@ -72,9 +72,13 @@ class FedResult:
             return None
         s = self.scene
         q_b = threshold_flux(_tan(s.feed.incline), s.width, s.material)
-        return {"t": ev["t_nucleation"], "q": ev["q_nucleation"], "q_threshold": q_b,
-                "relative_error": ev["q_nucleation"] / q_b - 1.0 if math.isfinite(q_b) and q_b > 0 else None,
-                "depth": ev["depth_nucleation"]}
+        return {
+            "t": ev["t_nucleation"],
+            "q": ev["q_nucleation"],
+            "q_threshold": q_b,
+            "relative_error": ev["q_nucleation"] / q_b - 1.0 if math.isfinite(q_b) and q_b > 0 else None,
+            "depth": ev["depth_nucleation"],
+        }
 
     def closed_form_profile(self, z=None):
         """The steady profile of :attr:`closed_form` at depths ``z`` (default :attr:`z`)."""
@@ -123,15 +127,25 @@ class FedResult:
             "h": fin["h"],
             "kinetic_energy": fin["kinetic_energy"],
             "residual": fin["residual"],
-            "closed_form": {"v_surf": cf.v_surf, "q": cf.q, "h": cf.h, "yield_depth": cf.yield_depth,
-                            "theta_deg": cf.theta_deg},
+            "closed_form": {
+                "v_surf": cf.v_surf,
+                "q": cf.q,
+                "h": cf.h,
+                "yield_depth": cf.yield_depth,
+                "theta_deg": cf.theta_deg,
+            },
             "errors": self.errors(),
             "mass_error": self.mass_error,
             "feed": {
-                "kind": s.feed.kind, "q_in_final": self.pde.schedule.final, "length": s.feed.length,
-                "position": s.feed.column_position, "incline": s.feed.incline,
-                "fed_mass": fin["fed_mass"], "stored_mass_change": fin["stored_mass"] - self.diagnostics["stored_mass"][0],
-                "outflux": fin["outflux"], "surface": fin["surface"],
+                "kind": s.feed.kind,
+                "q_in_final": self.pde.schedule.final,
+                "length": s.feed.length,
+                "position": s.feed.column_position,
+                "incline": s.feed.incline,
+                "fed_mass": fin["fed_mass"],
+                "stored_mass_change": fin["stored_mass"] - self.diagnostics["stored_mass"][0],
+                "outflux": fin["outflux"],
+                "surface": fin["surface"],
                 "q_threshold": None if tan_b is None else threshold_flux(tan_b, s.width, s.material),
                 "q_max": st.max_flux(s.width, s.material) if s.width is not None else None,
                 "predicted_regime": regime(self.pde.schedule.final, s.width, s.material, tan_b),

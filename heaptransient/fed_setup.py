@@ -21,9 +21,9 @@ import math
 import numpy as np
 
 from . import steady as st
-from .feed import FeedSchedule
 from .fed_model import FedColumnPDE, HeapGeometry, InclineGeometry
 from .fed_steady import fed_steady_state, plane_depth, threshold_flux
+from .feed import FeedSchedule
 from .grid import DepthGrid
 
 
@@ -127,7 +127,10 @@ def output_grid(scene, schedule, first):
     if q_max < q_b and q_max > 0:
         deepest.append(plane_depth(q_max, tan_b, scene.width, m))
     else:
-        deepest += [_yield_depth(tan_b, scene.width, m), _yield_depth(_pile_angle(q_max, scene.width, m), scene.width, m)]
+        deepest += [
+            _yield_depth(tan_b, scene.width, m),
+            _yield_depth(_pile_angle(q_max, scene.width, m), scene.width, m),
+        ]
     depth = num.depth if num.depth is not None and num.depth > max(deepest) else num.depth_factor * max(deepest)
     return DepthGrid(depth, num.cells, num.grid)
 
@@ -139,8 +142,13 @@ def pile_from_plane(plane, y, out_grid):
     u, (h_n, outflux) = plane.unpack(y)
     z_plane = h_n * plane.grid.centres
     u2 = np.interp(out_grid.centres, np.r_[z_plane, h_n], np.r_[u, 0.0], right=0.0)
-    geometry = HeapGeometry(feed.length, feed.column_position, theta_base=math.radians(feed.incline),
-                            base_mass=feed.length * h_n, base_height=h_n)
+    geometry = HeapGeometry(
+        feed.length,
+        feed.column_position,
+        theta_base=math.radians(feed.incline),
+        base_mass=feed.length * h_n,
+        base_height=h_n,
+    )
     return FedColumnPDE(scene, geometry, out_grid, plane.schedule, u2, 0.0, outflux, plane.target)
 
 

@@ -46,8 +46,22 @@ from .fed_setup import _tan, _yield_depth, build_pde, output_grid, pile_from_pla
 from .fed_steady import threshold_flux
 
 FIELDS = (
-    "v_surf", "q", "h", "kinetic_energy", "residual", "theta", "tan_theta", "surface", "depth",
-    "bottom_ratio", "feed", "stored_mass", "outflux", "fed_mass", "mass_error", "peak",
+    "v_surf",
+    "q",
+    "h",
+    "kinetic_energy",
+    "residual",
+    "theta",
+    "tan_theta",
+    "surface",
+    "depth",
+    "bottom_ratio",
+    "feed",
+    "stored_mass",
+    "outflux",
+    "fed_mass",
+    "mass_error",
+    "peak",
 )
 """Diagnostics recorded at every stored time."""
 
@@ -177,8 +191,11 @@ class PhaseMonitor:
                     return "refine"
                 frac = 1.0 if r0 <= self.mu_s or r0 == r1 else (r0 - self.mu_s) / (r0 - r1)
                 t_n = float(t0 + frac * (t1 - t0))
-                ev.update(t_nucleation=t_n, q_nucleation=eq.schedule.value(t_n),
-                          depth_nucleation=float(y0[n] + frac * (y1[n] - y0[n])))
+                ev.update(
+                    t_nucleation=t_n,
+                    q_nucleation=eq.schedule.value(t_n),
+                    depth_nucleation=float(y0[n] + frac * (y1[n] - y0[n])),
+                )
                 return "nucleated"
             self._ratio = r1
             return None
@@ -207,8 +224,9 @@ def _add_solver_info(total, info):
     return total
 
 
-def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=None, checkpoint=None, resume=None,
-                 progress=False):
+def simulate_fed(
+    scene, *, storage=None, trackers=(), on_record=None, prepared=None, checkpoint=None, resume=None, progress=False
+):
     """Run the fed ``scene`` from its initial state to steady state, a stop event or ``run.t_end``.
 
     ``storage`` (a py-pde storage) receives u on the fixed output depths at the stored
@@ -225,17 +243,32 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
     the uninterrupted run takes.
     """
     import pde
+    from pde.trackers.interrupts import FixedInterrupts
 
     from . import fed_solver as _  # noqa: F401  (registers "heap-fed")
-    from pde.trackers.interrupts import FixedInterrupts
 
     run, num = scene.run, scene.numerics
     schedule, eq, out_grid = prepared if prepared is not None else prepare(scene)
     storage = storage if storage is not None else pde.MemoryStorage()
     times = run.store_times()
-    loop = {"events": {}, "phases": [], "notes": [], "t": 0.0, "dt": 1e-4, "plane_y": None,
-            "info": {"steps": 0, "rejected": 0, "newton_failures": 0, "newton_iterations": 0,
-                     "rhs_evaluations": 0, "dt_max_accepted": 0.0, "history_t": [], "history_residual": []}}
+    loop = {
+        "events": {},
+        "phases": [],
+        "notes": [],
+        "t": 0.0,
+        "dt": 1e-4,
+        "plane_y": None,
+        "info": {
+            "steps": 0,
+            "rejected": 0,
+            "newton_failures": 0,
+            "newton_iterations": 0,
+            "rhs_evaluations": 0,
+            "dt_max_accepted": 0.0,
+            "history_t": [],
+            "history_residual": [],
+        },
+    }
     phase, solver_state, u_start, monitor_state = None, None, None, None
     if resume is not None:
         loop.update({k: resume[k] for k in ("events", "phases", "notes", "t", "dt", "plane_y", "info")})
@@ -253,12 +286,20 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
         current = getattr(eq, "solver_info", None) or {}
         at_step = state is not None and state["t"] == t_now
         y = np.array(state["y"]) if at_step else eq.pack(recorder.last_u)
-        return {"t": t_now, "y": y, "mass0": mass0, "phase": phase,
-                "events": dict(events), "phases": list(phases), "notes": list(notes),
-                "plane_y": loop["plane_y"], "dt": loop["dt"],
-                "info": _add_solver_info({**loop["info"]}, current),
-                "monitor": {"flowed": monitor.flowed, "ratio": monitor._ratio},
-                "solver_state": state if at_step else None}
+        return {
+            "t": t_now,
+            "y": y,
+            "mass0": mass0,
+            "phase": phase,
+            "events": dict(events),
+            "phases": list(phases),
+            "notes": list(notes),
+            "plane_y": loop["plane_y"],
+            "dt": loop["dt"],
+            "info": _add_solver_info({**loop["info"]}, current),
+            "monitor": {"flowed": monitor.flowed, "ratio": monitor._ratio},
+            "solver_state": state if at_step else None,
+        }
 
     def recorded(t, values, *, phase_change=False):
         if on_record is not None:
@@ -275,15 +316,22 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
         from .trackers import ProgressBar
 
         # the residual of the phase that is running (eq is rebound when a plane turns into a pile)
-        bar = ProgressBar(eq, FixedInterrupts(times), residual=lambda u, t_: eq.residual(eq.pack(u), t_), close_on_finalize=False)
+        bar = ProgressBar(
+            eq, FixedInterrupts(times), residual=lambda u, t_: eq.residual(eq.pack(u), t_), close_on_finalize=False
+        )
         trackers = [*trackers, bar]
     start = time.perf_counter()
     t, dt, status, stop = loop["t"], loop["dt"], "unfinished", None
-    if resume is None and eq.geometry.kind == "incline" \
-            and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material) \
-            and schedule.value(0.0) >= threshold_flux(_tan(scene.feed.incline), scene.width, scene.material):
-        notes.append("the initial layer is at least as deep as the yield depth h(θ_b) and the feed exceeds "
-                     "Q(θ_b, W): it is a pile from the start")
+    if (
+        resume is None
+        and eq.geometry.kind == "incline"
+        and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material)
+        and schedule.value(0.0) >= threshold_flux(_tan(scene.feed.incline), scene.width, scene.material)
+    ):
+        notes.append(
+            "the initial layer is at least as deep as the yield depth h(θ_b) and the feed exceeds "
+            "Q(θ_b, W): it is a pile from the start"
+        )
         events.update(t_nucleation=0.0, q_nucleation=schedule.value(0.0), depth_nucleation=eq.surface)
         recorder.record(eq, eq.make_state().data, 0.0, phase_change=True)
         eq, loop["plane_y"] = _pile(eq, eq.pack(eq.make_state().data), out_grid)
@@ -303,15 +351,32 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
         steady_stop = FedSteadyStop(eq, run.steady_tol, FixedInterrupts(later))
         tracker_list = [recorder, *trackers, steady_stop]
         if phase is None:
-            phase = {"kind": "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap"),
-                     "t_start": t}
-        final, info = eq.solve(state, t_range=(t, run.t_end), dt=dt, solver="heap-fed", tracker=tracker_list,
-                               ret_info=True, method=num.method, rtol=num.rtol, atol=num.atol,
-                               resume_state=solver_state)
+            phase = {
+                "kind": "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap"),
+                "t_start": t,
+            }
+        final, info = eq.solve(
+            state,
+            t_range=(t, run.t_end),
+            dt=dt,
+            solver="heap-fed",
+            tracker=tracker_list,
+            ret_info=True,
+            method=num.method,
+            rtol=num.rtol,
+            atol=num.atol,
+            resume_state=solver_state,
+        )
         interrupted = info.get("controller", {}).get("stop_reason") == "User interrupted simulation"
         stopped = getattr(eq, "solver_state", None)
-        if interrupted and checkpoint is not None and stopped is not None and stopped["f"] is not None \
-                and recorder.times and stopped["t"] > recorder.times[-1]:
+        if (
+            interrupted
+            and checkpoint is not None
+            and stopped is not None
+            and stopped["f"] is not None
+            and recorder.times
+            and stopped["t"] > recorder.times[-1]
+        ):
             # a stop ended the run at a step boundary after the last stored state (hours of steps on
             # a fine grid): the checkpoint takes that boundary, --resume goes on from it
             checkpoint(snapshot(stopped["t"]))
@@ -345,8 +410,10 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
             eq, loop["plane_y"] = _pile(eq, eq.pack(final.data), out_grid)
             continue
         if stop == "eroded":
-            notes.append(f"the pile eroded back to θ_b at t = {t:.6g} (the feed fell below Q(θ_b, W)); "
-                         "the reduced model does not turn the pile back into a plane flow")
+            notes.append(
+                f"the pile eroded back to θ_b at t = {t:.6g} (the feed fell below Q(θ_b, W)); "
+                "the reduced model does not turn the pile back into a plane flow"
+            )
         break
     wall = time.perf_counter() - start
     if bar is not None:
@@ -354,8 +421,22 @@ def simulate_fed(scene, *, storage=None, trackers=(), on_record=None, prepared=N
     if recorder._field is not None:
         storage.end_writing()
     times_arr, profiles, series = recorder.arrays()
-    result = FedResult(scene, eq, times_arr, out_grid.centres, profiles, series, status, storage, info_total,
-                       phases, events, t_steady=None, wall_time=wall, notes=notes)
+    result = FedResult(
+        scene,
+        eq,
+        times_arr,
+        out_grid.centres,
+        profiles,
+        series,
+        status,
+        storage,
+        info_total,
+        phases,
+        events,
+        t_steady=None,
+        wall_time=wall,
+        notes=notes,
+    )
     _decide_status(result, steady_stop)
     return result
 

@@ -47,7 +47,16 @@ from scipy.linalg.lapack import dgtsv
 
 from . import interrupt
 from .solver import (  # the TR-BDF2 coefficients of heap-implicit
-    C_ERR, D, GAMMA, METHODS, STOPPED, W0, W1, line_search, shrink_after_failure, shrink_after_rejection,
+    C_ERR,
+    GAMMA,
+    METHODS,
+    STOPPED,
+    W0,
+    W1,
+    D,
+    line_search,
+    shrink_after_failure,
+    shrink_after_rejection,
 )
 
 if TYPE_CHECKING:
@@ -116,9 +125,21 @@ class FedHeapSolver(SolverBase):
     name = "heap-fed"
     pde: FedColumnPDE
 
-    def __init__(self, pde: FedColumnPDE, *, backend: str = "numpy", method: str = "trbdf2", adaptive: bool = True,
-                 rtol: float = 1e-4, atol: float = 1e-6, dt_min: float = 1e-12, dt_max: float = math.inf,
-                 newton_tol: float = 1e-3, newton_max_iter: int = 25, resume_state: dict[str, Any] | None = None) -> None:
+    def __init__(
+        self,
+        pde: FedColumnPDE,
+        *,
+        backend: str = "numpy",
+        method: str = "trbdf2",
+        adaptive: bool = True,
+        rtol: float = 1e-4,
+        atol: float = 1e-6,
+        dt_min: float = 1e-12,
+        dt_max: float = math.inf,
+        newton_tol: float = 1e-3,
+        newton_max_iter: int = 25,
+        resume_state: dict[str, Any] | None = None,
+    ) -> None:
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian") or not hasattr(pde, "extra"):
             raise TypeError("solver 'heap-fed' needs a heaptransient.fed_model.FedColumnPDE")
@@ -177,7 +198,15 @@ class FedHeapSolver(SolverBase):
         return None
 
     def _line_search(
-        self, y: np.ndarray, delta: np.ndarray, g0: float, g1: float, t: float, piece: int, const: np.ndarray, scale: float
+        self,
+        y: np.ndarray,
+        delta: np.ndarray,
+        g0: float,
+        g1: float,
+        t: float,
+        piece: int,
+        const: np.ndarray,
+        scale: float,
     ) -> float:
         """λ in (0, 1) with |δ_v·R_v(y + λδ)| ≤ |g0|/2 (:func:`heaptransient.solver.line_search`)."""
         pde, mass, n = self.pde, self.pde.mass, self.pde.cells
@@ -201,7 +230,9 @@ class FedHeapSolver(SolverBase):
         sc[n + 1] = 1.0  # the outflux is not error-controlled (it follows q)
         return sc
 
-    def _step(self, y0: np.ndarray, f0: np.ndarray, t: float, dt: float, piece: int) -> tuple[np.ndarray, np.ndarray, float] | object | None:
+    def _step(
+        self, y0: np.ndarray, f0: np.ndarray, t: float, dt: float, piece: int
+    ) -> tuple[np.ndarray, np.ndarray, float] | object | None:
         """One step: (y1, f1, error_norm); None if Newton failed; ``solver.STOPPED`` on a stop request."""
         mass, n = self.pde.mass, self.pde.cells
         sc = self._scales(y0)
@@ -237,18 +268,37 @@ class FedHeapSolver(SolverBase):
         dt = 1e-3 if dt is None else dt
         info, pde = self.info, self.pde
         info.update(
-            dt=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
-            rhs_evaluations=0, dt_adaptive=self.adaptive, method=self.method, order=self.order,
-            stochastic=False, backend="numpy", history_t=[], history_residual=[],
-            dt_last=float(dt), dt_next=float(dt), dt_max_accepted=0.0, stop=None, event_refinements=0,
+            dt=float(dt),
+            steps=0,
+            rejected=0,
+            newton_failures=0,
+            newton_iterations=0,
+            rhs_evaluations=0,
+            dt_adaptive=self.adaptive,
+            method=self.method,
+            order=self.order,
+            stochastic=False,
+            backend="numpy",
+            history_t=[],
+            history_residual=[],
+            dt_last=float(dt),
+            dt_next=float(dt),
+            dt_max_accepted=0.0,
+            stop=None,
+            event_refinements=0,
         )
         exponent = -1.0 / (self.order + 1)
         cache: dict[str, Any] = {"t": None, "y": None, "f": None, "piece": None, "u": None}
         if self.resume_state:
             rs = self.resume_state
             info.update(dt_next=float(rs["dt_next"]), dt_last=float(rs["dt_last"]))
-            cache.update(t=float(rs["t"]), y=np.array(rs["y"]), f=None if rs["f"] is None else np.array(rs["f"]),
-                         piece=rs["piece"], u=np.array(state.data))
+            cache.update(
+                t=float(rs["t"]),
+                y=np.array(rs["y"]),
+                f=None if rs["f"] is None else np.array(rs["f"]),
+                piece=rs["piece"],
+                u=np.array(state.data),
+            )
         pde.solver_info = info  # type: ignore[attr-defined]  # read by checkpoints between steps
         schedule = pde.schedule
 
@@ -280,8 +330,12 @@ class FedHeapSolver(SolverBase):
                     continue
                 if out is None:
                     dt_next = shrink_after_failure(
-                        self, dt, t, "Loosen the stress regularisation (numerics.eps), refine the grid "
-                        "(numerics.cells) or shorten feed changes (a ramp instead of a step).")
+                        self,
+                        dt,
+                        t,
+                        "Loosen the stress regularisation (numerics.eps), refine the grid "
+                        "(numerics.cells) or shorten feed changes (a ramp instead of a step).",
+                    )
                     continue
                 y1: np.ndarray
                 f1: np.ndarray
@@ -312,7 +366,9 @@ class FedHeapSolver(SolverBase):
             finish(state, t, y, f, f_piece, dt_next)
             return t
 
-        def finish(state: TField, t: float, y: np.ndarray, f: np.ndarray | None, f_piece: int | None, dt_next: float) -> None:
+        def finish(
+            state: TField, t: float, y: np.ndarray, f: np.ndarray | None, f_piece: int | None, dt_next: float
+        ) -> None:
             u, extra = pde.unpack(y)
             state.data[...] = u
             pde.extra[...] = extra
@@ -320,7 +376,13 @@ class FedHeapSolver(SolverBase):
             info["t_reached"] = t
             cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
             # what a resumed run needs to take exactly the steps this one takes next
-            pde.solver_state = {"t": t, "y": y, "f": f, "piece": None if f_piece is None else int(f_piece), "dt_next": dt_next,  # type: ignore[attr-defined]  # a dynamic attribute
-                                "dt_last": info["dt_last"]}
+            pde.solver_state = {  # type: ignore[attr-defined]
+                "t": t,
+                "y": y,
+                "f": f,
+                "piece": None if f_piece is None else int(f_piece),
+                "dt_next": dt_next,  # type: ignore[attr-defined]  # a dynamic attribute
+                "dt_last": info["dt_last"],
+            }
 
         return stepper  # type: ignore[return-value]  # StepperType is generic in the field

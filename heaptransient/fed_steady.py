@@ -110,9 +110,7 @@ def regime_map(
     width: float | None, material: Material, angles_deg: Sequence[float], fluxes: Sequence[float]
 ) -> npt.NDArray[np.str_]:
     """Regime on the grid of incline angles (degrees, rows) and fluxes Q* (columns): an array of strings."""
-    return np.array(
-        [[regime(q, width, material, math.tan(math.radians(a))) for q in fluxes] for a in angles_deg]
-    )
+    return np.array([[regime(q, width, material, math.tan(math.radians(a))) for q in fluxes] for a in angles_deg])
 
 
 def steady_for_feed(q: float, width: float | None, material: Material, tan_b: float | None = None) -> st.SteadyState:
@@ -143,8 +141,12 @@ def fed_steady_state(scene: Scene) -> st.SteadyState:
 
     feed = scene.feed  # a fed scene: Scene.steady calls this only when scene.feed is set
     tan_b = None if feed.incline is None else math.tan(math.radians(feed.incline))  # type: ignore[union-attr]
-    return steady_for_feed(FeedSchedule.from_feed(feed).final,  # type: ignore[arg-type]
-                           scene.width, scene.material, tan_b)
+    return steady_for_feed(
+        FeedSchedule.from_feed(feed).final,  # type: ignore[arg-type]
+        scene.width,
+        scene.material,
+        tan_b,
+    )
 
 
 # ---------------------------------------------------------------- time scales
@@ -176,5 +178,7 @@ def plane_relaxation_time(
     r"""Quasi-static relaxation time of a fed plane flow, :math:`\tau_H = L/(dq/dH)`."""
     depth = plane_depth(q, tan_b, width, material)
     dh = rel * depth
-    dq = (st.flux(tan_b, width, material, bottom=depth + dh) - st.flux(tan_b, width, material, bottom=depth - dh)) / (2 * dh)
+    dq = (st.flux(tan_b, width, material, bottom=depth + dh) - st.flux(tan_b, width, material, bottom=depth - dh)) / (
+        2 * dh
+    )
     return length / dq

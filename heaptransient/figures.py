@@ -77,8 +77,10 @@ def scaling_scenes():
 def transition_scenes():
     """Fig. 14: θ = 25°, W* = 57 with no bottom, z_b > h and z_b < h."""
     names = ("no-bottom", "bottom-below-h", "bottom-above-h")
-    return [Scene(name=f"fig14-{n}").with_overrides(width=FIG14_WIDTH, angle=FIG14_ANGLE, bottom=b)
-            for n, b in zip(names, FIG14_BOTTOMS)]
+    return [
+        Scene(name=f"fig14-{n}").with_overrides(width=FIG14_WIDTH, angle=FIG14_ANGLE, bottom=b)
+        for n, b in zip(names, FIG14_BOTTOMS)
+    ]
 
 
 def figure_row(scene, samples=14):
@@ -134,8 +136,11 @@ def scaling_deviations(row, material):
 
 
 def check_steady(rows):
-    bad = [f"{r['scene']} ({r['status']}{': ' + r['error'] if r.get('error') else ''})" for r in rows
-           if r["status"] != "steady"]
+    bad = [
+        f"{r['scene']} ({r['status']}{': ' + r['error'] if r.get('error') else ''})"
+        for r in rows
+        if r["status"] != "steady"
+    ]
     if bad:
         raise FigureCheckError(f"figure runs that did not reach steady state: {', '.join(bad)}")
 
@@ -149,7 +154,8 @@ def check_scaling_points(rows, material=None, tolerance=TOLERANCE):
         for key, dev in scaling_deviations(row, material).items():
             if abs(dev) > tolerance:
                 raise FigureCheckError(
-                    f"{key}: run {row['scene']} lies {dev:+.3e} (relative) from the closed form, beyond {tolerance:g}")
+                    f"{key}: run {row['scene']} lies {dev:+.3e} (relative) from the closed form, beyond {tolerance:g}"
+                )
             worst[key] = max(worst.get(key, 0.0), abs(dev))
     return worst
 
@@ -159,8 +165,11 @@ def mu_deviation(rows, material=None):
     from .rheology import friction
 
     m = material or Scene().material
-    devs = [np.max(np.abs(r["mu_samples"] / friction(r["i_samples"], m.mu_s, m.mu_2, m.i0) - 1.0))
-            for r in rows if len(r["i_samples"])]
+    devs = [
+        np.max(np.abs(r["mu_samples"] / friction(r["i_samples"], m.mu_s, m.mu_2, m.i0) - 1.0))
+        for r in rows
+        if len(r["i_samples"])
+    ]
     return float(max(devs)) if devs else math.nan
 
 
@@ -279,23 +288,46 @@ def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc
 def fig10(rows, path, material):
     from .steady import f1
 
-    return _scaling_figure(rows, path, material, "tan θ", "fig. 10: slope against scaled flux",
-                           lambda r: r["tan_theta"], lambda x: f1(x, material), [0.1, 0.55, 0.35, 0.35])
+    return _scaling_figure(
+        rows,
+        path,
+        material,
+        "tan θ",
+        "fig. 10: slope against scaled flux",
+        lambda r: r["tan_theta"],
+        lambda x: f1(x, material),
+        [0.1, 0.55, 0.35, 0.35],
+    )
 
 
 def fig11(rows, path, material):
     from .steady import f2
 
-    return _scaling_figure(rows, path, material, "$V^*_{surf}/W^{*3/2}$", "fig. 11: surface velocity",
-                           lambda r: r["v_surf"] / r["width"] ** 1.5, lambda x: float(f2(0.0, x, material)),
-                           [0.1, 0.55, 0.35, 0.35])
+    return _scaling_figure(
+        rows,
+        path,
+        material,
+        "$V^*_{surf}/W^{*3/2}$",
+        "fig. 11: surface velocity",
+        lambda r: r["v_surf"] / r["width"] ** 1.5,
+        lambda x: float(f2(0.0, x, material)),
+        [0.1, 0.55, 0.35, 0.35],
+    )
 
 
 def fig12(rows, path, material):
     from .steady import f3
 
-    return _scaling_figure(rows, path, material, "$h^*/W^*$", "fig. 12: flowing thickness",
-                           lambda r: r["h"] / r["width"], lambda x: f3(x, material), [0.1, 0.55, 0.35, 0.35])
+    return _scaling_figure(
+        rows,
+        path,
+        material,
+        "$h^*/W^*$",
+        "fig. 12: flowing thickness",
+        lambda r: r["h"] / r["width"],
+        lambda x: f3(x, material),
+        [0.1, 0.55, 0.35, 0.35],
+    )
 
 
 def fig13(rows, path, material):
@@ -305,8 +337,14 @@ def fig13(rows, path, material):
     tan = np.linspace(m.mu_s, max(r["tan_theta"] for r in rows) * 1.02, 50)
     ax.plot(tan, (tan - m.mu_s) / m.mu_w, "k-", lw=1.3, label="(tan θ − μs)/μw (eq. htheta)")
     for w, group in _by_width(rows).items():
-        ax.plot([r["tan_theta"] for r in group], [r["h"] / w for r in group], MARKERS.get(w, "o"),
-                mfc="none", ms=5, label=f"W* = {w:g}")
+        ax.plot(
+            [r["tan_theta"] for r in group],
+            [r["h"] / w for r in group],
+            MARKERS.get(w, "o"),
+            mfc="none",
+            ms=5,
+            label=f"W* = {w:g}",
+        )
     ax.set_xlabel("tan θ")
     ax.set_ylabel("h* / W*")
     ax.set_xlim(m.mu_s - 0.005, None)
@@ -357,8 +395,15 @@ def fig16(rows, path, material):
     ax.plot(tan, h_stop, "k--", lw=1.3, label="$h_{stop}/d$, $L_0/d$ = 1.65\n(inclined plane)")
     for i, (w, group) in enumerate(_by_width(rows).items()):
         ax.plot(tan, w * (tan - m.mu_s) / m.mu_w, "-", color=f"C{i}", lw=1)
-        ax.plot([r["tan_theta"] for r in group], [r["h"] for r in group], MARKERS.get(w, "o"), color=f"C{i}",
-                mfc="none", ms=5, label=f"heap, W* = {w:g}")
+        ax.plot(
+            [r["tan_theta"] for r in group],
+            [r["h"] for r in group],
+            MARKERS.get(w, "o"),
+            color=f"C{i}",
+            mfc="none",
+            ms=5,
+            label=f"heap, W* = {w:g}",
+        )
     ax.set_yscale("log")
     ax.set_xlim(m.mu_s - 0.005, 0.56)
     ax.set_ylim(0.5, 2000)
@@ -407,8 +452,9 @@ def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=No
     return [rows[s.name] for s in scenes]
 
 
-def draw_figures(out: Path, scaling_rows: list[dict], fig9_rows: list[dict], transition_rows: list[dict],
-                 material) -> list[Path]:
+def draw_figures(
+    out: Path, scaling_rows: list[dict], fig9_rows: list[dict], transition_rows: list[dict], material
+) -> list[Path]:
     """Draw every figure from the rows into ``out`` (existing PNGs of the same names are replaced)."""
     return [
         fig7(scaling_rows, out / "fig07_mu_of_I.png", material),
@@ -422,8 +468,14 @@ def draw_figures(out: Path, scaling_rows: list[dict], fig9_rows: list[dict], tra
     ]
 
 
-def make_figures(out_dir: str | Path = "figures", *, scheduler=None, workers: int | None = None,
-                 overwrite: bool = False, resume: bool = False) -> dict:
+def make_figures(
+    out_dir: str | Path = "figures",
+    *,
+    scheduler=None,
+    workers: int | None = None,
+    overwrite: bool = False,
+    resume: bool = False,
+) -> dict:
     """Run the figure sweep and write every figure into ``out_dir``; returns a report dict.
 
     The report holds the PNG paths, the largest relative deviation per figure
@@ -441,10 +493,15 @@ def make_figures(out_dir: str | Path = "figures", *, scheduler=None, workers: in
     scaling, transition = scaling_scenes(), transition_scenes()
     out = Path(out_dir)
     # the stored rows depend only on the scenes: their names are the settings a resumed call must match
-    log = RunLog.prepare(out, {"format": 1, "scenes": [s.name for s in [*scaling, *transition]]},
-                         overwrite=overwrite, resume=resume, command="heaptransient figures")
+    log = RunLog.prepare(
+        out,
+        {"format": 1, "scenes": [s.name for s in [*scaling, *transition]]},
+        overwrite=overwrite,
+        resume=resume,
+        command="heaptransient figures",
+    )
     rows = collect_rows([*scaling, *transition], log, scheduler=scheduler, workers=workers)
-    scaling_rows, transition_rows = rows[: len(scaling)], rows[len(scaling):]
+    scaling_rows, transition_rows = rows[: len(scaling)], rows[len(scaling) :]
     worst = check_scaling_points(scaling_rows, material)
     check_steady(transition_rows)
     sweep_time = time.perf_counter() - start
@@ -456,7 +513,11 @@ def make_figures(out_dir: str | Path = "figures", *, scheduler=None, workers: in
     profile_err = max(r["err_profile"] for r in [*fig9_rows, *transition_rows])
     log.finish()  # the figures are written: the stored runs are not needed any more
     return {
-        "paths": [str(p) for p in paths], "runs": len(rows), "max_deviation": worst,
-        "fig7_mu_deviation": mu_deviation(scaling_rows, material), "fig9_fig14_profile_error": profile_err,
-        "sweep_seconds": sweep_time, "seconds": time.perf_counter() - start,
+        "paths": [str(p) for p in paths],
+        "runs": len(rows),
+        "max_deviation": worst,
+        "fig7_mu_deviation": mu_deviation(scaling_rows, material),
+        "fig9_fig14_profile_error": profile_err,
+        "sweep_seconds": sweep_time,
+        "seconds": time.perf_counter() - start,
     }

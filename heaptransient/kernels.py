@@ -106,8 +106,11 @@ def _choose_cache_dir() -> Path | None:
             if _usable(path):
                 return path
             # a user's explicit choice that fails must not pass silently
-            warnings.warn(f"{variable}={value}: cannot write there; heaptransient's compiled kernels are "
-                          "cached elsewhere (or not at all)", stacklevel=2)
+            warnings.warn(
+                f"{variable}={value}: cannot write there; heaptransient's compiled kernels are "
+                "cached elsewhere (or not at all)",
+                stacklevel=2,
+            )
     try:
         path = default_cache_dir()
         if _usable(path):

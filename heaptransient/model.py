@@ -144,8 +144,7 @@ class HeapFlowPDE(PDEBase):
         self.step_residual = math.inf  # set by the exact solver after each step
         effects.append(self.stress)
         if scene.width is not None:
-            effects.append(WallFriction(self.grid, m.phi, self.cos_theta, m.mu_w, scene.width,
-                                        num.wall_velocity_scale))
+            effects.append(WallFriction(self.grid, m.phi, self.cos_theta, m.mu_w, scene.width, num.wall_velocity_scale))
         effects.extend(extra_effects)
         self.effects = tuple(effects)
         self.explicit_time_dependence = any(isinstance(e, Forcing) for e in self.effects)
@@ -214,8 +213,17 @@ class HeapFlowPDE(PDEBase):
             elif effect.depends_on_u and effect is not self.stress:
                 raise TypeError(f"effect {effect.name!r} depends on u and has no compiled form")
         mu_s, mu_2, i0, eps, kind = self.stress.params
-        return (self.stress.spacing, self.stress.pressure, wall, float(mu_s), float(mu_2), float(i0), float(eps),
-                KINDS[kind], float(eps_u))
+        return (
+            self.stress.spacing,
+            self.stress.pressure,
+            wall,
+            float(mu_s),
+            float(mu_2),
+            float(i0),
+            float(eps),
+            KINDS[kind],
+            float(eps_u),
+        )
 
     def residual(self, u, t=0.0):
         r"""Relative residual of the steady equation (:meth:`force_residual` of F(u)).
@@ -238,11 +246,11 @@ class HeapFlowPDE(PDEBase):
 
     def explicit_dt_limit(self, u, t=0.0):
         r"""Largest stable explicit-Euler step at ``u``: :math:`2/
-ho(M^{-1}J)`.
+        ho(M^{-1}J)`.
 
-        :math:`M^{-1}J` is similar to the symmetric tridiagonal
-        :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly: the whole of
-        it up to 10⁴ cells, beyond only its two ends (by bisection, to round-off).
+                :math:`M^{-1}J` is similar to the symmetric tridiagonal
+                :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly: the whole of
+                it up to 10⁴ cells, beyond only its two ends (by bisection, to round-off).
         """
         from scipy.linalg import eigvalsh_tridiagonal
 
@@ -254,8 +262,7 @@ ho(M^{-1}J)`.
         if n <= 10_000:
             eig = eigvalsh_tridiagonal(diag, off)
         else:  # the full spectrum costs O(N²): 100 s on 10^5 cells, hours on 10^6 (in every run summary)
-            eig = np.concatenate([eigvalsh_tridiagonal(diag, off, select="i", select_range=(k, k))
-                                  for k in (0, n - 1)])
+            eig = np.concatenate([eigvalsh_tridiagonal(diag, off, select="i", select_range=(k, k)) for k in (0, n - 1)])
         return 2.0 / float(np.max(np.abs(eig)))
 
     # --------------------------------------------------------- initial data

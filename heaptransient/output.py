@@ -108,9 +108,8 @@ def file_storage(path, info, *, append=False):
     A file left by an earlier run is removed: py-pde would otherwise take its
     stored length over and write after it.
     """
-    import pde
-
     import h5py
+    import pde
 
     class FlushedFileStorage(pde.FileStorage):
         _length = None  # states in the file, kept while it is closed between appends
@@ -203,9 +202,15 @@ class Checkpoint(_tracker_base()):
     def handle(self, field, t):
         state = getattr(self.eq, "solver_state", None) or {}
         du = state.get("du")
-        self.throttle.offer({"t": float(t), "u": field.data.copy(), "dt_next": float(state.get("dt_next", math.nan)),
-                             "du": np.array([]) if du is None else np.array(du),
-                             "dt_prev": float(state.get("dt_prev") or math.nan)})
+        self.throttle.offer(
+            {
+                "t": float(t),
+                "u": field.data.copy(),
+                "dt_next": float(state.get("dt_next", math.nan)),
+                "du": np.array([]) if du is None else np.array(du),
+                "dt_prev": float(state.get("dt_prev") or math.nan),
+            }
+        )
 
     def _write(self, arrays):
         save_npz_atomically(self.path, **arrays)
@@ -239,8 +244,11 @@ def read_checkpoint(path: str | Path) -> tuple[float, np.ndarray, dict | None]:
     state = {"t": t, "dt_next": float(ck["dt_next"])}
     if ck["du"].size:
         if ck["du"].size != u.size or "dt_prev" not in ck:
-            raise RunFileError(path, f"its increment du ({ck['du'].size} values, for {u.size} cells) or its step "
-                                     f"dt_prev does not fit its profile: {_NOT_OURS} checkpoint; {REMAKE}")
+            raise RunFileError(
+                path,
+                f"its increment du ({ck['du'].size} values, for {u.size} cells) or its step "
+                f"dt_prev does not fit its profile: {_NOT_OURS} checkpoint; {REMAKE}",
+            )
         state.update(du=ck["du"], dt_prev=float(ck["dt_prev"]))
     if not math.isfinite(state["dt_next"]):
         state = None  # stored before the first step
@@ -273,8 +281,10 @@ def read_npz(path: str | Path, layout: Mapping[str, str], what: str = "checkpoin
         archive = np.load(path, allow_pickle=False)
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error):
         # numpy's own message would suggest allow_pickle=True: never pass it on
-        raise RunFileError(path, f"is not a NumPy .npz archive: it is truncated or corrupt, or another kind of file "
-                                 f"renamed .npz; {REMAKE}") from None
+        raise RunFileError(
+            path,
+            f"is not a NumPy .npz archive: it is truncated or corrupt, or another kind of file renamed .npz; {REMAKE}",
+        ) from None
     if not isinstance(archive, np.lib.npyio.NpzFile):
         raise RunFileError(path, f"is a single NumPy array (.npy), not an .npz archive: {_NOT_OURS} {what}; {REMAKE}")
     arrays = {}
@@ -286,13 +296,18 @@ def read_npz(path: str | Path, layout: Mapping[str, str], what: str = "checkpoin
                 value = archive[name]
             except ValueError as err:
                 if "bject" in str(err):
-                    raise RunFileError(path, f"array {name!r} holds Python objects (pickled data), which heaptransient "
-                                             f"never writes and will not load: {_NOT_OURS} {what}; {REMAKE}") from None
-                raise RunFileError(path, f"array {name!r} cannot be read: the archive is truncated or corrupt; "
-                                         f"{REMAKE}") from None
+                    raise RunFileError(
+                        path,
+                        f"array {name!r} holds Python objects (pickled data), which heaptransient "
+                        f"never writes and will not load: {_NOT_OURS} {what}; {REMAKE}",
+                    ) from None
+                raise RunFileError(
+                    path, f"array {name!r} cannot be read: the archive is truncated or corrupt; {REMAKE}"
+                ) from None
             except (OSError, EOFError, zipfile.BadZipFile, zlib.error):
-                raise RunFileError(path, f"array {name!r} cannot be read: the archive is truncated or corrupt; "
-                                         f"{REMAKE}") from None
+                raise RunFileError(
+                    path, f"array {name!r} cannot be read: the archive is truncated or corrupt; {REMAKE}"
+                ) from None
             arrays[name] = np.array(value) if isinstance(value, np.ndarray) else value
     for spec_name, spec in layout.items():
         kind, optional = spec.rstrip("?"), spec.endswith("?")
@@ -304,12 +319,18 @@ def read_npz(path: str | Path, layout: Mapping[str, str], what: str = "checkpoin
         fits = isinstance(value, np.ndarray) and (
             (kind == "scalar" and value.ndim == 0 and value.dtype.kind in "iuf")
             or (kind == "vector" and value.ndim == 1 and value.dtype.kind in "iuf")
-            or (kind == "text" and value.ndim == 0 and value.dtype.kind == "U"))
+            or (kind == "text" and value.ndim == 0 and value.dtype.kind == "U")
+        )
         if not fits:
-            found = (f"a {value.dtype} array of shape {value.shape}" if isinstance(value, np.ndarray)
-                     else "raw bytes, not a NumPy array")
-            raise RunFileError(path, f"array {spec_name!r} is {found} where {_NPZ_KINDS[kind]} was expected: "
-                                     f"{_NOT_OURS} {what}; {REMAKE}")
+            found = (
+                f"a {value.dtype} array of shape {value.shape}"
+                if isinstance(value, np.ndarray)
+                else "raw bytes, not a NumPy array"
+            )
+            raise RunFileError(
+                path,
+                f"array {spec_name!r} is {found} where {_NPZ_KINDS[kind]} was expected: {_NOT_OURS} {what}; {REMAKE}",
+            )
     return arrays
 
 
@@ -318,19 +339,37 @@ def storage_info(eq):
     """What the HDF5 attributes record besides the states: the depths, the closed form, the scene."""
     steady = eq.steady
     has_cf = steady.regime in ("pile", "plane")
-    return jsonable({
-        "z": eq.grid.centres,
-        "z_faces": eq.grid.faces,
-        "closed_form_u": eq.closed_form() if has_cf else None,
-        "closed_form": {"regime": steady.regime, "v_surf": steady.v_surf, "q": steady.q,
-                        "h": steady.h, "yield_depth": steady.yield_depth, "theta_deg": steady.theta_deg,
-                        "accel_depth": steady.accel_depth},
-        "scene": eq.scene.to_dict(),
-    })
+    return jsonable(
+        {
+            "z": eq.grid.centres,
+            "z_faces": eq.grid.faces,
+            "closed_form_u": eq.closed_form() if has_cf else None,
+            "closed_form": {
+                "regime": steady.regime,
+                "v_surf": steady.v_surf,
+                "q": steady.q,
+                "h": steady.h,
+                "yield_depth": steady.yield_depth,
+                "theta_deg": steady.theta_deg,
+                "accel_depth": steady.accel_depth,
+            },
+            "scene": eq.scene.to_dict(),
+        }
+    )
 
 
-RUN_FILES = (SCENE, STATES, DIAGNOSTICS, SUMMARY, CHECKPOINT, "profile.png", "timeseries.png", "kymograph.png",
-             "animation.mp4", "animation.gif")
+RUN_FILES = (
+    SCENE,
+    STATES,
+    DIAGNOSTICS,
+    SUMMARY,
+    CHECKPOINT,
+    "profile.png",
+    "timeseries.png",
+    "kymograph.png",
+    "animation.mp4",
+    "animation.gif",
+)
 """Every file a run writes into its directory (``overwrite`` replaces exactly these)."""
 
 
@@ -353,9 +392,18 @@ def clear_run_files(run_dir: Path) -> None:
         (run_dir / name).unlink(missing_ok=True)
 
 
-def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate=False, root="runs",
-                     max_memory: float | None = None, on_stop: Callable[[int], None] | None = None,
-                     overwrite: bool = False):
+def run_to_directory(
+    scene,
+    out_dir=None,
+    *,
+    progress=False,
+    plots=True,
+    animate=False,
+    root="runs",
+    max_memory: float | None = None,
+    on_stop: Callable[[int], None] | None = None,
+    overwrite: bool = False,
+):
     """Run ``scene`` and write its directory (see the module docstring); returns ``(result, run_dir)``.
 
     ``out_dir`` defaults to :func:`default_run_dir`; a non-empty ``out_dir`` is refused
@@ -384,12 +432,28 @@ def run_to_directory(scene, out_dir=None, *, progress=False, plots=True, animate
         storage = file_storage(run_dir / STATES, storage_info(eq))
         times = scene.run.store_times()
         csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times))
-        return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
-                        animate=animate, on_stop=on_stop)
+        return _execute(
+            scene,
+            eq,
+            run_dir,
+            storage,
+            csv_tracker,
+            times,
+            progress=progress,
+            plots=plots,
+            animate=animate,
+            on_stop=on_stop,
+        )
 
 
-def resume_run(run_dir: str | Path, *, progress: bool = False, plots: bool = True,
-               animate: bool = False, on_stop: Callable[[int], None] | None = None) -> tuple[Any, Path]:
+def resume_run(
+    run_dir: str | Path,
+    *,
+    progress: bool = False,
+    plots: bool = True,
+    animate: bool = False,
+    on_stop: Callable[[int], None] | None = None,
+) -> tuple[Any, Path]:
     """Continue an interrupted run in ``run_dir`` from its last checkpoint; returns ``(result, run_dir)``.
 
     The states and diagnostics after the checkpoint (an interrupt may fall between
@@ -421,17 +485,33 @@ def resume_run(run_dir: str | Path, *, progress: bool = False, plots: bool = Tru
         raise RunFileError(run_dir / SCENE, f"holds a scene that cannot be run: {err}") from None
     cells = eq.grid.centres.size
     if u0.shape != (cells,):
-        raise RunFileError(run_dir / CHECKPOINT, f"holds a profile of {u0.size} cells where the scene in {SCENE} has "
-                                                 f"{cells}: the files are of different runs; {REMAKE}")
+        raise RunFileError(
+            run_dir / CHECKPOINT,
+            f"holds a profile of {u0.size} cells where the scene in {SCENE} has "
+            f"{cells}: the files are of different runs; {REMAKE}",
+        )
     # every file is checked before truncate_run changes any
     history = truncate_run(run_dir, t0, diag.FIELDS, cells=cells)
     storage = file_storage(run_dir / STATES, storage_info(eq), append=True)
     times = scene.run.store_times(t0)
     times = times[times > t0]
     csv_tracker = CsvDiagnostics(eq, run_dir / DIAGNOSTICS, FixedInterrupts(times), append=True, last_time=t0)
-    return _execute(scene, eq, run_dir, storage, csv_tracker, times, progress=progress, plots=plots,
-                    animate=animate, state=eq.make_state(u0), t_start=t0, solver_state=solver_state,
-                    history=history, on_stop=on_stop)
+    return _execute(
+        scene,
+        eq,
+        run_dir,
+        storage,
+        csv_tracker,
+        times,
+        progress=progress,
+        plots=plots,
+        animate=animate,
+        state=eq.make_state(u0),
+        t_start=t0,
+        solver_state=solver_state,
+        history=history,
+        on_stop=on_stop,
+    )
 
 
 def check_resumable(run_dir: str | Path) -> Path:
@@ -450,16 +530,19 @@ def check_resumable(run_dir: str | Path) -> Path:
         status = read_summary(run_dir / SUMMARY).get("status")
         if status != "interrupted":
             raise InputError(f"--resume {run_dir}: the run ended with status {status!r}; nothing to resume")
-    why = {SCENE: "a run writes it before it starts, so this is not an interrupted heaptransient run directory",
-           STATES: "the run stopped before it stored its first state: nothing to resume; run the scene again",
-           CHECKPOINT: "the run stopped before its first checkpoint: nothing to resume; run the scene again"}
+    why = {
+        SCENE: "a run writes it before it starts, so this is not an interrupted heaptransient run directory",
+        STATES: "the run stopped before it stored its first state: nothing to resume; run the scene again",
+        CHECKPOINT: "the run stopped before its first checkpoint: nothing to resume; run the scene again",
+    }
     for name, reason in why.items():
         _require_file(run_dir / name, reason)
     return run_dir
 
 
-def truncate_run(run_dir: str | Path, t0: float, fields: tuple[str, ...] | list[str], *,
-                 cells: int | None = None) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+def truncate_run(
+    run_dir: str | Path, t0: float, fields: tuple[str, ...] | list[str], *, cells: int | None = None
+) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
     """Cut ``states.h5`` and ``diagnostics.csv`` back to the times ≤ t0 (the checkpoint's); returns them.
 
     An interrupt may fall between the writes of a state, its diagnostics row and the
@@ -479,25 +562,37 @@ def truncate_run(run_dir: str | Path, t0: float, fields: tuple[str, ...] | list[
     states_path, diag_path = run_dir / STATES, run_dir / DIAGNOSTICS
     states = read_states(states_path)
     if cells is not None and states.u.shape[1] != cells:
-        raise RunFileError(states_path, f"holds states of {states.u.shape[1]} cells where the scene in {SCENE} has "
-                                        f"{cells}: the files are of different runs; {REMAKE}")
+        raise RunFileError(
+            states_path,
+            f"holds states of {states.u.shape[1]} cells where the scene in {SCENE} has "
+            f"{cells}: the files are of different runs; {REMAKE}",
+        )
     keep = int(np.searchsorted(states.times, t0, side="right"))
     # a run stopped by Ctrl-C / SIGTERM checkpoints the step boundary it ended at, after its last stored state
     if keep == 0 or (states.times[keep - 1] != t0 and keep < len(states.times)):
         last = f"{states.times[-1]:.6g}" if len(states.times) else "none"
-        raise RunFileError(run_dir / CHECKPOINT, f"its time t* = {t0:.6g} is not one of the {len(states.times)} "
-                                                 f"stored times of {STATES} (the last is {last}): the files are of "
-                                                 f"different runs, or {STATES} lost states; {REMAKE}")
+        raise RunFileError(
+            run_dir / CHECKPOINT,
+            f"its time t* = {t0:.6g} is not one of the {len(states.times)} "
+            f"stored times of {STATES} (the last is {last}): the files are of "
+            f"different runs, or {STATES} lost states; {REMAKE}",
+        )
     _require_file(diag_path, "a run writes it before its first state, so this is no complete run directory")
     rows = read_diagnostics(diag_path, required=fields)
     mask = rows["t"] <= t0
     prev_times = rows["t"][mask]
     if prev_times.size != keep:
-        raise RunFileError(diag_path, f"holds {prev_times.size} rows up to the checkpoint's t* = {t0:.6g} where "
-                                      f"{STATES} holds {keep} states: it is truncated or damaged; {REMAKE}")
+        raise RunFileError(
+            diag_path,
+            f"holds {prev_times.size} rows up to the checkpoint's t* = {t0:.6g} where "
+            f"{STATES} holds {keep} states: it is truncated or damaged; {REMAKE}",
+        )
     if not np.array_equal(prev_times, states.times[:keep]):
-        raise RunFileError(diag_path, f"its times up to the checkpoint's t* = {t0:.6g} are not those of the states in "
-                                      f"{STATES}: the files are of different runs, or damaged; {REMAKE}")
+        raise RunFileError(
+            diag_path,
+            f"its times up to the checkpoint's t* = {t0:.6g} are not those of the states in "
+            f"{STATES}: the files are of different runs, or damaged; {REMAKE}",
+        )
     prev = {k: rows[k][mask] for k in fields}
     with open_states(states_path, "a") as stored:
         f = stored.file
@@ -516,8 +611,20 @@ def truncate_run(run_dir: str | Path, t0: float, fields: tuple[str, ...] | list[
     return prev_times, prev, prev_u
 
 
-def _execute(scene, eq, run_dir, storage, csv_tracker, times, *, progress, plots, animate,
-             on_stop: Callable[[int], None] | None = None, **resume):
+def _execute(
+    scene,
+    eq,
+    run_dir,
+    storage,
+    csv_tracker,
+    times,
+    *,
+    progress,
+    plots,
+    animate,
+    on_stop: Callable[[int], None] | None = None,
+    **resume,
+):
     """Run with the file trackers, then write the summary, plots and animation.
 
     ``on_stop(signum)`` acknowledges the first Ctrl-C / SIGTERM. A stop ends the run
@@ -592,10 +699,16 @@ def save_npz_atomically(path, **arrays):
 
 def interrupted_outside_loop(run_dir, scene, t):
     """Write the summary of a run stopped outside py-pde's loop (a second Ctrl-C); the error to raise."""
-    write_json(run_dir / SUMMARY, {
-        "scene": scene.name, "status": "interrupted", "t_reached": t,
-        "states_stored": _stored_length(run_dir / STATES), "scene_fields": scene.to_dict(),
-    })
+    write_json(
+        run_dir / SUMMARY,
+        {
+            "scene": scene.name,
+            "status": "interrupted",
+            "t_reached": t,
+            "states_stored": _stored_length(run_dir / STATES),
+            "scene_fields": scene.to_dict(),
+        },
+    )
     return RunInterrupted(run_dir, t)
 
 
@@ -641,10 +754,15 @@ class RunData:
     def from_result(cls, result):
         info = storage_info(result.pde)
         return cls(
-            name=result.scene.name, times=np.asarray(result.times), z=np.asarray(result.z),
-            u=np.asarray(result.u), diagnostics={k: np.asarray(v) for k, v in result.diagnostics.items()},
+            name=result.scene.name,
+            times=np.asarray(result.times),
+            z=np.asarray(result.z),
+            u=np.asarray(result.u),
+            diagnostics={k: np.asarray(v) for k, v in result.diagnostics.items()},
             closed_form_u=None if info["closed_form_u"] is None else np.asarray(info["closed_form_u"]),
-            closed_form=info["closed_form"], summary=jsonable(result.summary()), scene=info["scene"],
+            closed_form=info["closed_form"],
+            summary=jsonable(result.summary()),
+            scene=info["scene"],
         )
 
 
@@ -669,23 +787,32 @@ def load_run(run_dir: str | Path) -> RunData:
     states = read_states(states_path)
     n = len(states.times)
     if n == 0:
-        raise RunFileError(states_path, "holds no stored states yet: the run stopped before it stored its first "
-                                        "state; run the scene again")
+        raise RunFileError(
+            states_path,
+            "holds no stored states yet: the run stopped before it stored its first state; run the scene again",
+        )
     _require_file(diag_path, "a run writes it before its first state, so this is no complete run directory")
     diagnostics = read_diagnostics(diag_path, required=_PLOTTED)
     rows = len(diagnostics["t"])
     if rows > n:
-        raise RunFileError(states_path, f"holds {n} states for the {rows} rows of {DIAGNOSTICS}: it lost states, or "
-                                        f"the files are of different runs; {REMAKE}")
+        raise RunFileError(
+            states_path,
+            f"holds {n} states for the {rows} rows of {DIAGNOSTICS}: it lost states, or "
+            f"the files are of different runs; {REMAKE}",
+        )
     if rows < n - 1:
-        raise RunFileError(diag_path, f"holds {rows} rows for the {n} states of {STATES}: it is truncated or "
-                                      f"damaged; {REMAKE}")
+        raise RunFileError(
+            diag_path, f"holds {rows} rows for the {n} states of {STATES}: it is truncated or damaged; {REMAKE}"
+        )
     if rows == 0:  # intact: killed between the first state and its row
-        raise RunFileError(diag_path, "holds no rows yet: the run stopped before it wrote its first; run the scene "
-                                      "again")
+        raise RunFileError(
+            diag_path, "holds no rows yet: the run stopped before it wrote its first; run the scene again"
+        )
     if not np.array_equal(diagnostics["t"], states.times[:rows]):
-        raise RunFileError(diag_path, f"its times are not those of the states in {STATES}: the files are of "
-                                      f"different runs, or damaged; {REMAKE}")
+        raise RunFileError(
+            diag_path,
+            f"its times are not those of the states in {STATES}: the files are of different runs, or damaged; {REMAKE}",
+        )
     # keep the states and the rows that both files hold (an interrupt may fall between the two writes)
     times, u = states.times[:rows], states.u[:rows]
     diagnostics.pop("t")
@@ -693,9 +820,15 @@ def load_run(run_dir: str | Path) -> RunData:
     info = states.info
     cf_u = info.get("closed_form_u")
     return RunData(
-        name=info.get("scene", {}).get("name", run_dir.name), times=times, z=np.asarray(info["z"]), u=u,
-        diagnostics=diagnostics, closed_form_u=None if cf_u is None else np.asarray(cf_u),
-        closed_form=info.get("closed_form", {}), summary=summary, scene=info.get("scene", {}),
+        name=info.get("scene", {}).get("name", run_dir.name),
+        times=times,
+        z=np.asarray(info["z"]),
+        u=u,
+        diagnostics=diagnostics,
+        closed_form_u=None if cf_u is None else np.asarray(cf_u),
+        closed_form=info.get("closed_form", {}),
+        summary=summary,
+        scene=info.get("scene", {}),
     )
 
 
@@ -723,8 +856,11 @@ def read_diagnostics(path: str | Path, required: tuple[str, ...] | list[str] = (
         raise RunFileError(path, f"has no header line: the file was cut short; {REMAKE}")
     header = rows[0]
     if header[0] != "t" or not all(header) or len(set(header)) != len(header):
-        raise RunFileError(path, f"its first line {','.join(header)[:60]!r} is not the header of a diagnostics table "
-                                 f"(t,v_surf,q,…): {_NOT_OURS} diagnostics table; {REMAKE}")
+        raise RunFileError(
+            path,
+            f"its first line {','.join(header)[:60]!r} is not the header of a diagnostics table "
+            f"(t,v_surf,q,…): {_NOT_OURS} diagnostics table; {REMAKE}",
+        )
     missing = [name for name in required if name not in header]
     if missing:
         raise RunFileError(path, f"has no column {', '.join(missing)}: {_NOT_OURS} diagnostics table; {REMAKE}")
@@ -733,16 +869,18 @@ def read_diagnostics(path: str | Path, required: tuple[str, ...] | list[str] = (
         if not row:
             continue  # a blank line
         if len(row) != len(header):
-            raise RunFileError(path, f"line {line} has {len(row)} fields where the header has {len(header)}: the "
-                                     f"file is damaged; {REMAKE}")
+            raise RunFileError(
+                path,
+                f"line {line} has {len(row)} fields where the header has {len(header)}: the file is damaged; {REMAKE}",
+            )
         body.append(row)
     try:
         data = np.array(body, dtype=float).reshape(len(body), len(header))
     except ValueError:
-        line, value = next(((k, v) for k, row in enumerate(body, start=2) for v in row if not _is_float(v)),
-                           (0, "?"))
-        raise RunFileError(path, f"line {line}: {value[:40]!r} is not a number: the file is damaged; "
-                                 f"{REMAKE}") from None
+        line, value = next(((k, v) for k, row in enumerate(body, start=2) for v in row if not _is_float(v)), (0, "?"))
+        raise RunFileError(
+            path, f"line {line}: {value[:40]!r} is not a number: the file is damaged; {REMAKE}"
+        ) from None
     t = data[:, 0]
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise RunFileError(path, f"its times t are not finite and increasing: the file is damaged; {REMAKE}")
@@ -760,8 +898,9 @@ def read_diagnostics(path: str | Path, required: tuple[str, ...] | list[str] = (
 RUN_FILES = (SCENE, STATES, DIAGNOSTICS, SUMMARY, CHECKPOINT)
 """The files of a run directory (besides the plots and animation)."""
 
-_SUMMARY_FIX = (f"if the run was interrupted, delete {SUMMARY} and resume it (heaptransient run --resume RUN_DIR); "
-                f"else {REMAKE}")
+_SUMMARY_FIX = (
+    f"if the run was interrupted, delete {SUMMARY} and resume it (heaptransient run --resume RUN_DIR); else {REMAKE}"
+)
 _SCENE_FIX = f"restore it (the scene is also in {SUMMARY} as scene_fields), or {REMAKE}"
 
 
@@ -777,8 +916,9 @@ def check_run_dir(run_dir: str | Path, what: str = "a heaptransient run director
     if not run_dir.is_dir():
         raise RunFileError(run_dir, f"is not a directory; give {what}")
     if not any((run_dir / name).exists() for name in RUN_FILES):
-        raise RunFileError(run_dir, f"holds none of the files a run writes ({', '.join(RUN_FILES)}): this is not "
-                                    f"{what}")
+        raise RunFileError(
+            run_dir, f"holds none of the files a run writes ({', '.join(RUN_FILES)}): this is not {what}"
+        )
     return run_dir
 
 
@@ -839,13 +979,17 @@ def read_json_object(path: str | Path, what: str, fix: str = REMAKE) -> dict:
     try:
         data = json.loads(text)
     except json.JSONDecodeError as err:
-        raise RunFileError(path, f"is not valid JSON ({err.msg}: line {err.lineno}, column {err.colno}): it is "
-                                 f"truncated or corrupt; {fix}") from None
+        raise RunFileError(
+            path,
+            f"is not valid JSON ({err.msg}: line {err.lineno}, column {err.colno}): it is truncated or corrupt; {fix}",
+        ) from None
     except RecursionError:
         raise RunFileError(path, f"is not valid JSON (nested too deeply): it is corrupt; {fix}") from None
     if not isinstance(data, dict):
-        raise RunFileError(path, f"holds a JSON {_json_kind(data)} where the object of a {what} was expected: "
-                                 f"{_NOT_OURS} {what}; {fix}")
+        raise RunFileError(
+            path,
+            f"holds a JSON {_json_kind(data)} where the object of a {what} was expected: {_NOT_OURS} {what}; {fix}",
+        )
     return data
 
 
@@ -866,11 +1010,14 @@ def read_scene_file(path: str | Path) -> Scene:
     known = {f.name for f in dataclasses.fields(Scene)}  # unknown names: Scene.from_dict lists the valid ones
     for key, value in data.items():
         ok = {"name": isinstance(value, str), "feed": value is None or isinstance(value, dict)}.get(
-            key, isinstance(value, dict))
+            key, isinstance(value, dict)
+        )
         if key in known and not ok:
             want = {"name": "a string", "feed": "an object or null"}.get(key, "an object (a section of fields)")
-            raise RunFileError(path, f"is not a valid scene: {key!r} is a JSON {_json_kind(value)}, where {want} "
-                                     f"was expected; {_SCENE_FIX}")
+            raise RunFileError(
+                path,
+                f"is not a valid scene: {key!r} is a JSON {_json_kind(value)}, where {want} was expected; {_SCENE_FIX}",
+            )
     try:
         return Scene.from_dict(data)
     except (InputError, TypeError) as err:  # SceneError is an InputError; TypeError: a field of the wrong kind
@@ -886,12 +1033,18 @@ def read_summary(path: str | Path) -> dict:
     _require_file(path, "a run writes it when it ends or is interrupted")
     summary = read_json_object(path, "run summary", _SUMMARY_FIX)
     if "status" in summary and not isinstance(summary["status"], str):
-        raise RunFileError(path, f"its status is a JSON {_json_kind(summary['status'])}, not a string: {_NOT_OURS} "
-                                 f"run summary; {_SUMMARY_FIX}")
+        raise RunFileError(
+            path,
+            f"its status is a JSON {_json_kind(summary['status'])}, not a string: {_NOT_OURS} "
+            f"run summary; {_SUMMARY_FIX}",
+        )
     for key in ("t_steady", "t_arrest", "t_accel", "t_reached"):
         if summary.get(key) is not None and not _is_number(summary[key]):
-            raise RunFileError(path, f"its {key} is a JSON {_json_kind(summary[key])}, not a number: {_NOT_OURS} "
-                                     f"run summary; {_SUMMARY_FIX}")
+            raise RunFileError(
+                path,
+                f"its {key} is a JSON {_json_kind(summary[key])}, not a number: {_NOT_OURS} "
+                f"run summary; {_SUMMARY_FIX}",
+            )
     return summary
 
 
@@ -977,8 +1130,11 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
     if not isinstance(times, h5py.Dataset) or not isinstance(data, h5py.Dataset):
         raise RunFileError(path, f"is an HDF5 file without the datasets 'times' and 'data' of stored states: {foreign}")
     if times.ndim != 1 or data.ndim != 2 or times.dtype.kind != "f" or data.dtype.kind != "f" or data.shape[1] == 0:
-        raise RunFileError(path, f"holds 'times' {times.shape} of {times.dtype} and 'data' {data.shape} of "
-                                 f"{data.dtype}, not float profiles at float times: {foreign}")
+        raise RunFileError(
+            path,
+            f"holds 'times' {times.shape} of {times.dtype} and 'data' {data.shape} of "
+            f"{data.dtype}, not float profiles at float times: {foreign}",
+        )
     info = {}
     for key, value in f.attrs.items():  # py-pde stores every attribute as JSON text
         try:
@@ -996,15 +1152,17 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
         raise RunFileError(path, f"its attribute 'closed_form_u' is not a profile of {cells} cells: {foreign}")
     for key in ("closed_form", "scene"):
         if key in info and not isinstance(info[key], dict):
-            raise RunFileError(path, f"its attribute {key!r} is a JSON {_json_kind(info[key])}, not an object: "
-                                     f"{foreign}")
+            raise RunFileError(
+                path, f"its attribute {key!r} is a JSON {_json_kind(info[key])}, not an object: {foreign}"
+            )
     if not isinstance(info.get("scene", {}).get("name", ""), str):
         raise RunFileError(path, f"the scene name in its attributes is not a string: {foreign}")
     # the plots and animations compute with these (jsonable writes ±inf as "inf" / "-inf")
     for key, value in info.get("closed_form", {}).items():
         if key != "regime" and not (value is None or _is_number(value) or value in ("inf", "-inf")):
-            raise RunFileError(path, f"its closed form's {key!r} is a JSON {_json_kind(value)}, not a number: "
-                                     f"{foreign}")
+            raise RunFileError(
+                path, f"its closed form's {key!r} is a JSON {_json_kind(value)}, not a number: {foreign}"
+            )
     length = min(times.shape[0], data.shape[0])
     if "data_length" in info:  # py-pde's count of the states written
         if not isinstance(info["data_length"], int) or isinstance(info["data_length"], bool) or info["data_length"] < 0:

@@ -101,10 +101,17 @@ def refuse_existing_file(path: str | Path, *, overwrite: bool, what: str = "--ou
 def safe_name(name: str, what: str = "name") -> str:
     """``name`` if it is safe as one path component (run directories are named after scenes), else InputError."""
     bad = set('/\\:*?"<>|') | {chr(c) for c in range(32)} | {chr(127)}
-    if not isinstance(name, str) or not name or name in (".", "..") or name.startswith((".", "-", " ")) \
-            or name.endswith(" ") or any(ch in bad for ch in name) or len(name) > 150:
+    if (
+        not isinstance(name, str)
+        or not name
+        or name in (".", "..")
+        or name.startswith((".", "-", " "))
+        or name.endswith(" ")
+        or any(ch in bad for ch in name)
+        or len(name) > 150
+    ):
         raise InputError(
-            f"{what} = {name!r} is invalid: must be a safe file name (1–150 characters, no / \\ : * ? \" < > | "
+            f'{what} = {name!r} is invalid: must be a safe file name (1–150 characters, no / \\ : * ? " < > | '
             "or control characters, not starting with '.', '-' or a space), e.g. name=my_run"
         )
     return name

@@ -73,21 +73,31 @@ def profile_figure(data, n_snapshots=5):
     picks = []
     if len(times) > 2:  # snapshots evenly spaced in log t (linear t for uniform storage)
         t0 = times[1] if _log_time(times) else times[0]
-        targets = (np.geomspace(t0, times[-1], n_snapshots) if _log_time(times)
-                   else np.linspace(t0, times[-1], n_snapshots + 1)[1:])
+        targets = (
+            np.geomspace(t0, times[-1], n_snapshots)
+            if _log_time(times)
+            else np.linspace(t0, times[-1], n_snapshots + 1)[1:]
+        )
         picks = np.unique([int(np.argmin(np.abs(times - x))) for x in targets])
     cmap = plt.get_cmap("Blues")
     for j, i in enumerate(picks[:-1]):
-        ax.plot(data.u[i], data.z, color=cmap(0.3 + 0.5 * j / max(1, len(picks) - 1)), lw=1,
-                label=f"t* = {times[i]:.3g}")
+        ax.plot(
+            data.u[i], data.z, color=cmap(0.3 + 0.5 * j / max(1, len(picks) - 1)), lw=1, label=f"t* = {times[i]:.3g}"
+        )
     h = data.diagnostics.get("h", [np.nan])[-1]
     h_cf = data.closed_form.get("yield_depth")
-    draw_profile(ax, data.z, data.u[-1], closed_form=data.closed_form_u, h=h, h_cf=h_cf,
-                 label=f"t* = {times[-1]:.4g} ({data.status})")
+    draw_profile(
+        ax,
+        data.z,
+        data.u[-1],
+        closed_form=data.closed_form_u,
+        h=h,
+        h_cf=h_cf,
+        label=f"t* = {times[-1]:.4g} ({data.status})",
+    )
     accel = data.closed_form.get("accel_depth") or 0.0
     if np.isfinite(accel) and accel > 0:
-        ax.axhspan(0, accel, color="C3", alpha=0.12, lw=0,
-                   label=f"unbalanced layer W(tan θ − μ2)/μw = {accel:.4g}")
+        ax.axhspan(0, accel, color="C3", alpha=0.12, lw=0, label=f"unbalanced layer W(tan θ − μ2)/μw = {accel:.4g}")
     ax.set_ylim(_depth_limit(data), 0)
     ax.set_xlim(left=min(0.0, float(np.min(data.u))))
     ax.set_title(f"{data.name}: velocity profile", fontsize=10)
@@ -105,8 +115,13 @@ def timeseries_figure(data):
             panels.append((key, label, None))
     panels.append(("residual", "steady residual", data.scene.get("run", {}).get("steady_tol")))
     height = 1.35 * len(panels) + 0.8
-    fig, axes = plt.subplots(len(panels), 1, figsize=(5.2, height), sharex=True,
-                             gridspec_kw={**_margins(5.2, height, left=0.8), "hspace": 0.12})
+    fig, axes = plt.subplots(
+        len(panels),
+        1,
+        figsize=(5.2, height),
+        sharex=True,
+        gridspec_kw={**_margins(5.2, height, left=0.8), "hspace": 0.12},
+    )
     log_t = _log_time(t)
     keep = t > 0 if log_t else np.ones_like(t, dtype=bool)
     for ax, (key, label, ref) in zip(axes, panels):

@@ -109,8 +109,10 @@ class Estimate:
     """Everything the run directory will hold (``states.h5``, checkpoint, small files)."""
 
     def __str__(self) -> str:
-        return (f"{self.cells} cells × {self.states} stored states: ≈ {format_bytes(self.memory)} of memory, "
-                f"≈ {format_bytes(self.states_file)} in states.h5")
+        return (
+            f"{self.cells} cells × {self.states} stored states: ≈ {format_bytes(self.memory)} of memory, "
+            f"≈ {format_bytes(self.states_file)} in states.h5"
+        )
 
 
 def format_bytes(value: float) -> str:
@@ -200,8 +202,15 @@ def free_disk(out_dir: str | Path) -> float:
     return free
 
 
-def check_fits(scene, out_dir: str | Path | None, *, max_memory: float | None = None, plots: bool = False,
-               animate: bool = False, states_in_memory: bool = False) -> Estimate:
+def check_fits(
+    scene,
+    out_dir: str | Path | None,
+    *,
+    max_memory: float | None = None,
+    plots: bool = False,
+    animate: bool = False,
+    states_in_memory: bool = False,
+) -> Estimate:
     """The :func:`estimate` of ``scene``, or :class:`InputError` if it does not fit the machine.
 
     Memory: the estimate must not exceed :func:`available_memory`, or ``max_memory``
@@ -212,13 +221,24 @@ def check_fits(scene, out_dir: str | Path | None, *, max_memory: float | None = 
     microseconds.
     """
     if max_memory is not None and not (isinstance(max_memory, (int, float)) and max_memory > 0):
-        raise InputError(f"max_memory = {max_memory!r} is invalid: must be a number of bytes > 0 "
-                         "(--max-memory GB on the command line)")
+        raise InputError(
+            f"max_memory = {max_memory!r} is invalid: must be a number of bytes > 0 "
+            "(--max-memory GB on the command line)"
+        )
     est = estimate(scene, plots=plots, animate=animate, states_in_memory=states_in_memory)
     limit = float(max_memory) if max_memory is not None else available_memory()
     if est.memory > limit:
-        raise InputError(_memory_message(scene, est, limit, max_memory is not None, plots=plots, animate=animate,
-                                         states_in_memory=states_in_memory))
+        raise InputError(
+            _memory_message(
+                scene,
+                est,
+                limit,
+                max_memory is not None,
+                plots=plots,
+                animate=animate,
+                states_in_memory=states_in_memory,
+            )
+        )
     if out_dir is not None:
         free = free_disk(out_dir)
         if est.disk > free:
@@ -232,17 +252,18 @@ def check_fits(scene, out_dir: str | Path | None, *, max_memory: float | None = 
     return est
 
 
-def _memory_message(scene, est: Estimate, limit: float, override: bool, *, plots: bool, animate: bool,
-                    states_in_memory: bool) -> str:
+def _memory_message(
+    scene, est: Estimate, limit: float, override: bool, *, plots: bool, animate: bool, states_in_memory: bool
+) -> str:
     """The one line of a run that does not fit: led by the field to change (cells, or the store times)."""
-    have = f"--max-memory allows {format_bytes(limit)}" if override else \
-        f"the machine has {format_bytes(limit)} available"
+    have = (
+        f"--max-memory allows {format_bytes(limit)}" if override else f"the machine has {format_bytes(limit)} available"
+    )
     per_cell, per_stored = _rates(scene, plots, states_in_memory, animate)
     run = scene.run
     needs = f"this run needs ≈ {format_bytes(est.memory)} of memory ({est.states} stored states of {est.cells} cells)"
     if limit <= BASE:  # a tiny --max-memory: no scene fits
-        return (f"cells = {est.cells}: {needs}, {have}; the process alone takes ≈ {format_bytes(BASE)}: "
-                "give more memory")
+        return f"cells = {est.cells}: {needs}, {have}; the process alone takes ≈ {format_bytes(BASE)}: give more memory"
     fixes = []
     if (plots or animate) and estimate(scene, states_in_memory=states_in_memory).memory <= limit:
         drop = [option for option, on in (("--no-plots", plots), ("no --animate", animate)) if on]

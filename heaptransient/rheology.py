@@ -128,9 +128,7 @@ def stress(
         tau = mu * pressure * np.sign(gamma) * (1.0 - decay)
         dtau = p_dmu * (1.0 - decay) + mu * pressure * decay / eps
     else:
-        raise ValueError(
-            f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}"
-        )
+        raise ValueError(f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}")
     return tau, dtau
 
 

@@ -98,8 +98,10 @@ def find_scenario(spec: str | Path) -> Path:
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise SceneError(f"scenario {str(spec)!r} not found (looked for {', '.join(map(str, candidates))}); "
-                     "`heaptransient scenarios` lists the available ones")
+    raise SceneError(
+        f"scenario {str(spec)!r} not found (looked for {', '.join(map(str, candidates))}); "
+        "`heaptransient scenarios` lists the available ones"
+    )
 
 
 def load_module(path: str | Path) -> types.ModuleType:

@@ -19,8 +19,16 @@ from pathlib import Path
 
 # the lookup lives in heaptransient.scenario_lookup (the CLI imports it there; this module imports the CLI)
 from .scenario_lookup import (  # noqa: F401
-    DEFAULT_SCENE, PACKAGED_SCENARIOS, SCENARIO_DIRS, _scenario_dirs, find_scenario, installed_scenario_dir,
-    list_scenarios, load_module, load_scene, parse_overrides,
+    DEFAULT_SCENE,
+    PACKAGED_SCENARIOS,
+    SCENARIO_DIRS,
+    _scenario_dirs,
+    find_scenario,
+    installed_scenario_dir,
+    list_scenarios,
+    load_module,
+    load_scene,
+    parse_overrides,
 )
 
 

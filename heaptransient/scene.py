@@ -50,17 +50,41 @@ def _fail(path: str, value: object, rule: str) -> NoReturn:
 
 
 @overload
-def _number(path: str, value: object, *, lo: float | None = None, hi: float | None = None, lo_incl: bool = False,
-            hi_incl: bool = False, optional: Literal[False] = False) -> float: ...
+def _number(
+    path: str,
+    value: object,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_incl: bool = False,
+    hi_incl: bool = False,
+    optional: Literal[False] = False,
+) -> float: ...
 
 
 @overload
-def _number(path: str, value: object, *, lo: float | None = None, hi: float | None = None, lo_incl: bool = False,
-            hi_incl: bool = False, optional: bool) -> float | None: ...
+def _number(
+    path: str,
+    value: object,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_incl: bool = False,
+    hi_incl: bool = False,
+    optional: bool,
+) -> float | None: ...
 
 
-def _number(path: str, value: object, *, lo: float | None = None, hi: float | None = None, lo_incl: bool = False,
-            hi_incl: bool = False, optional: bool = False) -> float | None:
+def _number(
+    path: str,
+    value: object,
+    *,
+    lo: float | None = None,
+    hi: float | None = None,
+    lo_incl: bool = False,
+    hi_incl: bool = False,
+    optional: bool = False,
+) -> float | None:
     """Validate a real number; returns it as float (or None when optional and absent)."""
     if value is None:
         if optional:
@@ -366,8 +390,15 @@ class Feed:
         _freeze(self, "values", values)
         kind = self.kind
         if kind is None:
-            kind = ("table" if times is not None else "ramp" if self.flux_to is not None and self.duration
-                    else "step" if self.flux_to is not None else "constant")
+            kind = (
+                "table"
+                if times is not None
+                else "ramp"
+                if self.flux_to is not None and self.duration
+                else "step"
+                if self.flux_to is not None
+                else "constant"
+            )
         _choice("feed.kind", kind, FEED_KINDS)
         _freeze(self, "kind", kind)
         if kind == "table":
@@ -476,8 +507,12 @@ class Scene:
         except InputError as err:
             raise SceneError(str(err)) from None
         for part, cls in (
-            ("material", Material), ("channel", Channel), ("drive", Drive),
-            ("bottom", Bottom), ("numerics", Numerics), ("run", Run),
+            ("material", Material),
+            ("channel", Channel),
+            ("drive", Drive),
+            ("bottom", Bottom),
+            ("numerics", Numerics),
+            ("run", Run),
         ):
             if not isinstance(getattr(self, part), cls):
                 _fail(part, getattr(self, part), f"must be a heaptransient.{cls.__name__}")
@@ -485,7 +520,8 @@ class Scene:
             self._check_feed()
         if self.channel.width is None and self.bottom.depth is None:
             _fail(
-                "bottom.depth", None,
+                "bottom.depth",
+                None,
                 "a channel without side walls (width=None) has no steady state on a "
                 "semi-infinite pile; give a rigid bottom depth (e.g. bottom=20)",
             )
@@ -494,14 +530,26 @@ class Scene:
         if not isinstance(self.feed, Feed):
             _fail("feed", self.feed, "must be a heaptransient.Feed or None")
         if self.numerics.regularisation == "exact":
-            _fail("numerics.regularisation", "exact", "exact yield is not supported on a moving surface (a fed "
-                  f"scene) yet; choose one of {', '.join(map(repr, REGULARISATIONS))} (e.g. regularisation=sqrt)")
+            _fail(
+                "numerics.regularisation",
+                "exact",
+                "exact yield is not supported on a moving surface (a fed "
+                f"scene) yet; choose one of {', '.join(map(repr, REGULARISATIONS))} (e.g. regularisation=sqrt)",
+            )
         if self.feed.incline is None and self.channel.width is None:
-            _fail("channel.width", None, "a fed heap needs side walls: without them a pile has no steady state "
-                  "(give width=…, or feed.incline for a rough incline)")
+            _fail(
+                "channel.width",
+                None,
+                "a fed heap needs side walls: without them a pile has no steady state "
+                "(give width=…, or feed.incline for a rough incline)",
+            )
         if self.feed.incline is None and self.bottom.depth is not None:
-            _fail("bottom.depth", self.bottom.depth, "a fed heap rests on its own static bed, its surface moves: "
-                  "set bottom=none (or give feed.incline: on an incline bottom.depth is the initial depth H(0))")
+            _fail(
+                "bottom.depth",
+                self.bottom.depth,
+                "a fed heap rests on its own static bed, its surface moves: "
+                "set bottom=none (or give feed.incline: on an incline bottom.depth is the initial depth H(0))",
+            )
 
     # ------------------------------------------------------------ derived
     @property
@@ -517,8 +565,9 @@ class Scene:
 
             return fed_steady_state(self)
         if self.drive.angle is not None:
-            return steady_state(self.material, self.width, tan_theta=math.tan(math.radians(self.drive.angle)),
-                                bottom=self.bottom.depth)
+            return steady_state(
+                self.material, self.width, tan_theta=math.tan(math.radians(self.drive.angle)), bottom=self.bottom.depth
+            )
         return steady_state(self.material, self.width, q=self.drive.flux, bottom=self.bottom.depth)
 
     @property
@@ -554,16 +603,23 @@ class Scene:
             kind = {f.name: f.type for f in dataclasses.fields(sections[section])}[fname]
             changes[section][fname] = _parse(key, raw, kind)
         material = dataclasses.replace(sections["material"], **changes["material"])
-        for dim, plain in (("width_cm", ("channel", "width")), ("flux_m2s", ("drive", "flux")), ("mass_flow", ("drive", "flux"))):
+        for dim, plain in (
+            ("width_cm", ("channel", "width")),
+            ("flux_m2s", ("drive", "flux")),
+            ("mass_flow", ("drive", "flux")),
+        ):
             if dim in dimensional and plain[1] in changes[plain[0]]:
                 raise SceneError(f"{dim} and {plain[1]} both set the {plain[0]} {plain[1]}: give only one")
         if "flux_m2s" in dimensional and "mass_flow" in dimensional:
             raise SceneError("flux_m2s and mass_flow both set the flux: give only one")
         if "width_cm" in dimensional:
             changes["channel"]["width"] = units.width_from_cm(
-                _number("width_cm", dimensional["width_cm"], lo=0), material.d_mm)
+                _number("width_cm", dimensional["width_cm"], lo=0), material.d_mm
+            )
         if "flux_m2s" in dimensional:
-            changes["drive"]["flux"] = units.flux_from_si(_number("flux_m2s", dimensional["flux_m2s"], lo=0), material.d_mm)
+            changes["drive"]["flux"] = units.flux_from_si(
+                _number("flux_m2s", dimensional["flux_m2s"], lo=0), material.d_mm
+            )
         if "mass_flow" in dimensional:
             width = changes["channel"].get("width", sections["channel"].width)
             width = _number("channel.width", width, lo=0, optional=True)
@@ -571,7 +627,12 @@ class Scene:
                 raise SceneError("mass_flow needs a channel width (set width or width_cm)")
             width_cm = width * material.d_mm / 10.0
             changes["drive"]["flux"] = units.flux_from_mass_flow(
-                _number("mass_flow", dimensional["mass_flow"], lo=0), width_cm, material.d_mm, material.rho_s, material.phi)
+                _number("mass_flow", dimensional["mass_flow"], lo=0),
+                width_cm,
+                material.d_mm,
+                material.rho_s,
+                material.phi,
+            )
         drive = changes["drive"]
         if "angle" in drive and "flux" not in drive:
             drive["flux"] = None
@@ -584,8 +645,10 @@ class Scene:
         if feed is not None:
             drive_keys = [k for k in ("angle", "flux", "flux_m2s", "mass_flow") if k in overrides]
             if drive_keys:
-                raise SceneError(f"{', '.join(drive_keys)} set the drive, which a fed scene does not use: "
-                                 "change the feed (feed=Q*, feed_to=…), or remove it with feed=none")
+                raise SceneError(
+                    f"{', '.join(drive_keys)} set the drive, which a fed scene does not use: "
+                    "change the feed (feed=Q*, feed_to=…), or remove it with feed=none"
+                )
         return Scene(name=name, feed=feed, **built)
 
     def to_dict(self) -> dict[str, Any]:
@@ -595,8 +658,14 @@ class Scene:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Scene:
         """The inverse of :meth:`to_dict` (e.g. a run directory's scene.json); unknown keys are errors."""
-        sections = {"material": Material, "channel": Channel, "drive": Drive, "bottom": Bottom,
-                    "numerics": Numerics, "run": Run}
+        sections = {
+            "material": Material,
+            "channel": Channel,
+            "drive": Drive,
+            "bottom": Bottom,
+            "numerics": Numerics,
+            "run": Run,
+        }
         unknown = set(data) - set(sections) - {"name", "feed"}
         if unknown:
             raise SceneError(f"unknown scene section(s) {sorted(unknown)}; valid: {sorted(sections)} and 'name'")
@@ -658,9 +727,11 @@ def _changed_feed(feed: Feed | None, changes: dict[str, Any]) -> Feed | None:
     if feed is None:
         if "flux" not in changes and not ("times" in changes and "values" in changes):
             names = ", ".join(k for k, v in FEED_OVERRIDES.items() if v in changes)
-            raise SceneError(f"{names}: {'these change' if len(changes) > 1 else 'this changes'} a feed and the scene "
-                             "has none: set feed=Q* too (e.g. feed=31.5), "
-                             "or feed_times=… feed_values=… for a table")
+            raise SceneError(
+                f"{names}: {'these change' if len(changes) > 1 else 'this changes'} a feed and the scene "
+                "has none: set feed=Q* too (e.g. feed=31.5), "
+                "or feed_times=… feed_values=… for a table"
+            )
         return Feed(**changes)
     changes.setdefault("kind", None)  # re-inferred from the new fields
     return dataclasses.replace(feed, **changes)

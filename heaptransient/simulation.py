@@ -115,8 +115,18 @@ class Result:
         }
 
 
-def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0.0, solver_state=None,
-             history=None, max_memory: float | None = None):
+def simulate(
+    scene,
+    *,
+    storage=None,
+    trackers=(),
+    eq=None,
+    state=None,
+    t_start=0.0,
+    solver_state=None,
+    history=None,
+    max_memory: float | None = None,
+):
     """Run ``scene`` from its initial condition to steady state or ``run.t_end``.
 
     Parameters
@@ -180,8 +190,15 @@ def simulate(scene, *, storage=None, trackers=(), eq=None, state=None, t_start=0
     else:
         options = {"solver": "heap-implicit", "method": num.method}
     final, info = eq.solve(
-        state, t_range=(t_start, run.t_end), dt=1e-4, tracker=tracker_list,
-        ret_info=True, rtol=num.rtol, atol=num.atol, resume_state=solver_state, **options,
+        state,
+        t_range=(t_start, run.t_end),
+        dt=1e-4,
+        tracker=tracker_list,
+        ret_info=True,
+        rtol=num.rtol,
+        atol=num.atol,
+        resume_state=solver_state,
+        **options,
     )
     wall = time.perf_counter() - start
     solver_info = info["solver"]
@@ -219,7 +236,7 @@ def _stored_profiles(storage, cells: int, t_start: float, history_u=None) -> np.
     rows = np.nonzero(stored_t > t_start)[0] if t_start > 0 else np.arange(count)
     head = np.empty((0, cells)) if history_u is None else np.asarray(history_u).reshape(-1, cells)
     out = np.empty((head.shape[0] + rows.size, cells))
-    out[:head.shape[0]] = head
+    out[: head.shape[0]] = head
     for j, i in enumerate(rows, start=head.shape[0]):
         out[j] = storage[int(i)].data
     return out

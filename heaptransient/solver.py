@@ -57,6 +57,7 @@ if TYPE_CHECKING:
         adaptive: bool
         dt_min: float
 
+
 GAMMA = 2.0 - math.sqrt(2.0)
 D = GAMMA / 2.0
 W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
@@ -152,8 +153,7 @@ class ImplicitHeapSolver(SolverBase):
             self._kernel_args = pde.kernel_arguments  # what the compiled Newton needs
         except AttributeError:
             raise TypeError(
-                "solver 'heap-implicit' needs a heaptransient.HeapFlowPDE; "
-                "use py-pde's own solvers for other equations"
+                "solver 'heap-implicit' needs a heaptransient.HeapFlowPDE; use py-pde's own solvers for other equations"
             ) from None
         if method not in METHODS:
             raise ValueError(f"method = {method!r} is not known; choose one of {', '.join(METHODS)}")
@@ -167,7 +167,9 @@ class ImplicitHeapSolver(SolverBase):
         self._counts = np.zeros(3, dtype=np.int64)
 
     # -------------------------------------------------------------- Newton
-    def _newton(self, u: np.ndarray, t: float, const: np.ndarray, scale: float, sc: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    def _newton(
+        self, u: np.ndarray, t: float, const: np.ndarray, scale: float, sc: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
         """Solve R(u) = M u - scale·F(u, t) - const = 0; returns (u, F(u), J) or None when it fails.
 
         R is the gradient of a strictly convex function (the stress and the wall
@@ -183,15 +185,29 @@ class ImplicitHeapSolver(SolverBase):
         pde, info, counts = self.pde, self.info, self._counts
         rate, jac = np.empty_like(u), np.empty((3, u.size))
         counts[:] = 0
-        status = kernels.newton(u, const, scale, pde.mass, sc, self.newton_tol, self.newton_max_iter,
-                                pde.body_force(t), self._kernel_args, rate, jac, counts)
+        status = kernels.newton(
+            u,
+            const,
+            scale,
+            pde.mass,
+            sc,
+            self.newton_tol,
+            self.newton_max_iter,
+            pde.body_force(t),
+            self._kernel_args,
+            rate,
+            jac,
+            counts,
+        )
         info["newton_iterations"] += int(counts[0])
         info["rhs_evaluations"] += int(counts[1])
         info["jacobian_evaluations"] += int(counts[2])
         return (u, rate, jac) if status == kernels.OK else None
 
     # ---------------------------------------------------------------- step
-    def _step(self, u0: np.ndarray, f0: np.ndarray, t: float, dt: float) -> tuple[np.ndarray, np.ndarray, float] | object | None:
+    def _step(
+        self, u0: np.ndarray, f0: np.ndarray, t: float, dt: float
+    ) -> tuple[np.ndarray, np.ndarray, float] | object | None:
         """One step of size dt; returns (u1, f1, error_norm), None if Newton failed, :data:`STOPPED` on a stop."""
         mass = self.pde.mass
         sc = self.atol * self.pde.velocity_scale + self.rtol * np.abs(u0)
@@ -227,10 +243,23 @@ class ImplicitHeapSolver(SolverBase):
             dt = 1e-3
         info = self.info
         info.update(
-            dt=float(dt), steps=0, rejected=0, newton_failures=0, newton_iterations=0,
-            rhs_evaluations=0, jacobian_evaluations=0, dt_adaptive=self.adaptive,
-            method=self.method, order=self.order, stochastic=False, backend="numpy",
-            history_t=[], history_residual=[], dt_last=float(dt), dt_next=float(dt), dt_max_accepted=0.0,
+            dt=float(dt),
+            steps=0,
+            rejected=0,
+            newton_failures=0,
+            newton_iterations=0,
+            rhs_evaluations=0,
+            jacobian_evaluations=0,
+            dt_adaptive=self.adaptive,
+            method=self.method,
+            order=self.order,
+            stochastic=False,
+            backend="numpy",
+            history_t=[],
+            history_residual=[],
+            dt_last=float(dt),
+            dt_next=float(dt),
+            dt_max_accepted=0.0,
         )
         if self.resume_state:
             info["dt_next"] = float(self.resume_state["dt_next"])

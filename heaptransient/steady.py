@@ -71,6 +71,7 @@ class FluxAboveMaximum(InputError):
         )
         self.q, self.q_max = q, q_max
 
+
 _SERIES_TERMS = 64  # ratio x/b <= 1/2: 0.5**64 ~ 5e-20
 
 
@@ -395,8 +396,17 @@ def steady_state(
         except FluxAboveMaximum as err:
             # no steady state: the feed drives the surface beyond θ2
             return SteadyState(
-                math.degrees(math.atan(m.mu_2)), m.mu_2, "accelerating", math.nan, math.nan,
-                math.nan, q, width, bottom, accel_depth=0.0, reason=str(err),
+                math.degrees(math.atan(m.mu_2)),
+                m.mu_2,
+                "accelerating",
+                math.nan,
+                math.nan,
+                math.nan,
+                q,
+                width,
+                bottom,
+                accel_depth=0.0,
+                reason=str(err),
             )
     assert tan_theta is not None  # for mypy: given, or set from q just above
     theta_deg = math.degrees(math.atan(tan_theta))
@@ -405,8 +415,10 @@ def steady_state(
     else:
         h_yield = flowing_depth(tan_theta, width, m.mu_s, m.mu_w)
     if tan_theta <= m.mu_s:
-        reason = (f"θ = {theta_deg:.6g}° is not above θs = {math.degrees(math.atan(m.mu_s)):.6g}°: friction "
-                  "holds the whole pile, nothing flows (a flow started above θs stops)")
+        reason = (
+            f"θ = {theta_deg:.6g}° is not above θs = {math.degrees(math.atan(m.mu_s)):.6g}°: friction "
+            "holds the whole pile, nothing flows (a flow started above θs stops)"
+        )
         return SteadyState(theta_deg, tan_theta, "arrested", 0.0, 0.0, 0.0, 0.0, width, bottom, reason=reason)
     # without walls μ(I) = tan θ at every depth: tan θ = μ2 needs I = ∞
     beyond = tan_theta > m.mu_2 or (width is None and tan_theta >= m.mu_2)
@@ -418,18 +430,33 @@ def steady_state(
             depth = min(depth, bottom)
         theta_2 = math.degrees(math.atan(m.mu_2))
         if width is None and bottom is None and not beyond:
-            reason = ("without side walls or a rigid bottom nothing balances the weight of a layer above θs: "
-                      "the flowing layer has no bottom and accelerates")
+            reason = (
+                "without side walls or a rigid bottom nothing balances the weight of a layer above θs: "
+                "the flowing layer has no bottom and accelerates"
+            )
         elif width is None:
-            reason = (f"θ = {theta_deg:.6g}° is not below θ2 = {theta_2:.6g}°: without side walls μ(I) cannot "
-                      "reach tan θ, so the layer accelerates without a steady state")
+            reason = (
+                f"θ = {theta_deg:.6g}° is not below θ2 = {theta_2:.6g}°: without side walls μ(I) cannot "
+                "reach tan θ, so the layer accelerates without a steady state"
+            )
         else:
-            reason = (f"θ = {theta_deg:.6g}° is above θ2 = {theta_2:.6g}°: μ(I) ≤ μ2 cannot balance the weight "
-                      f"of the top {depth:.6g} d, where the side walls press too little; that layer accelerates "
-                      "without a steady state")
+            reason = (
+                f"θ = {theta_deg:.6g}° is above θ2 = {theta_2:.6g}°: μ(I) ≤ μ2 cannot balance the weight "
+                f"of the top {depth:.6g} d, where the side walls press too little; that layer accelerates "
+                "without a steady state"
+            )
         return SteadyState(
-            theta_deg, tan_theta, "accelerating", math.nan, h_yield, math.nan, math.nan, width, bottom,
-            accel_depth=depth, reason=reason,
+            theta_deg,
+            tan_theta,
+            "accelerating",
+            math.nan,
+            h_yield,
+            math.nan,
+            math.nan,
+            width,
+            bottom,
+            accel_depth=depth,
+            reason=reason,
         )
     on_plane = bottom is not None and bottom < h_yield
     return SteadyState(

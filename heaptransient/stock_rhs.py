@@ -25,7 +25,6 @@ free of it.
 
 from __future__ import annotations
 
-
 import numba as nb
 import numpy as np
 from numba import types
@@ -95,9 +94,17 @@ class StockHeapFlowPDE(HeapFlowPDE):
             raise NotImplementedError("the compiled rhs needs the μ(I) stress")
         mu_s, mu_2, i0, eps, kind = stress.params
         return (
-            np.ascontiguousarray(force, dtype=float), stress.spacing.copy(), stress.pressure.copy(),
-            np.ascontiguousarray(wall, dtype=float), self.mass.copy(),
-            float(mu_s), float(mu_2), float(i0), float(eps), KINDS[kind], float(eps_u),
+            np.ascontiguousarray(force, dtype=float),
+            stress.spacing.copy(),
+            stress.pressure.copy(),
+            np.ascontiguousarray(wall, dtype=float),
+            self.mass.copy(),
+            float(mu_s),
+            float(mu_2),
+            float(i0),
+            float(eps),
+            KINDS[kind],
+            float(eps_u),
         )
 
     def evolution_rate(self, state, t=0.0):

@@ -43,15 +43,46 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError, RunFileError
-from .paths import atomic_write_text, check_writable_dir, check_writable_file, is_empty_dir, refuse_existing_dir, \
-    refuse_existing_file
+from .paths import (
+    atomic_write_text,
+    check_writable_dir,
+    check_writable_file,
+    is_empty_dir,
+    refuse_existing_dir,
+    refuse_existing_file,
+)
 from .scene import Scene
-from .tables import cells as row_cells, csv_text, write_table
+from .tables import cells as row_cells
+from .tables import csv_text, write_table
 
 SUMMARY_COLUMNS = (
-    "scene", "status", "regime", "width", "bottom", "flux_in", "angle_in", "theta_deg", "tan_theta",
-    "v_surf", "q", "h", "v_surf_cf", "q_cf", "h_cf", "err_v_surf", "err_q", "err_h", "err_profile",
-    "t_steady", "t_arrest", "t_accel", "t_end", "steps", "rejected", "wall_time_s", "error",
+    "scene",
+    "status",
+    "regime",
+    "width",
+    "bottom",
+    "flux_in",
+    "angle_in",
+    "theta_deg",
+    "tan_theta",
+    "v_surf",
+    "q",
+    "h",
+    "v_surf_cf",
+    "q_cf",
+    "h_cf",
+    "err_v_surf",
+    "err_q",
+    "err_h",
+    "err_profile",
+    "t_steady",
+    "t_arrest",
+    "t_accel",
+    "t_end",
+    "steps",
+    "rejected",
+    "wall_time_s",
+    "error",
 )
 
 
@@ -83,17 +114,33 @@ def flat_summary(s, scene):
     """One row of scalars from ``Result.summary()``."""
     cf, err = s["closed_form"], s["errors"]
     return {
-        "scene": scene.name, "status": s["status"], "regime": s["regime"], "width": scene.width,
+        "scene": scene.name,
+        "status": s["status"],
+        "regime": s["regime"],
+        "width": scene.width,
         "bottom": scene.bottom.depth,
         # a fed scene is driven by its feed (its drive is unused): report the feed at t = 0
         "flux_in": scene.drive.flux if scene.feed is None else scene.feed.flux,
         "angle_in": scene.drive.angle if scene.feed is None else None,
-        "theta_deg": s["theta_deg"], "tan_theta": math.tan(math.radians(s["theta_deg"])),
-        "v_surf": s["v_surf"], "q": s["q"], "h": s["h"],
-        "v_surf_cf": cf["v_surf"], "q_cf": cf["q"], "h_cf": cf["yield_depth"] if s["regime"] == "pile" else cf["h"],
-        "err_v_surf": err["v_surf"], "err_q": err["q"], "err_h": err["h"], "err_profile": err["profile"],
-        "t_steady": s["t_steady"], "t_arrest": s["t_arrest"], "t_accel": s["t_accel"], "t_end": s["t_end"],
-        "steps": s["solver"]["steps"], "rejected": s["solver"]["rejected"], "wall_time_s": s["wall_time_s"],
+        "theta_deg": s["theta_deg"],
+        "tan_theta": math.tan(math.radians(s["theta_deg"])),
+        "v_surf": s["v_surf"],
+        "q": s["q"],
+        "h": s["h"],
+        "v_surf_cf": cf["v_surf"],
+        "q_cf": cf["q"],
+        "h_cf": cf["yield_depth"] if s["regime"] == "pile" else cf["h"],
+        "err_v_surf": err["v_surf"],
+        "err_q": err["q"],
+        "err_h": err["h"],
+        "err_profile": err["profile"],
+        "t_steady": s["t_steady"],
+        "t_arrest": s["t_arrest"],
+        "t_accel": s["t_accel"],
+        "t_end": s["t_end"],
+        "steps": s["solver"]["steps"],
+        "rejected": s["solver"]["rejected"],
+        "wall_time_s": s["wall_time_s"],
         "error": None,
     }
 
@@ -103,12 +150,21 @@ def _call(func, scene):
     try:
         return func(scene)
     except Exception as err:  # noqa: BLE001  (reported in the table, not lost)
-        return {"scene": getattr(scene, "name", str(scene)), "status": "failed",
-                "error": f"{type(err).__name__}: {err}".splitlines()[0]}
+        return {
+            "scene": getattr(scene, "name", str(scene)),
+            "status": "failed",
+            "error": f"{type(err).__name__}: {err}".splitlines()[0],
+        }
 
 
-def run_sweep(scenes: Iterable[Scene], func: Callable[[Scene], dict] = summary_row, *, scheduler: Any = None,
-              workers: int | None = None, on_row: Callable[[int, dict], None] | None = None) -> list[dict]:
+def run_sweep(
+    scenes: Iterable[Scene],
+    func: Callable[[Scene], dict] = summary_row,
+    *,
+    scheduler: Any = None,
+    workers: int | None = None,
+    on_row: Callable[[int, dict], None] | None = None,
+) -> list[dict]:
     """``[func(scene) for scene in scenes]``, in parallel; see the module docstring.
 
     Parameters
@@ -180,14 +236,17 @@ def _run_dask(scenes, func, scheduler, deliver):
         from dask.distributed import Client, as_completed
     except ImportError:
         # input errors (one line, exit 2), not run failures: the user asked for a scheduler this set-up cannot reach
-        raise InputError('--scheduler: a Dask scheduler needs dask.distributed: pip install "heaptransient[dask]"') \
-            from None
+        raise InputError(
+            '--scheduler: a Dask scheduler needs dask.distributed: pip install "heaptransient[dask]"'
+        ) from None
     own = not isinstance(scheduler, Client)
     try:
         client = Client(scheduler, timeout=20) if own else scheduler
     except (OSError, TimeoutError, ValueError) as err:
-        raise InputError(f"--scheduler {scheduler!r}: cannot connect to the Dask scheduler ({err}); "
-                         "check the address, or leave --scheduler out for local processes") from None
+        raise InputError(
+            f"--scheduler {scheduler!r}: cannot connect to the Dask scheduler ({err}); "
+            "check the address, or leave --scheduler out for local processes"
+        ) from None
     futures = []
     try:
         futures = client.map(_call, [func] * len(scenes), scenes, pure=False)
@@ -242,8 +301,10 @@ class RunsInterrupted(KeyboardInterrupt):
 
 def _check_flags(overwrite: bool, resume: bool) -> None:
     if overwrite and resume:
-        raise InputError("--overwrite and --resume exclude each other: --resume continues the stored runs, "
-                         "--overwrite starts again from nothing; give one of them")
+        raise InputError(
+            "--overwrite and --resume exclude each other: --resume continues the stored runs, "
+            "--overwrite starts again from nothing; give one of them"
+        )
 
 
 class SweepTable:
@@ -266,8 +327,16 @@ class SweepTable:
     ``--resume`` would continue it), or is not a partial table of this sweep.
     """
 
-    def __init__(self, path: str | Path, scenes: Iterable[Scene], *, overwrite: bool = False, resume: bool = False,
-                 columns: Sequence[str] = SUMMARY_COLUMNS, what: str = "--out"):
+    def __init__(
+        self,
+        path: str | Path,
+        scenes: Iterable[Scene],
+        *,
+        overwrite: bool = False,
+        resume: bool = False,
+        columns: Sequence[str] = SUMMARY_COLUMNS,
+        what: str = "--out",
+    ):
         _check_flags(overwrite, resume)
         self.path = Path(path)
         self.scenes = list(scenes)
@@ -294,8 +363,9 @@ class SweepTable:
         try:
             text = self.path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as err:
-            raise RunFileError(self.path, f"cannot be read as a CSV table ({err}); give another --out, "
-                                          "or --overwrite to replace it") from None
+            raise RunFileError(
+                self.path, f"cannot be read as a CSV table ({err}); give another --out, or --overwrite to replace it"
+            ) from None
         if not text.endswith("\n"):
             text = text[: text.rfind("\n") + 1]  # a row cut short by a crash: its run is done again
         if not text.strip():
@@ -303,28 +373,37 @@ class SweepTable:
         try:
             table = list(csv.reader(io.StringIO(text, newline="")))
         except csv.Error as err:
-            raise RunFileError(self.path, f"is not a CSV table ({err}); give another --out, "
-                                          "or --overwrite to replace it") from None
+            raise RunFileError(
+                self.path, f"is not a CSV table ({err}); give another --out, or --overwrite to replace it"
+            ) from None
         header, reader = table[0], table[1:]
         if header != self.columns:
             raise InputError(
                 f"{self.what} {self.path}: its columns ({', '.join(header[:4])}, …) are not those of a sweep table, "
-                "so --resume cannot continue it; give a new file, or --overwrite to replace it")
+                "so --resume cannot continue it; give a new file, or --overwrite to replace it"
+            )
         labels = {s.name for s in self.scenes}
         done: dict[str, dict[str, str]] = {}
         for line, cells in enumerate(reader, start=2):
             if len(cells) != len(self.columns):
-                raise RunFileError(self.path, f"line {line} has {len(cells)} cells, the header {len(self.columns)}; "
-                                              "the file is damaged: give a new --out, or --overwrite to replace it")
+                raise RunFileError(
+                    self.path,
+                    f"line {line} has {len(cells)} cells, the header {len(self.columns)}; "
+                    "the file is damaged: give a new --out, or --overwrite to replace it",
+                )
             row = dict(zip(self.columns, cells))
             label = row["scene"]
             if label not in labels:
                 raise InputError(
                     f"{self.what} {self.path}: holds the row of scene {label!r}, which is not in this sweep "
-                    "(another sweep's table?); give a new file, or --overwrite to replace it")
+                    "(another sweep's table?); give a new file, or --overwrite to replace it"
+                )
             if label in done:
-                raise RunFileError(self.path, f"holds scene {label!r} twice (line {line} again); "
-                                              "remove one, or give --overwrite to replace the file")
+                raise RunFileError(
+                    self.path,
+                    f"holds scene {label!r} twice (line {line} again); "
+                    "remove one, or give --overwrite to replace the file",
+                )
             done[label] = row
         return done
 
@@ -338,8 +417,9 @@ class SweepTable:
             return f"it holds {len(done)} of the {len(self.scenes)} rows of this sweep: continue it with --resume"
         return "it holds this sweep's complete table"
 
-    def run(self, func: Callable[[Scene], dict] = summary_row, *, scheduler: Any = None,
-            workers: int | None = None) -> list[dict]:
+    def run(
+        self, func: Callable[[Scene], dict] = summary_row, *, scheduler: Any = None, workers: int | None = None
+    ) -> list[dict]:
         """Run the scenes not in the file yet, append each row as it finishes; the rows in scene order.
 
         At the start the file is (re)written atomically with the header and the kept rows;
@@ -401,8 +481,17 @@ class RunLog:
         self._fh = None
 
     @classmethod
-    def prepare(cls, out_dir: str | Path, header: dict, *, overwrite: bool = False, resume: bool = False,
-                command: str, what: str = "--out", is_run: Callable[[str], bool] = lambda key: True) -> "RunLog":
+    def prepare(
+        cls,
+        out_dir: str | Path,
+        header: dict,
+        *,
+        overwrite: bool = False,
+        resume: bool = False,
+        command: str,
+        what: str = "--out",
+        is_run: Callable[[str], bool] = lambda key: True,
+    ) -> RunLog:
         """Check ``out_dir`` and read the stored results; nothing is written yet.
 
         Without ``overwrite`` or ``resume`` a non-empty ``out_dir`` is refused (the message
@@ -421,8 +510,10 @@ class RunLog:
             if path.is_file():
                 try:
                     n = sum(map(is_run, cls._read(path, header, what)[1]))
-                    hint = (f"it holds {n} finished run{'' if n == 1 else 's'} of an interrupted {command}: "
-                            "continue them with --resume")
+                    hint = (
+                        f"it holds {n} finished run{'' if n == 1 else 's'} of an interrupted {command}: "
+                        "continue them with --resume"
+                    )
                 except InputError:
                     hint = f"it holds an interrupted {command} with other settings"
             refuse_existing_dir(out, overwrite=overwrite, what=what, hint=hint)
@@ -431,8 +522,10 @@ class RunLog:
             _, records = cls._read(path, header, what)
             return cls(path, header, records)
         if out.is_dir() and not is_empty_dir(out):
-            raise InputError(f"{what} {out}: holds no interrupted {command} to continue (no {cls.NAME}); "
-                             "give a new directory, or --overwrite to replace its files")
+            raise InputError(
+                f"{what} {out}: holds no interrupted {command} to continue (no {cls.NAME}); "
+                "give a new directory, or --overwrite to replace its files"
+            )
         return cls(path, header, {})
 
     @staticmethod
@@ -451,14 +544,16 @@ class RunLog:
                 record = json.loads(line)
                 records[record["key"]] = record["value"]
         except (ValueError, KeyError, TypeError):
-            raise RunFileError(path, "is damaged (not one JSON record a line); give --overwrite to start again") \
-                from None
+            raise RunFileError(
+                path, "is damaged (not one JSON record a line); give --overwrite to start again"
+            ) from None
         if stored != header:
             differ = sorted(k for k in set(stored) | set(header) if stored.get(k) != header.get(k))
             raise InputError(
                 f"{what} {path.parent}: its {path.name} was written with other settings ({', '.join(differ)}: "
                 f"{', '.join(f'{stored.get(k)!r} not {header.get(k)!r}' for k in differ)}), so --resume cannot "
-                "continue it; give a new directory, or --overwrite to start again")
+                "continue it; give a new directory, or --overwrite to start again"
+            )
         return stored, records
 
     def open(self) -> None:

@@ -40,8 +40,13 @@ class ProgressBar(tracker_base()):
 
         if self.bar is not None:
             return super().initialize(field, info)
-        self.bar = tqdm(total=1000, desc=self.eq.scene.name, unit="‰", leave=True,
-                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]")
+        self.bar = tqdm(
+            total=1000,
+            desc=self.eq.scene.name,
+            unit="‰",
+            leave=True,
+            bar_format="{desc}: {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]",
+        )
         return super().initialize(field, info)
 
     def handle(self, field, t):

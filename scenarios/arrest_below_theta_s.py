@@ -20,7 +20,8 @@ from heaptransient import Scene, simulate
 from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="arrest_below_theta_s").with_overrides(
-    width=57, angle=20, initial_angle=25, grid_depth=40, t_end=2000)
+    width=57, angle=20, initial_angle=25, grid_depth=40, t_end=2000
+)
 
 
 def main(**overrides):

@@ -25,7 +25,8 @@ from heaptransient import Scene, simulate
 from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="fed_plane_to_pile").with_overrides(
-    width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady", t_end=6e5)
+    width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady", t_end=6e5
+)
 
 
 def main(**overrides):

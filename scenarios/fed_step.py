@@ -29,7 +29,8 @@ from heaptransient.scenarios import plot_result, script
 STEP_TIME = 2000.0
 
 SCENE = Scene(name="fed_step").with_overrides(
-    width=57, feed=20, feed_to=31.5, feed_time=STEP_TIME, length=2000, initial="steady", t_store=50, t_end=1e5)
+    width=57, feed=20, feed_to=31.5, feed_time=STEP_TIME, length=2000, initial="steady", t_store=50, t_end=1e5
+)
 
 
 def main(**overrides):

@@ -20,14 +20,15 @@ Run time: 0.2–0.4 s of solving per scene; ``--all`` (40 scenes) ≈ 1–2 minu
 import sys
 
 from heaptransient import Scene, simulate
-from heaptransient.scenarios import plot_result, script
 from heaptransient.figures import PAPER_FLUXES, PAPER_WIDTHS
+from heaptransient.scenarios import plot_result, script
 
 SCENE = Scene(name="paper_widths").with_overrides(width=142, flux=16.5)
 
 SCENES = [
     SCENE.with_overrides(name=f"paper_widths-W{w:g}-Q{q:g}", width=w, flux=q)
-    for w in PAPER_WIDTHS for q in PAPER_FLUXES
+    for w in PAPER_WIDTHS
+    for q in PAPER_FLUXES
 ]
 
 

@@ -130,55 +130,122 @@ CASES: list[Case] = [
     Case("no walls and no bottom", ("run", "width=none"), says=("bottom.depth", "rigid bottom")),
     Case("grid shallower than the layer", ("run", "grid_depth=10"), says=("numerics.depth = 10", "grid_depth=")),
     Case("unknown scenario", ("run", "no_such_scenario"), says=("no_such_scenario", "not found")),
-    Case("exact yield on a fed heap", ("run", "feed=31.5", "regularisation=exact", "--out", "r"),
-         says=("numerics.regularisation", "moving surface")),
+    Case(
+        "exact yield on a fed heap",
+        ("run", "feed=31.5", "regularisation=exact", "--out", "r"),
+        says=("numerics.regularisation", "moving surface"),
+    ),
     Case("unsafe scene name", ("run", "name=../../etc/x"), says=("name = '../../etc/x'", "safe file name")),
     # regimes
-    Case("steady flux above Q_max", ("steady", "--width", "57", "--flux", "1e9"), status=0,
-         says=("exceeds the largest steady flux Q_max",), group=REGIME),
+    Case(
+        "steady flux above Q_max",
+        ("steady", "--width", "57", "--flux", "1e9"),
+        status=0,
+        says=("exceeds the largest steady flux Q_max",),
+        group=REGIME,
+    ),
     Case("steady angle above θ2", ("steady", "--angle", "40"), status=0, says=("above θ2",), group=REGIME),
     Case("steady angle below θs", ("steady", "--angle", "20"), status=0, says=("not above θs",), group=REGIME),
     Case("run flux above Q_max", ("run", "flux=1e12"), says=("flux = 1e+12 exceeds", "Q_max", "feed="), group=REGIME),
-    Case("run below θs from rest", ("run", "angle=20", "--no-plots", "--json", "--out", "r"), status=0,
-         says=('"status": "arrested"', '"t_arrest": 0.0'), group=REGIME),
+    Case(
+        "run below θs from rest",
+        ("run", "angle=20", "--no-plots", "--json", "--out", "r"),
+        status=0,
+        says=('"status": "arrested"', '"t_arrest": 0.0'),
+        group=REGIME,
+    ),
     # CLI rules
-    Case("inf width for run", ("run", "width=inf", "bottom=10", "angle=24", "cells=40", "t_end=1", "--no-plots",
-                               "--json", "--out", "r"), status=0, says=('"width": null',), group=RULES),
-    Case("options before overrides", ("run", "--json", "--out", "r", *QUICK), status=0, says=('"cells": 40',),
-         group=RULES),
+    Case(
+        "inf width for run",
+        ("run", "width=inf", "bottom=10", "angle=24", "cells=40", "t_end=1", "--no-plots", "--json", "--out", "r"),
+        status=0,
+        says=('"width": null',),
+        group=RULES,
+    ),
+    Case(
+        "options before overrides",
+        ("run", "--json", "--out", "r", *QUICK),
+        status=0,
+        says=('"cells": 40',),
+        group=RULES,
+    ),
     Case("repeated override", ("run", "width=19", "width=57"), says=("'width' given twice",), group=RULES),
     Case("repeated sweep axis", ("sweep", "width=19", "width=57"), says=("'width' given twice",), group=RULES),
     Case("no workers", ("sweep", "width=19", "--workers", "0"), says=("--workers", "0"), group=RULES),
-    Case("--all with an override of what the scenes vary", ("run", "fig9_profiles", "width=19", "--all"),
-         says=("channel.width", "heaptransient run fig9_profiles width=19"), group=RULES),
-    Case("--resume with overrides", ("run", "--resume", "r", "width=19"), says=("--resume",), setup="interrupted",
-         group=RULES),
+    Case(
+        "--all with an override of what the scenes vary",
+        ("run", "fig9_profiles", "width=19", "--all"),
+        says=("channel.width", "heaptransient run fig9_profiles width=19"),
+        group=RULES,
+    ),
+    Case(
+        "--resume with overrides",
+        ("run", "--resume", "r", "width=19"),
+        says=("--resume",),
+        setup="interrupted",
+        group=RULES,
+    ),
     # outputs
-    Case("--out onto a finished run", ("run", *QUICK, "--out", "r"), says=("--out r", "not empty", "--overwrite"),
-         setup="finished", group=OUT),
-    Case("--out onto an interrupted run", ("run", *QUICK, "--out", "r"),
-         says=("interrupted run", "heaptransient run --resume r"), setup="interrupted", group=OUT),
-    Case("--out onto a user's directory", ("run", *QUICK, "--out", "r"), says=("not empty",), setup="user-files",
-         group=OUT),
-    Case("run --out unwritable", ("run", *QUICK, "--out", "/proc/heaptransient"), says=("cannot write in /proc",),
-         group=OUT),
-    Case("run --out under a file", ("run", *QUICK, "--out", "f/r"), says=("f is a file",), setup="file-as-dir",
-         group=OUT),
-    Case("sweep --out unwritable", ("sweep", "width=19,57", "--out", "/proc/t.csv"), says=("cannot write in /proc",),
-         group=OUT),
-    Case("sweep --out onto a file", ("sweep", "width=19,57", "--out", "table.csv"),
-         says=("table.csv", "exists", "--overwrite"), setup="table", group=OUT),
+    Case(
+        "--out onto a finished run",
+        ("run", *QUICK, "--out", "r"),
+        says=("--out r", "not empty", "--overwrite"),
+        setup="finished",
+        group=OUT,
+    ),
+    Case(
+        "--out onto an interrupted run",
+        ("run", *QUICK, "--out", "r"),
+        says=("interrupted run", "heaptransient run --resume r"),
+        setup="interrupted",
+        group=OUT,
+    ),
+    Case(
+        "--out onto a user's directory",
+        ("run", *QUICK, "--out", "r"),
+        says=("not empty",),
+        setup="user-files",
+        group=OUT,
+    ),
+    Case(
+        "run --out unwritable",
+        ("run", *QUICK, "--out", "/proc/heaptransient"),
+        says=("cannot write in /proc",),
+        group=OUT,
+    ),
+    Case(
+        "run --out under a file", ("run", *QUICK, "--out", "f/r"), says=("f is a file",), setup="file-as-dir", group=OUT
+    ),
+    Case(
+        "sweep --out unwritable",
+        ("sweep", "width=19,57", "--out", "/proc/t.csv"),
+        says=("cannot write in /proc",),
+        group=OUT,
+    ),
+    Case(
+        "sweep --out onto a file",
+        ("sweep", "width=19,57", "--out", "table.csv"),
+        says=("table.csv", "exists", "--overwrite"),
+        setup="table",
+        group=OUT,
+    ),
     Case("figures --out unwritable", ("figures", "--out", "/proc/figs"), says=("cannot write in /proc",), group=OUT),
     Case("bench --out unwritable", ("bench", "--out", "/proc/bench"), says=("cannot write in /proc",), group=OUT),
-    Case("animate --out unwritable", ("animate", "r", "--out", "/proc/a.mp4"), says=("cannot write in /proc",),
-         setup="finished", group=OUT),
+    Case(
+        "animate --out unwritable",
+        ("animate", "r", "--out", "/proc/a.mp4"),
+        says=("cannot write in /proc",),
+        setup="finished",
+        group=OUT,
+    ),
     Case("animate a directory that is no run", ("animate", "."), says=("states.h5",), group=OUT),
     # resources
     Case("10⁹ cells", ("run", "cells=1e9"), says=("cells = 1000000000", "memory", "--max-memory"), group=LIMITS),
     Case("10⁹ cells, fed", ("run", "feed=31.5", "cells=1e9"), says=("cells = 1000000000", "memory"), group=LIMITS),
     Case("a state every 1e-6", ("run", "t_store=1e-6"), says=("t_store", "t_end"), group=LIMITS),
-    Case("--max-memory not positive", ("run", "--max-memory", "0"), says=("max_memory = 0", "--max-memory"),
-         group=LIMITS),
+    Case(
+        "--max-memory not positive", ("run", "--max-memory", "0"), says=("max_memory = 0", "--max-memory"), group=LIMITS
+    ),
 ]
 
 for _name, _hows, _run in (
@@ -188,14 +255,39 @@ for _name, _hows, _run in (
     ("diagnostics.csv", ("truncated", "garbage"), "interrupted"),
 ):
     for _how in _hows:
-        CASES.append(Case(f"--resume, {_name} {_how}", ("run", "--resume", "r"), says=(_name,),
-                          setup=f"damaged:{_run}:{_name}:{_how}", group=FILES))
-for _name, _how in (("states.h5", "truncated"), ("states.h5", "garbage"), ("diagnostics.csv", "garbage"),
-                    ("summary.json", "truncated")):
-    CASES.append(Case(f"animate, {_name} {_how}", ("animate", "r", "--gif", "--frames", "3"), says=(_name,),
-                      setup=f"damaged:finished:{_name}:{_how}", group=FILES))
-CASES.append(Case("--resume of a finished run", ("run", "--resume", "r"), says=("nothing to resume",),
-                  setup="finished", group=FILES))
+        CASES.append(
+            Case(
+                f"--resume, {_name} {_how}",
+                ("run", "--resume", "r"),
+                says=(_name,),
+                setup=f"damaged:{_run}:{_name}:{_how}",
+                group=FILES,
+            )
+        )
+for _name, _how in (
+    ("states.h5", "truncated"),
+    ("states.h5", "garbage"),
+    ("diagnostics.csv", "garbage"),
+    ("summary.json", "truncated"),
+):
+    CASES.append(
+        Case(
+            f"animate, {_name} {_how}",
+            ("animate", "r", "--gif", "--frames", "3"),
+            says=(_name,),
+            setup=f"damaged:finished:{_name}:{_how}",
+            group=FILES,
+        )
+    )
+CASES.append(
+    Case(
+        "--resume of a finished run",
+        ("run", "--resume", "r"),
+        says=("nothing to resume",),
+        setup="finished",
+        group=FILES,
+    )
+)
 
 
 # ------------------------------------------------------------------ running

@@ -102,9 +102,11 @@ def test_mp4_path_uses_no_private_matplotlib_writer(short_run, tmp_path):
     source = inspect.getsource(animate)
     for private in ("_proc", "FFMpegWriter", "matplotlib.animation", "grab_frame"):
         assert private not in source
-    code = ("import sys; from heaptransient.animate import animate_run; "
-            f"p = animate_run({str(short_run)!r}, {str(tmp_path / 'b.mp4')!r}, max_frames=3, fmt='mp4'); "
-            "print(p.suffix, 'matplotlib.animation' in sys.modules)")
+    code = (
+        "import sys; from heaptransient.animate import animate_run; "
+        f"p = animate_run({str(short_run)!r}, {str(tmp_path / 'b.mp4')!r}, max_frames=3, fmt='mp4'); "
+        "print(p.suffix, 'matplotlib.animation' in sys.modules)"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.split() == [".mp4", "False"]
@@ -136,7 +138,22 @@ def test_frame_indices_are_bounded_sorted_and_end_at_the_last_state():
 
 @pytest.mark.slow
 def test_run_with_animate_flag(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "heaptransient.cli", "run", "width=19", "flux=1", "cells=60",
-                           "--animate", "--out", str(tmp_path / "r")], capture_output=True, text=True, timeout=300)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "heaptransient.cli",
+            "run",
+            "width=19",
+            "flux=1",
+            "cells=60",
+            "--animate",
+            "--out",
+            str(tmp_path / "r"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "r" / "animation.mp4").stat().st_size > 1000

@@ -41,8 +41,11 @@ def graph():
 
 def _cycle_pairs(graph) -> list[tuple[str, str]]:
     modules = sorted(m for m in graph.modules if m.startswith("heaptransient"))
-    return [(a, b) for a, b in itertools.combinations(modules, 2)
-            if graph.chain_exists(importer=a, imported=b) and graph.chain_exists(importer=b, imported=a)]
+    return [
+        (a, b)
+        for a, b in itertools.combinations(modules, 2)
+        if graph.chain_exists(importer=a, imported=b) and graph.chain_exists(importer=b, imported=a)
+    ]
 
 
 def test_no_import_cycles(graph):
@@ -51,14 +54,16 @@ def test_no_import_cycles(graph):
         graph.remove_import(importer=importer, imported=imported)
     pairs = _cycle_pairs(graph)
     assert not pairs, "import cycles (each pair imports each other through a chain):\n" + "\n".join(
-        f"  {a} <-> {b}" for a, b in pairs)
+        f"  {a} <-> {b}" for a, b in pairs
+    )
 
 
 def test_exempt_imports_still_exist(graph):
     """An exempted import that is gone (the re-layout broke that cycle) must leave the exemption list."""
     for importer, imported in _exempt_imports():
         assert graph.direct_import_exists(importer=importer, imported=imported), (
-            f"{importer} no longer imports {imported}: remove it from ignore_imports of the acyclic contract")
+            f"{importer} no longer imports {imported}: remove it from ignore_imports of the acyclic contract"
+        )
 
 
 def test_exempt_imports_are_the_cycle_left(graph):

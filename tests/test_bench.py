@@ -48,8 +48,22 @@ def test_quick_mode_writes_runs_csv(quick_results):
     fields, rows = _rows(quick_results / "runs.csv")
     assert tuple(fields) == bench.RUN_FIELDS
     assert {r["solver"] for r in rows} == {"heap-trbdf2", "heap-euler", "pde-scipy-sparse"}
-    numeric = ("cells", "eps", "rtol", "setup_wall_s", "setup_cpu_s", "t_stop", "stepping_wall_s", "stepping_cpu_s",
-               "rhs_evaluations", "err_v_surf", "err_q", "err_h", "err_profile", "limit_s")
+    numeric = (
+        "cells",
+        "eps",
+        "rtol",
+        "setup_wall_s",
+        "setup_cpu_s",
+        "t_stop",
+        "stepping_wall_s",
+        "stepping_cpu_s",
+        "rhs_evaluations",
+        "err_v_surf",
+        "err_q",
+        "err_h",
+        "err_profile",
+        "limit_s",
+    )
     for r in rows:
         assert r["status"] in ("ok", "capped", "failed", "skipped")
         assert all(_number_or_empty(r[k]) for k in numeric), r
@@ -66,12 +80,16 @@ def test_quick_mode_writes_targets_csv(quick_results):
     for r in rows:
         assert r["quantity"] in bench.QUANTITIES
         assert float(r["tol"]) in bench.TOLERANCES
-        assert r["status"] in ("reached", "reached (tracked only)", "missed in clean run", "never", "failed") \
-            or r["status"].startswith(">")
+        assert r["status"] in ("reached", "reached (tracked only)", "missed in clean run", "never", "failed") or r[
+            "status"
+        ].startswith(">")
         if r["status"] == "reached":
             assert float(r["t_target"]) > 0 and float(r["stepping_wall_s"]) > 0
-            err = float(r["err_v_surf"]) if r["quantity"].startswith("v_surf") else max(
-                float(r[k]) for k in ("err_v_surf", "err_q", "err_h"))
+            err = (
+                float(r["err_v_surf"])
+                if r["quantity"].startswith("v_surf")
+                else max(float(r[k]) for k in ("err_v_surf", "err_q", "err_h"))
+            )
             # the clean re-run stops where the tracked run met the target, and met it too
             assert err <= float(r["tol"])
 
@@ -116,9 +134,28 @@ def test_tridiagonal_pattern():
 
 
 # ------------------------------------------------- nothing lost, nothing overwritten
-STABLE_RUN = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol", "status", "t_stop", "t_steady",
-              "steps", "rejected", "newton_iterations", "rhs_evaluations", "err_v_surf", "err_q", "err_h",
-              "err_profile", "repeats", "limit_s")
+STABLE_RUN = (
+    "sweep",
+    "scene",
+    "solver",
+    "regularisation",
+    "cells",
+    "eps",
+    "rtol",
+    "status",
+    "t_stop",
+    "t_steady",
+    "steps",
+    "rejected",
+    "newton_iterations",
+    "rhs_evaluations",
+    "err_v_surf",
+    "err_q",
+    "err_h",
+    "err_profile",
+    "repeats",
+    "limit_s",
+)
 
 
 @pytest.fixture
@@ -214,7 +251,8 @@ def test_interrupted_bench_resumes_from_its_stored_runs(tmp_path, monkeypatch, c
 def test_run_plan_without_a_progress_log_is_unchanged():
     """benchmarks/work_precision.py calls run_plan without one: nothing is stored, everything is measured."""
     configs = [bench.Config("pile", "heap-euler", "sqrt", 25, 1e-2, 1e-2, "check")]
-    runs, targets, series, t_ends = bench.run_plan(configs, limit=5.0, repeats=1, log=lambda msg: None,
-                                                   t_ends={"pile": 50.0})
+    runs, targets, series, t_ends = bench.run_plan(
+        configs, limit=5.0, repeats=1, log=lambda msg: None, t_ends={"pile": 50.0}
+    )
     assert len(runs) == 1 and runs[0]["status"] in ("ok", "capped") and t_ends == {"pile": 50.0}
     assert set(series) == {bench._key(configs[0])}

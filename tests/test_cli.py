@@ -277,7 +277,10 @@ def test_run_human_readable(capsys):
 def heaptransient(*argv, cwd):
     return subprocess.run(
         [sys.executable, "-m", "heaptransient.cli", *argv],
-        capture_output=True, text=True, timeout=120, cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=cwd,
     )
 
 
@@ -289,10 +292,13 @@ def test_subprocess_steady_json(tmp_path):
     assert_matches(obj, steady_state(GLASS, 57.0, q=31.5))
 
 
-@pytest.mark.parametrize("argv, field", [
-    (["run", "widht=19"], "widht"),
-    (["steady", "--angle", "nan"], "--angle"),
-])
+@pytest.mark.parametrize(
+    "argv, field",
+    [
+        (["run", "widht=19"], "widht"),
+        (["steady", "--angle", "nan"], "--angle"),
+    ],
+)
 def test_subprocess_bad_input(tmp_path, argv, field):
     proc = heaptransient(*argv, cwd=tmp_path)
     assert proc.returncode == 2
@@ -338,8 +344,19 @@ def test_run_below_theta_s_from_rest_is_arrested_at_once(capsys, tmp_path):
 
 @pytest.mark.parametrize("spelling", ["inf", "none"])
 def test_inf_means_no_walls_for_run_as_for_steady(capsys, tmp_path, spelling):
-    status, out, err = run_cli(capsys, "run", f"width={spelling}", "bottom=10", "angle=24", "cells=40",
-                               "t_end=1", "--no-plots", "--json", "--out", str(tmp_path / "r"))
+    status, out, err = run_cli(
+        capsys,
+        "run",
+        f"width={spelling}",
+        "bottom=10",
+        "angle=24",
+        "cells=40",
+        "t_end=1",
+        "--no-plots",
+        "--json",
+        "--out",
+        str(tmp_path / "r"),
+    )
     assert status == 0, err
     assert one_json(out)["width"] is None
     status, out, _ = run_cli(capsys, "steady", "--width", spelling, "--bottom", "10", "--angle", "24", "--json")
@@ -348,12 +365,15 @@ def test_inf_means_no_walls_for_run_as_for_steady(capsys, tmp_path, spelling):
     assert one_json(out)["bottom"] is None
 
 
-@pytest.mark.parametrize("argv, fragments", [
-    (["run", "width=19", "width=57"], ["'width' given twice"]),
-    (["run", "name=../escape"], ["name = '../escape'", "safe file name"]),
-    (["run", "name=a/b"], ["name = 'a/b'"]),
-    (["run", "feed=31.5", "regularisation=exact", "cells=20"], ["numerics.regularisation", "moving surface"]),
-])
+@pytest.mark.parametrize(
+    "argv, fragments",
+    [
+        (["run", "width=19", "width=57"], ["'width' given twice"]),
+        (["run", "name=../escape"], ["name = '../escape'", "safe file name"]),
+        (["run", "name=a/b"], ["name = 'a/b'"]),
+        (["run", "feed=31.5", "regularisation=exact", "cells=20"], ["numerics.regularisation", "moving surface"]),
+    ],
+)
 def test_cli_rules_bad_input(capsys, tmp_path, argv, fragments):
     status, out, err = run_cli(capsys, *argv, "--out", str(tmp_path / "r"))
     assert status == 2 and out == ""

@@ -101,8 +101,9 @@ def test_default_run_root_must_be_writable(capsys, monkeypatch, no_run):
 
 
 def test_options_and_overrides_in_any_order(capsys, tmp_path):
-    status, out, _ = run_cli(capsys, "run", "--json", "width=19", "--no-plots", "flux=1", "cells=40",
-                             "--out", str(tmp_path / "r"), "t_end=5")
+    status, out, _ = run_cli(
+        capsys, "run", "--json", "width=19", "--no-plots", "flux=1", "cells=40", "--out", str(tmp_path / "r"), "t_end=5"
+    )
     assert status == 0
     s = json.loads(out)
     assert s["width"] == 19.0 and s["solver"]["cells"] == 40 and s["t_end"] == 5.0
@@ -126,8 +127,9 @@ def test_all_refuses_a_drive_override_when_the_scenes_vary_the_drive(capsys, tmp
 
 def test_all_applies_a_shared_override_to_every_scene(capsys, tmp_path):
     out_dir = tmp_path / "o"
-    status, out, _ = run_cli(capsys, "run", "plane_vs_pile", "--all", "cells=40", "t_end=2", "--no-plots",
-                             "--json", "--out", str(out_dir))
+    status, out, _ = run_cli(
+        capsys, "run", "plane_vs_pile", "--all", "cells=40", "t_end=2", "--no-plots", "--json", "--out", str(out_dir)
+    )
     assert status == 0
     summaries = [json.loads(line) for line in out.strip().splitlines()]
     assert len(summaries) == 3
@@ -156,8 +158,9 @@ def test_animate_refuses_to_replace_an_animation(capsys, tmp_path):
     assert status == 2
     one_line_error(err, f"--out {target}", "the file exists", "--overwrite")
     assert target.read_bytes() == b"old"
-    status, out, _ = run_cli(capsys, "animate", str(run_dir), "--gif", "--frames", "3", "--out", str(target),
-                             "--overwrite")
+    status, out, _ = run_cli(
+        capsys, "animate", str(run_dir), "--gif", "--frames", "3", "--out", str(target), "--overwrite"
+    )
     assert status == 0 and target.read_bytes()[:3] == b"GIF"
 
 

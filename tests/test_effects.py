@@ -17,15 +17,15 @@ def _random_profile(eq, seed=0):
 
 
 def _dense(jac):
-    n = jac.shape[1]
     return np.diag(jac[1]) + np.diag(jac[0, 1:], 1) + np.diag(jac[2, :-1], -1)
 
 
 @pytest.mark.parametrize("kind", [k for k in REGULARISATIONS if k != "capped"])
 @pytest.mark.parametrize("width", [57.0, None])
 def test_jacobian_matches_finite_differences(kind, width):
-    scene = Scene().with_overrides(cells=30, regularisation=kind, eps=1e-2, width=width,
-                                   bottom=None if width else 20.0, angle=25.0)
+    scene = Scene().with_overrides(
+        cells=30, regularisation=kind, eps=1e-2, width=width, bottom=None if width else 20.0, angle=25.0
+    )
     eq = HeapFlowPDE(scene)
     u = _random_profile(eq)
     _, jac = eq.rate_and_jacobian(u)

@@ -1,6 +1,5 @@
 """Exact yield: static zones exactly at rest, no regularisation floor, finite-time arrest."""
 
-
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -52,7 +51,9 @@ def test_no_dependence_on_how_deep_the_grid_reaches():
 
 def test_regularised_modes_approach_the_exact_one_as_eps_vanishes():
     ref = simulate(exact(cells=100)).final["q"]
-    gaps = [abs(simulate(Scene().with_overrides(cells=100, eps=eps)).final["q"] / ref - 1) for eps in (1e-4, 1e-5, 1e-6)]
+    gaps = [
+        abs(simulate(Scene().with_overrides(cells=100, eps=eps)).final["q"] / ref - 1) for eps in (1e-4, 1e-5, 1e-6)
+    ]
     assert gaps[0] > gaps[1] > gaps[2]
     assert gaps[-1] < 1e-4
 
@@ -83,8 +84,9 @@ def test_unconditionally_stable_energy_never_rises_without_drive(cells, log_dt, 
     state = eq.make_state(u)
     energies = [0.5 * np.dot(eq.mass, u * u)]
     for k in range(3):
-        state = eq.solve(state, t_range=(k * dt, (k + 1) * dt), dt=dt, solver="heap-exact", tracker=None,
-                         adaptive=False)
+        state = eq.solve(
+            state, t_range=(k * dt, (k + 1) * dt), dt=dt, solver="heap-exact", tracker=None, adaptive=False
+        )
         assert np.all(np.isfinite(state.data))
         energies.append(0.5 * np.dot(eq.mass, state.data**2))
     assert np.all(np.diff(energies) <= 1e-13 * energies[0])

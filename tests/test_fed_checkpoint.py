@@ -9,16 +9,37 @@ from heaptransient import fed_checkpoint
 
 def _snapshot(rng, *, stepped=True, pile=True):
     return {
-        "t": 203742.36118240183, "y": rng.standard_normal(7), "mass0": 1.0 / 3.0,
-        "phase": {"kind": "pile", "t_start": 0.1 + 0.2}, "events": {"t_nucleation": math.pi, "t_accel": 0.0},
-        "phases": [{"kind": "plane", "t_start": 0.0, "t_end": 2.5e-300}], "notes": ["θ passed θ2 — ünïcode"],
-        "plane_y": rng.standard_normal(9) if pile else None, "dt": 1e-4,
-        "info": {"steps": 12, "rejected": 1, "newton_failures": 0, "newton_iterations": 77, "rhs_evaluations": 99,
-                 "dt_max_accepted": 1.5e3, "method": "trbdf2", "history_t": list(rng.random(12)),
-                 "history_residual": list(rng.random(12))},
+        "t": 203742.36118240183,
+        "y": rng.standard_normal(7),
+        "mass0": 1.0 / 3.0,
+        "phase": {"kind": "pile", "t_start": 0.1 + 0.2},
+        "events": {"t_nucleation": math.pi, "t_accel": 0.0},
+        "phases": [{"kind": "plane", "t_start": 0.0, "t_end": 2.5e-300}],
+        "notes": ["θ passed θ2 — ünïcode"],
+        "plane_y": rng.standard_normal(9) if pile else None,
+        "dt": 1e-4,
+        "info": {
+            "steps": 12,
+            "rejected": 1,
+            "newton_failures": 0,
+            "newton_iterations": 77,
+            "rhs_evaluations": 99,
+            "dt_max_accepted": 1.5e3,
+            "method": "trbdf2",
+            "history_t": list(rng.random(12)),
+            "history_residual": list(rng.random(12)),
+        },
         "monitor": {"flowed": True, "ratio": None},
-        "solver_state": {"t": 203742.36118240183, "y": rng.standard_normal(7), "f": rng.standard_normal(7),
-                         "piece": 2, "dt_next": math.inf, "dt_last": 0.7} if stepped else None,
+        "solver_state": {
+            "t": 203742.36118240183,
+            "y": rng.standard_normal(7),
+            "f": rng.standard_normal(7),
+            "piece": 2,
+            "dt_next": math.inf,
+            "dt_last": 0.7,
+        }
+        if stepped
+        else None,
     }
 
 

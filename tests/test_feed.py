@@ -19,7 +19,11 @@ from heaptransient.fed_model import stress_pressure_derivative
 from heaptransient.fed_setup import build_pde, output_grid, pile_from_plane
 from heaptransient.fed_solver import BorderedJacobian
 from heaptransient.fed_steady import (
-    plane_depth, regime, regime_map, steady_for_feed, threshold_flux,
+    plane_depth,
+    regime,
+    regime_map,
+    steady_for_feed,
+    threshold_flux,
 )
 from heaptransient.feed import FeedSchedule
 from heaptransient.rheology import stress
@@ -90,7 +94,9 @@ INVALID_FEEDS = [
 ]
 
 
-@pytest.mark.parametrize("kwargs, path, rule", INVALID_FEEDS, ids=[f"{p}-{i}" for i, (_, p, _) in enumerate(INVALID_FEEDS)])
+@pytest.mark.parametrize(
+    "kwargs, path, rule", INVALID_FEEDS, ids=[f"{p}-{i}" for i, (_, p, _) in enumerate(INVALID_FEEDS)]
+)
 def test_invalid_feed_fields_name_the_field_and_the_rule(kwargs, path, rule):
     with pytest.raises(SceneError, match=rf"^{re_escape(path)} = .* is invalid: .*{re_escape(rule)}"):
         Feed(**kwargs)
@@ -128,15 +134,18 @@ def test_scene_round_trips_through_its_dict_with_a_feed():
     assert Scene.from_dict(scene.to_dict()) == scene
 
 
-@pytest.mark.parametrize("overrides, match", [
-    (dict(length=100), "this changes a feed and the scene has none: set feed=Q"),
-    (dict(feed=10, flux=3), "flux set the drive, which a fed scene does not use"),
-    (dict(feed=10, angle=25), "angle set the drive"),
-    (dict(feed="none", length=3), "feed=none removes the feed"),
-    (dict(feed=10, width="none", bottom=20), "channel.width = None is invalid: a fed heap needs side walls"),
-    (dict(feed=10, bottom=20), "bottom.depth = 20.0 is invalid: a fed heap rests on its own static bed"),
-    (dict(feedd=10), "Did you mean 'feed'"),
-])
+@pytest.mark.parametrize(
+    "overrides, match",
+    [
+        (dict(length=100), "this changes a feed and the scene has none: set feed=Q"),
+        (dict(feed=10, flux=3), "flux set the drive, which a fed scene does not use"),
+        (dict(feed=10, angle=25), "angle set the drive"),
+        (dict(feed="none", length=3), "feed=none removes the feed"),
+        (dict(feed=10, width="none", bottom=20), "channel.width = None is invalid: a fed heap needs side walls"),
+        (dict(feed=10, bottom=20), "bottom.depth = 20.0 is invalid: a fed heap rests on its own static bed"),
+        (dict(feedd=10), "Did you mean 'feed'"),
+    ],
+)
 def test_fed_scene_errors_say_what_to_do(overrides, match):
     with pytest.raises(SceneError, match=re_escape(match)):
         Scene().with_overrides(**overrides)
@@ -217,8 +226,9 @@ def test_pressure_derivative_of_the_stress_matches_finite_differences(kind):
 
 def _scenes():
     heap = Scene().with_overrides(width=57, feed=31.5, length=1000, initial_angle=24.5, cells=24, eps=1e-2)
-    plane = Scene().with_overrides(width=57, feed=20, length=1000, incline=25, bottom=15, initial="steady",
-                                   cells=24, eps=1e-2)
+    plane = Scene().with_overrides(
+        width=57, feed=20, length=1000, incline=25, bottom=15, initial="steady", cells=24, eps=1e-2
+    )
     return heap, plane
 
 

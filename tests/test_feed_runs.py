@@ -75,9 +75,15 @@ def assert_mass_conserved(result):
 
 # --------------------------------------------------------------- fed heaps
 HEAPS = [  # (W*, Q*, initial angle offset in degrees)
-    (19, 2.0, -0.7), (19, 10.0, -0.7), (19, 40.0, -0.7),
-    (57, 10.0, -0.7), (57, 31.5, +0.7), (57, 100.0, -0.7),
-    (570, 31.5, -0.7), (570, 100.0, +0.7), (570, 300.0, -0.7),
+    (19, 2.0, -0.7),
+    (19, 10.0, -0.7),
+    (19, 40.0, -0.7),
+    (57, 10.0, -0.7),
+    (57, 31.5, +0.7),
+    (57, 100.0, -0.7),
+    (570, 31.5, -0.7),
+    (570, 100.0, +0.7),
+    (570, 300.0, -0.7),
 ]
 
 
@@ -98,8 +104,7 @@ def test_fed_heap_settles_at_the_closed_form_angle_thickness_and_velocity(width,
 
 
 def test_outflux_is_the_time_integral_of_the_column_flux():
-    scene = Scene().with_overrides(width=57, feed=31.5, length=1000, initial_angle=24.5, t_store=5.0,
-                                   t_end=3000.0)
+    scene = Scene().with_overrides(width=57, feed=31.5, length=1000, initial_angle=24.5, t_store=5.0, t_end=3000.0)
     result = simulate(scene)
     d = result.diagnostics
     quadrature = np.trapezoid(d["q"], result.times)
@@ -109,16 +114,26 @@ def test_outflux_is_the_time_integral_of_the_column_flux():
 
 @pytest.mark.parametrize("method", ["trbdf2", "euler"])
 def test_mass_is_conserved_on_a_ramp_with_both_integrators(method):
-    scene = Scene().with_overrides(width=57, feed=20, feed_to=35, feed_time=300, feed_duration=2000, length=600,
-                                   initial_angle=25, method=method, t_end=5000.0)
+    scene = Scene().with_overrides(
+        width=57,
+        feed=20,
+        feed_to=35,
+        feed_time=300,
+        feed_duration=2000,
+        length=600,
+        initial_angle=25,
+        method=method,
+        t_end=5000.0,
+    )
     result = simulate(scene)
     assert result.scene.feed.kind == "ramp"
     assert_mass_conserved(result)
 
 
 def test_a_step_in_the_feed_is_conserved_and_relaxes_to_the_new_angle():
-    scene = Scene().with_overrides(width=57, feed=20, feed_to=31.5, feed_time=500, length=1000, initial="steady",
-                                   t_end=2e5)
+    scene = Scene().with_overrides(
+        width=57, feed=20, feed_to=31.5, feed_time=500, length=1000, initial="steady", t_end=2e5
+    )
     result = simulate(scene)
     assert result.status == "steady" and result.t_steady > 500
     assert abs(result.final["theta"] - theta_of(31.5, 57)) < 0.01
@@ -132,8 +147,18 @@ def _relaxation_time(length):
     from heaptransient.fed_steady import heap_relaxation_time
 
     tau_qs = heap_relaxation_time(31.5, 57.0, M, length)
-    scene = Scene().with_overrides(width=57, feed=20, feed_to=31.5, feed_time=100, length=length, position=1,
-                                   initial="steady", t_store=tau_qs / 25, t_end=100 + 25 * tau_qs, steady_tol=1e-13)
+    scene = Scene().with_overrides(
+        width=57,
+        feed=20,
+        feed_to=31.5,
+        feed_time=100,
+        length=length,
+        position=1,
+        initial="steady",
+        t_store=tau_qs / 25,
+        t_end=100 + 25 * tau_qs,
+        steady_tol=1e-13,
+    )
     result = simulate(scene)
     t, tan = result.times, result.diagnostics["tan_theta"]
     dev = np.abs(tan - tan[-1])
@@ -193,8 +218,16 @@ def test_feeds_above_the_threshold_nucleate_a_static_layer_and_build_a_pile(q):
 
 
 def _ramp(duration):
-    scene = Scene().with_overrides(width=57, feed=25, feed_to=38, feed_duration=duration, incline=25, length=1000,
-                                   initial="steady", t_end=1.5 * duration + 2e5)
+    scene = Scene().with_overrides(
+        width=57,
+        feed=25,
+        feed_to=38,
+        feed_duration=duration,
+        incline=25,
+        length=1000,
+        initial="steady",
+        t_end=1.5 * duration + 2e5,
+    )
     return simulate(scene)
 
 
@@ -252,8 +285,16 @@ def test_below_theta_s_any_feed_builds_a_pile_from_the_start():
 
 
 def test_a_pile_eroded_back_to_the_incline_angle_stops_and_says_why():
-    scene = Scene().with_overrides(width=57, incline=25, feed_times="0,3000,3001", feed_values="40,40,10", bottom=20,
-                                   initial="steady", length=1000, t_end=1e5)
+    scene = Scene().with_overrides(
+        width=57,
+        incline=25,
+        feed_times="0,3000,3001",
+        feed_values="40,40,10",
+        bottom=20,
+        initial="steady",
+        length=1000,
+        t_end=1e5,
+    )
     result = simulate(scene)
     assert result.status == "unfinished" and "eroded back to θ_b" in result.notes[0] and len(result.notes) == 1
     assert [p["kind"] for p in result.phases] == ["plane", "pile"] and result.times[-1] < 1e5
@@ -312,8 +353,9 @@ def test_the_fed_solver_is_a_py_pde_solver():
 
 
 def test_reruns_are_bitwise_equal():
-    scene = Scene().with_overrides(width=57, feed=20, feed_to=31.5, feed_time=100, length=600, initial="steady",
-                                   t_end=3000)
+    scene = Scene().with_overrides(
+        width=57, feed=20, feed_to=31.5, feed_time=100, length=600, initial="steady", t_end=3000
+    )
     a, b = simulate(scene), simulate(scene)
     assert np.array_equal(a.u, b.u) and all(np.array_equal(a.diagnostics[k], b.diagnostics[k]) for k in a.diagnostics)
 
@@ -337,8 +379,19 @@ def test_cli_runs_a_fed_heap_and_reports_the_mass_error(tmp_path, capsys):
 def test_cli_accepts_the_incline_names_and_plain_runs_have_no_mass_error(tmp_path, capsys):
     import json
 
-    argv = ["run", "feed=20", "length=1000", "initial_angle=24", "incline=25", "bottom=12", "t_end=300",
-            "--out", str(tmp_path / "a"), "--json", "--no-plots"]
+    argv = [
+        "run",
+        "feed=20",
+        "length=1000",
+        "initial_angle=24",
+        "incline=25",
+        "bottom=12",
+        "t_end=300",
+        "--out",
+        str(tmp_path / "a"),
+        "--json",
+        "--no-plots",
+    ]
     assert cli_main(argv) == 0
     fed = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert fed["feed"]["incline"] == 25.0 and fed["phases"][0]["kind"] == "plane" and "mass_error" in fed

@@ -12,8 +12,16 @@ from heaptransient import Scene, figures
 from heaptransient.cli import main
 from heaptransient.errors import OutputExistsError
 from heaptransient.figures import (
-    PAPER_FLUXES, PAPER_WIDTHS, TOLERANCE, FigureCheckError, check_scaling_points, figure_row, make_figures,
-    mu_deviation, scaling_deviations, scaling_scenes,
+    PAPER_FLUXES,
+    PAPER_WIDTHS,
+    TOLERANCE,
+    FigureCheckError,
+    check_scaling_points,
+    figure_row,
+    make_figures,
+    mu_deviation,
+    scaling_deviations,
+    scaling_scenes,
 )
 
 MATERIAL = Scene().material
@@ -28,7 +36,10 @@ def test_the_figure_sweep_covers_five_widths_with_eight_fluxes_each():
 @pytest.fixture(scope="module")
 def two_rows():
     """The extremes of the figure sweep: the narrowest channel at the largest flux, the widest at the smallest."""
-    return [figure_row(Scene().with_overrides(width=19, flux=89)), figure_row(Scene().with_overrides(width=570, flux=1))]
+    return [
+        figure_row(Scene().with_overrides(width=19, flux=89)),
+        figure_row(Scene().with_overrides(width=570, flux=1)),
+    ]
 
 
 def test_two_points_lie_on_the_closed_form(two_rows):
@@ -76,9 +87,11 @@ def small(monkeypatch):
     The drawing is replaced by a recorder (the slow test draws): ``drawn`` maps each figure
     to the rows it was given; ``ran`` lists the scenes simulated.
     """
-    monkeypatch.setattr(figures, "scaling_scenes",
-                        lambda: [s for s in scaling_scenes() if s.width in figures.FIG9_WIDTHS
-                                 and s.drive.flux == figures.FIG9_FLUX])
+    monkeypatch.setattr(
+        figures,
+        "scaling_scenes",
+        lambda: [s for s in scaling_scenes() if s.width in figures.FIG9_WIDTHS and s.drive.flux == figures.FIG9_FLUX],
+    )
     drawn, ran = {}, []
 
     def recorder(name):
@@ -86,6 +99,7 @@ def small(monkeypatch):
             drawn[name] = rows
             path.write_bytes(b"png")
             return path
+
         return draw
 
     for name in FIGS:

@@ -3,7 +3,6 @@
 See docs/robustness.md for the matrix. Heavy cases are marked slow (`pytest -m slow`).
 """
 
-
 import math
 
 import numpy as np
@@ -72,8 +71,15 @@ def test_steps_far_above_the_explicit_limit_are_stable():
     u = eq.closed_form()
     limit = eq.explicit_dt_limit(u)
     state = eq.make_state(u)
-    out = eq.solve(state, t_range=(0, 1e4 * limit * 50), dt=1e4 * limit, solver="heap-implicit", tracker=None,
-                   method="euler", adaptive=False)
+    out = eq.solve(
+        state,
+        t_range=(0, 1e4 * limit * 50),
+        dt=1e4 * limit,
+        solver="heap-implicit",
+        tracker=None,
+        method="euler",
+        adaptive=False,
+    )
     assert np.all(np.isfinite(out.data))
     assert np.max(np.abs(out.data - u)) < 1e-3 * u.max()  # the steady state stays put
 
@@ -166,8 +172,9 @@ def test_random_steady_scenes_are_finite_and_consistent_with_the_closed_form(wid
 @given(kind=st.sampled_from(["arrest", "accelerate"]), width=st.floats(10, 300), excess=st.floats(0.5, 10))
 def test_random_scenes_outside_the_steady_range_get_the_predicted_status(kind, width, excess):
     if kind == "arrest":
-        scene = Scene().with_overrides(width=width, angle=M.theta_s_deg - excess / 5, initial_angle=M.theta_s_deg + 2,
-                                       t_end=3000)
+        scene = Scene().with_overrides(
+            width=width, angle=M.theta_s_deg - excess / 5, initial_angle=M.theta_s_deg + 2, t_end=3000
+        )
         expected = "arrested"
     else:
         scene = Scene().with_overrides(width=width, angle=M.theta_2_deg + excess, t_end=300)
@@ -180,8 +187,9 @@ def test_random_scenes_outside_the_steady_range_get_the_predicted_status(kind, w
 
 def test_a_feed_that_switches_on_and_off_drains_the_heap_and_conserves_mass():
     """Q_in 0 → 10 → 0: the angle rises while fed, then falls monotonically towards θs as the heap drains."""
-    scene = Scene().with_overrides(width=19, feed_times="0,50,2000,2050,20000", feed_values="0,10,10,0,0",
-                                   length=1000, initial_angle=22)
+    scene = Scene().with_overrides(
+        width=19, feed_times="0,50,2000,2050,20000", feed_values="0,10,10,0,0", length=1000, initial_angle=22
+    )
     result = simulate(scene)
     d, t = result.diagnostics, result.times
     assert np.all(np.isfinite(result.u))

@@ -85,8 +85,10 @@ def test_kernels_cache_where_the_env_var_says_and_nothing_in_the_package(tmp_pat
 
 
 def test_cache_dir_order_numba_setting_then_xdg(tmp_path):
-    code = "import json, numba; from heaptransient import kernels; " \
-           "print(json.dumps({'cache_dir': str(kernels.CACHE_DIR), 'numba_cache_dir': numba.config.CACHE_DIR}))"
+    code = (
+        "import json, numba; from heaptransient import kernels; "
+        "print(json.dumps({'cache_dir': str(kernels.CACHE_DIR), 'numba_cache_dir': numba.config.CACHE_DIR}))"
+    )
     info = _probe(_clean_env(NUMBA_CACHE_DIR=str(tmp_path / "nb")), code)
     assert info == {"cache_dir": str(tmp_path / "nb"), "numba_cache_dir": str(tmp_path / "nb")}
     info = _probe(_clean_env(XDG_CACHE_HOME=str(tmp_path / "xdg")), code)
@@ -123,7 +125,10 @@ print(json.dumps({{"cache_dir": str(kernels.CACHE_DIR), "value": f(1), "path": f
 def test_kernel_cache_in_this_process_is_outside_the_package():
     from heaptransient import kernels
 
-    assert kernels.CACHE_DIR is None or PACKAGE not in (kernels.CACHE_DIR.resolve(), *kernels.CACHE_DIR.resolve().parents)
+    assert kernels.CACHE_DIR is None or PACKAGE not in (
+        kernels.CACHE_DIR.resolve(),
+        *kernels.CACHE_DIR.resolve().parents,
+    )
     path = kernels.newton.stats.cache_path
     assert path is None or Path(path).parent == kernels.CACHE_DIR
 
@@ -143,8 +148,10 @@ def test_scenarios_are_found_from_another_directory_through_the_installed_packag
     try:
         packaged = files(scenarios.PACKAGED_SCENARIOS)
     except ImportError:
-        pytest.fail(f"{scenarios.PACKAGED_SCENARIOS} is not importable: heaptransient was installed with an older "
-                    'pyproject.toml; run python3 -m pip install -e ".[test]" again')
+        pytest.fail(
+            f"{scenarios.PACKAGED_SCENARIOS} is not importable: heaptransient was installed with an older "
+            'pyproject.toml; run python3 -m pip install -e ".[test]" again'
+        )
     assert scenarios.installed_scenario_dir() == packaged
     found = scenarios.find_scenario("fig9_profiles")
     assert found.parent == packaged and found.read_bytes() == (ROOT / "scenarios" / "fig9_profiles.py").read_bytes()
@@ -163,7 +170,9 @@ def test_a_users_own_scenarios_come_first_and_add_to_the_installed_ones(tmp_path
     assert entries["fig9_profiles"][0] == "My fig 9."
     assert "mine" in entries and "default_pile" in entries
     # an explicit path wins over any name
-    assert scenarios.find_scenario(str(ROOT / "scenarios" / "default_pile.py")) == ROOT / "scenarios" / "default_pile.py"
+    assert (
+        scenarios.find_scenario(str(ROOT / "scenarios" / "default_pile.py")) == ROOT / "scenarios" / "default_pile.py"
+    )
 
 
 def test_unknown_scenario_says_how_to_list_them(tmp_path, monkeypatch):
@@ -192,17 +201,28 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
     if made.returncode != 0 or not (venv / "bin" / "python").exists():
         pytest.skip(f"cannot create a virtual environment here: {made.stderr.strip()[-300:]}")
     python = venv / "bin" / "python"
-    site = Path(subprocess.check_output([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                                        text=True).strip())
+    site = Path(
+        subprocess.check_output(
+            [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True
+        ).strip()
+    )
 
     src = tmp_path / "src"
-    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(
-        ".git", "runs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis", "results"))
+    shutil.copytree(
+        ROOT,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".git", "runs", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis", "results"
+        ),
+    )
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
     cache_home = tmp_path / "xdg"
-    env = _clean_env(XDG_CACHE_HOME=str(cache_home), VIRTUAL_ENV=str(venv),
-                     PATH=f"{venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}")
+    env = _clean_env(
+        XDG_CACHE_HOME=str(cache_home),
+        VIRTUAL_ENV=str(venv),
+        PATH=f"{venv / 'bin'}{os.pathsep}{os.environ.get('PATH', '')}",
+    )
     env.pop("PYTHONPATH", None)
     env.pop("PYTHONHOME", None)
     log = []
@@ -232,7 +252,9 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
     assert "heaptransient.scene" in sh(python, "-c", "from heaptransient import Scene; print(Scene)", cwd=elsewhere)
     assert "fig9_profiles" in sh(ht, "scenarios", cwd=elsewhere)
     sh(ht, "run", "fig9_profiles", "--out", tmp_path / "r-fig9-editable", *quick, cwd=elsewhere)
-    sh(python, "scenarios/fig9_profiles.py", "--out", tmp_path / "r-fig9-script", *quick)  # as a script, in the checkout
+    sh(
+        python, "scenarios/fig9_profiles.py", "--out", tmp_path / "r-fig9-script", *quick
+    )  # as a script, in the checkout
 
     # back to a regular install, then uninstall: nothing of the package stays
     sh(python, "-m", "pip", "install", ".")

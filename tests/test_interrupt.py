@@ -169,7 +169,8 @@ def reference(tmp_path_factory):
 
 @pytest.mark.parametrize("where", ["between steps", "between the stages of a step"])
 def test_a_stop_between_stored_times_is_checkpointed_and_resumes_as_the_uninterrupted_run(
-        tmp_path, monkeypatch, reference, where):
+    tmp_path, monkeypatch, reference, where
+):
     ref, ref_dir = reference
     if where == "between steps":  # set before the 40th step: stopped at its start
         _stop_after(monkeypatch, solver.ImplicitHeapSolver, "_step", 40)
@@ -210,8 +211,12 @@ def test_a_fed_run_stopped_between_stored_times_resumes_as_the_uninterrupted_run
 
 # ------------------------------------------------------------ the command line
 def _start(args, out_dir):
-    proc = subprocess.Popen([*CLI, "run", *args, "--no-plots", "--out", str(out_dir)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*CLI, "run", *args, "--no-plots", "--out", str(out_dir)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     lines = []
 
     def read():
@@ -252,8 +257,12 @@ def _check_stopped_and_resume(out_dir, resume_timeout):
     assert summary["status"] == "interrupted"
     with np.load(out_dir / "checkpoint.npz") as ck:
         assert float(ck["t"]) == summary["t_reached"] > 0  # the step boundary it stopped at
-    done = subprocess.run([*CLI, "run", "--resume", str(out_dir), "--json", "--no-plots"],
-                          capture_output=True, text=True, timeout=resume_timeout)
+    done = subprocess.run(
+        [*CLI, "run", "--resume", str(out_dir), "--json", "--no-plots"],
+        capture_output=True,
+        text=True,
+        timeout=resume_timeout,
+    )
     assert done.returncode == 0, done.stderr
     return json.loads(done.stdout)
 
@@ -280,8 +289,9 @@ def test_a_million_cells_acknowledge_at_once_and_stop_at_the_next_step(tmp_path)
     with np.load(out_dir / "checkpoint.npz") as ck:
         assert float(ck["t"]) == summary["t_reached"] > 0
     # resumable: it goes on from that step (the run takes hours: stopped again)
-    proc = subprocess.Popen([*CLI, "run", "--resume", str(out_dir), "--no-plots"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*CLI, "run", "--resume", str(out_dir), "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     time.sleep(40.0)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)

@@ -15,13 +15,23 @@ from heaptransient.sweep import read_csv, write_csv
 from heaptransient.tables import write_table
 
 VALUES = {
-    "nan": math.nan, "inf": math.inf, "-inf": -math.inf, "np_nan": np.float64("nan"), "np_inf": np.float32("inf"),
-    "np_float": np.float64(0.1), "np_int": np.int64(3), "np_bool": np.bool_(True), "tuple": (1, np.float32(2.0)),
-    "nested": {"x": [np.float64(-np.inf), None, "text"]}, 1: "int key",
+    "nan": math.nan,
+    "inf": math.inf,
+    "-inf": -math.inf,
+    "np_nan": np.float64("nan"),
+    "np_inf": np.float32("inf"),
+    "np_float": np.float64(0.1),
+    "np_int": np.int64(3),
+    "np_bool": np.bool_(True),
+    "tuple": (1, np.float32(2.0)),
+    "nested": {"x": [np.float64(-np.inf), None, "text"]},
+    1: "int key",
 }
 # what `heaptransient steady|run --json` printed for these before the encoders were merged (cli._jsonable)
-PRINTED = ('{"nan": null, "inf": "inf", "-inf": "-inf", "np_nan": null, "np_inf": "inf", "np_float": 0.1, '
-           '"np_int": 3, "np_bool": true, "tuple": [1, 2.0], "nested": {"x": ["-inf", null, "text"]}, "1": "int key"}')
+PRINTED = (
+    '{"nan": null, "inf": "inf", "-inf": "-inf", "np_nan": null, "np_inf": "inf", "np_float": 0.1, '
+    '"np_int": 3, "np_bool": true, "tuple": [1, 2.0], "nested": {"x": ["-inf", null, "text"]}, "1": "int key"}'
+)
 
 
 def test_the_encoder_gives_what_the_cli_printed_for_nan_inf_and_numpy_values():
@@ -31,8 +41,11 @@ def test_the_encoder_gives_what_the_cli_printed_for_nan_inf_and_numpy_values():
 
 
 def test_the_encoder_unwraps_numpy_arrays():
-    assert jsonable({"u": np.array([1.0, np.nan, np.inf]), "m": np.zeros((2, 1)), "s": np.array(2.5)}) == \
-        {"u": [1.0, None, "inf"], "m": [[0.0], [0.0]], "s": 2.5}
+    assert jsonable({"u": np.array([1.0, np.nan, np.inf]), "m": np.zeros((2, 1)), "s": np.array(2.5)}) == {
+        "u": [1.0, None, "inf"],
+        "m": [[0.0], [0.0]],
+        "s": 2.5,
+    }
 
 
 def test_write_json_is_atomic_and_strict(tmp_path):
@@ -53,5 +66,7 @@ def test_one_table_format_for_sweep_and_bench(tmp_path):
     bench_table = write_table(rows, tmp_path / "sub" / "t.csv", columns)
     assert bench_table.read_bytes().decode() == reference.getvalue()
     sweep_table = write_csv(rows, tmp_path / "s.csv", columns)  # the sweep's keeps a row's other keys
-    assert read_csv(sweep_table) == [{"a": "0.1", "b": "", "c": "1e-05", "extra": "x"},
-                                     {"a": repr(1 / 3), "b": "", "c": "7", "extra": ""}]
+    assert read_csv(sweep_table) == [
+        {"a": "0.1", "b": "", "c": "1e-05", "extra": "x"},
+        {"a": repr(1 / 3), "b": "", "c": "7", "extra": ""},
+    ]

@@ -2,13 +2,12 @@
 
 import numpy as np
 import pytest
+from columns import SCENES, profiles
 
 from heaptransient import kernels
 from heaptransient.effects import Forcing
 from heaptransient.model import HeapFlowPDE
 from heaptransient.scene import Scene
-
-from columns import SCENES, profiles
 
 
 def _compiled(eq, u, t=0.0):
@@ -70,8 +69,9 @@ def test_newton_solves_a_backward_euler_step_to_its_tolerance(regularisation):
     u = u0.copy()
     rate, jac, counts = np.empty_like(u), np.empty((3, u.size)), np.zeros(3, dtype=np.int64)
     sc = 1e-9 + 1e-6 * np.ones_like(u)
-    status = kernels.newton(u, eq.mass * u0, h, eq.mass, sc, 1e-3, 50, eq.body_force(), eq.kernel_arguments,
-                            rate, jac, counts)
+    status = kernels.newton(
+        u, eq.mass * u0, h, eq.mass, sc, 1e-3, 50, eq.body_force(), eq.kernel_arguments, rate, jac, counts
+    )
     assert status == kernels.OK and counts[0] > 0 and counts[1] >= counts[0]
     ref_rate, ref_jac = eq.rate_and_jacobian(u)
     np.testing.assert_allclose(rate, ref_rate, rtol=1e-12, atol=1e-14)
@@ -84,6 +84,18 @@ def test_newton_reports_failure_instead_of_returning_garbage():
     eq = HeapFlowPDE(Scene().with_overrides(cells=40, eps=1e-10))
     u = np.zeros(eq.grid.cells)
     rate, jac, counts = np.empty_like(u), np.empty((3, u.size)), np.zeros(3, dtype=np.int64)
-    status = kernels.newton(u, eq.mass * 0.0, 1e6, eq.mass, np.full(u.size, 1e-20), 1e-3, 2, eq.body_force(),
-                            eq.kernel_arguments, rate, jac, counts)
+    status = kernels.newton(
+        u,
+        eq.mass * 0.0,
+        1e6,
+        eq.mass,
+        np.full(u.size, 1e-20),
+        1e-3,
+        2,
+        eq.body_force(),
+        eq.kernel_arguments,
+        rate,
+        jac,
+        counts,
+    )
     assert status == kernels.FAILED and counts[0] == 2

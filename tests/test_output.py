@@ -31,8 +31,15 @@ def quick_run(tmp_path_factory):
 def test_run_directory_holds_storage_summary_diagnostics_and_plots(quick_run):
     result, run_dir = quick_run
     names = {p.name for p in run_dir.iterdir()}
-    assert {"states.h5", "summary.json", "scene.json", "diagnostics.csv",
-            "profile.png", "timeseries.png", "kymograph.png"} <= names
+    assert {
+        "states.h5",
+        "summary.json",
+        "scene.json",
+        "diagnostics.csv",
+        "profile.png",
+        "timeseries.png",
+        "kymograph.png",
+    } <= names
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["status"] == "steady" == result.status
     assert summary["scene_fields"] == json.loads((run_dir / "scene.json").read_text())
@@ -87,23 +94,50 @@ def test_cli_run_writes_default_directory_under_runs(tmp_path, monkeypatch, caps
 
 
 def test_json_mode_prints_one_object_and_no_progress(tmp_path, capsys):
-    assert main(["run", "width=19", "flux=1", "cells=40", "--no-plots", "--json", "--progress",
-                 "--out", str(tmp_path / "r")]) == 0
+    assert (
+        main(
+            [
+                "run",
+                "width=19",
+                "flux=1",
+                "cells=40",
+                "--no-plots",
+                "--json",
+                "--progress",
+                "--out",
+                str(tmp_path / "r"),
+            ]
+        )
+        == 0
+    )
     out, err = capsys.readouterr()
     assert err == ""
     assert json.loads(out)["run_dir"] == str(tmp_path / "r")
 
 
 def test_progress_bar_on_request(tmp_path, capsys):
-    assert main(["run", "width=19", "flux=1", "cells=40", "--no-plots", "--progress", "--out", str(tmp_path / "r")]) == 0
+    assert (
+        main(["run", "width=19", "flux=1", "cells=40", "--no-plots", "--progress", "--out", str(tmp_path / "r")]) == 0
+    )
     err = capsys.readouterr().err
     assert "default" in err and "100%" in err
 
 
 def test_fed_run_progress_bar_spans_the_phases_and_leaves_the_steps_alone(tmp_path, capsys):
     """One bar over a plane and its pile; it updates at the stored times only, so the run takes the same steps."""
-    args = ["run", "width=57", "incline=25", "feed=25", "feed_to=38", "feed_duration=4e5", "length=1000",
-            "initial=steady", "t_end=6e5", "cells=40", "--no-plots"]
+    args = [
+        "run",
+        "width=57",
+        "incline=25",
+        "feed=25",
+        "feed_to=38",
+        "feed_duration=4e5",
+        "length=1000",
+        "initial=steady",
+        "t_end=6e5",
+        "cells=40",
+        "--no-plots",
+    ]
     assert main([*args, "--progress", "--out", str(tmp_path / "p")]) == 0
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "100%" in err and "residual" in err  # one bar, finished
@@ -142,9 +176,24 @@ def test_keyboard_interrupt_keeps_what_was_written(tmp_path, monkeypatch):
 def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
     out = tmp_path / "term"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "heaptransient.cli", "run", "width=570", "flux=1", "cells=2000", "t_store=0.25",
-         "steady_tol=1e-12", "--out", str(out), "--no-plots"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        [
+            sys.executable,
+            "-m",
+            "heaptransient.cli",
+            "run",
+            "width=570",
+            "flux=1",
+            "cells=2000",
+            "t_store=0.25",
+            "steady_tol=1e-12",
+            "--out",
+            str(out),
+            "--no-plots",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline and not (out / "diagnostics.csv").is_file():
         time.sleep(0.05)

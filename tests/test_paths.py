@@ -72,8 +72,9 @@ def test_safe_names_pass(name):
     assert safe_name(name) == name
 
 
-@pytest.mark.parametrize("name", ["", ".", "..", "../x", "a/b", "a\\b", ".hidden", "-rf", " x", "x ", "a:b",
-                                  "a\nb", "x" * 151])
+@pytest.mark.parametrize(
+    "name", ["", ".", "..", "../x", "a/b", "a\\b", ".hidden", "-rf", " x", "x ", "a:b", "a\nb", "x" * 151]
+)
 def test_unsafe_names_are_refused(name):
     with pytest.raises(InputError, match=r"name = .* is invalid: must be a safe file name"):
         safe_name(name)

@@ -136,8 +136,9 @@ print(json.dumps({"peak": peak, "estimate": estimate(scene).memory}))
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads VmHWM of /proc/self/status")
 def test_the_estimate_bounds_the_measured_peak(tmp_path):
     """A run of 2·10^5 cells in a fresh process: its peak memory is below the estimate, and not far."""
-    done = subprocess.run([sys.executable, "-c", _PEAK, str(tmp_path / "run")], capture_output=True, text=True,
-                          timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", _PEAK, str(tmp_path / "run")], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert 0.6 * out["estimate"] < out["peak"] <= out["estimate"]

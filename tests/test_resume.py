@@ -20,8 +20,12 @@ CLI = [sys.executable, "-m", "heaptransient.cli"]
 
 
 def _start(out_dir):
-    return subprocess.Popen([*CLI, "run", *SLOW, "--out", str(out_dir), "--json", "--no-plots"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [*CLI, "run", *SLOW, "--out", str(out_dir), "--json", "--no-plots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 def _wait_for_rows(path, rows, proc, timeout=60.0):
@@ -57,8 +61,9 @@ def test_interrupt_then_resume_ends_as_the_uninterrupted_run(tmp_path, uninterru
     assert len(storage) == summary["states_stored"] >= 30
     storage.close()
 
-    done = subprocess.run([*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     resumed = json.loads(done.stdout)
     assert resumed["status"] == "steady"
@@ -83,8 +88,9 @@ def test_sigkill_leaves_a_storage_that_opens_with_every_flushed_state(tmp_path, 
     assert np.all(np.isfinite(storage.data[: len(storage)]))
     storage.close()
     # and the run can be taken up again from its checkpoint
-    done = subprocess.run([*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["v_surf"] == pytest.approx(uninterrupted["v_surf"], rel=1e-10)
 
@@ -126,8 +132,12 @@ def _same_summary(resumed, reference):
 @pytest.mark.parametrize("kill", [False, True])
 def test_fed_runs_stop_cleanly_keep_their_states_and_resume(tmp_path, kill, fed_uninterrupted):
     run_dir = tmp_path / "fed"
-    proc = subprocess.Popen([*CLI, "run", *FED, "--out", str(run_dir), "--json", "--no-plots"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [*CLI, "run", *FED, "--out", str(run_dir), "--json", "--no-plots"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     _wait_for_rows(run_dir / "diagnostics.csv", 30, proc)
     proc.kill() if kill else proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
@@ -140,8 +150,9 @@ def test_fed_runs_stop_cleanly_keep_their_states_and_resume(tmp_path, kill, fed_
     if not kill:
         assert json.loads((run_dir / "summary.json").read_text())["status"] == "interrupted"
 
-    done = subprocess.run([*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"],
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [*CLI, "run", "--resume", str(run_dir), "--json", "--no-plots"], capture_output=True, text=True, timeout=120
+    )
     assert done.returncode == 0, done.stderr
     _same_summary(json.loads(done.stdout), fed_uninterrupted)
     storage = pde.FileStorage(run_dir / "states.h5", write_mode="readonly")
@@ -152,8 +163,9 @@ def test_fed_runs_stop_cleanly_keep_their_states_and_resume(tmp_path, kill, fed_
 
 
 # the ramp onto an incline: a plane phase, nucleation, then a pile phase
-PLANE_TO_PILE = dict(width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady",
-                     t_end=6e5, cells=60)
+PLANE_TO_PILE = dict(
+    width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady", t_end=6e5, cells=60
+)
 
 
 @pytest.fixture(scope="module")
@@ -184,8 +196,12 @@ def _interrupt_at_record(monkeypatch, k):
 def test_fed_resume_across_the_phases_ends_as_the_uninterrupted_run(tmp_path, monkeypatch, plane_to_pile, where):
     reference, ref_dir = plane_to_pile
     n_plane = int(np.searchsorted(reference.times, reference.nucleation["t"], side="right"))  # states up to it
-    k = {"plane": n_plane // 2, "at nucleation": n_plane + 1, "first pile state": n_plane + 2,
-         "pile": (n_plane + len(reference.times)) // 2}[where]
+    k = {
+        "plane": n_plane // 2,
+        "at nucleation": n_plane + 1,
+        "first pile state": n_plane + 2,
+        "pile": (n_plane + len(reference.times)) // 2,
+    }[where]
     scene = Scene().with_overrides(**PLANE_TO_PILE)
     _interrupt_at_record(monkeypatch, k)
     with pytest.raises(RunInterrupted):

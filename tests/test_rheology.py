@@ -85,7 +85,9 @@ def test_inertial_number_at_and_beyond_the_range():
 def test_friction_derivative_matches_finite_differences():
     # step on the scale I0 + I over which μ bends: truncation ~1e-8, round-off < 1e-8
     inertial = np.geomspace(1e-4, 1e3, 29)
-    fd = _central_difference(lambda i: rheology.friction(i, *LAW), inertial, rel_step=0.0, abs_step=1e-4 * (M.i0 + inertial))
+    fd = _central_difference(
+        lambda i: rheology.friction(i, *LAW), inertial, rel_step=0.0, abs_step=1e-4 * (M.i0 + inertial)
+    )
     assert np.allclose(rheology.friction_derivative(inertial, *LAW), fd, rtol=1e-7, atol=0.0)
 
 
@@ -173,8 +175,9 @@ def test_stress_vanishes_at_the_free_surface(kind):
 def test_capped_stress_is_the_smaller_of_the_law_and_the_capped_viscosity(pressure):
     # η = min(μ(I)P/|γ̇|, μs P/ε)  ⇔  |τ| = min(μ(I) P, μs P |γ̇|/ε), on both sides of the kink
     gamma = EPS * np.linspace(-3.0, 3.0, 600)  # even count: skips γ̇ = 0, where eq. (muI) is 0/0
-    want = np.sign(gamma) * np.minimum(_paper_mu(np.abs(gamma) / math.sqrt(pressure)) * pressure,
-                                       M.mu_s * pressure * np.abs(gamma) / EPS)
+    want = np.sign(gamma) * np.minimum(
+        _paper_mu(np.abs(gamma) / math.sqrt(pressure)) * pressure, M.mu_s * pressure * np.abs(gamma) / EPS
+    )
     assert np.allclose(_stress(gamma, pressure, "capped")[0], want, rtol=1e-14, atol=0.0)
 
 

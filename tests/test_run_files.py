@@ -126,8 +126,9 @@ def _npz_missing_keys(path):
 
 def _npz_object_arrays(path):
     objects = np.array([{"x": 1}, None], dtype=object)  # np.savez pickles these
-    np.savez(path, meta=objects, t=np.array(1.0), u=objects, dt_next=np.array(1.0), du=np.array([]),
-             dt_prev=np.array(1.0))
+    np.savez(
+        path, meta=objects, t=np.array(1.0), u=objects, dt_next=np.array(1.0), du=np.array([]), dt_prev=np.array(1.0)
+    )
 
 
 def _pickle_file(path):
@@ -140,8 +141,9 @@ def _npy_file(path):
 
 
 def _npz_wrong_shapes(path):
-    np.savez(path, t=np.array([1.0, 2.0]), u=np.zeros((2, 40)), dt_next=np.array(1.0), du=np.array([]),
-             dt_prev=np.array(1.0))
+    np.savez(
+        path, t=np.array([1.0, 2.0]), u=np.zeros((2, 40)), dt_next=np.array(1.0), du=np.array([]), dt_prev=np.array(1.0)
+    )
 
 
 def _edit_npz(path, **changes):
@@ -163,6 +165,7 @@ def _npz_other_time(path):
 def _json(value):
     def write(path):
         path.write_text(json.dumps(value))
+
     write.__name__ = f"_json_{type(value).__name__}"
     return write
 
@@ -172,6 +175,7 @@ def _scene_edit(**sections):
         data = json.loads(path.read_text())
         data.update(sections)
         path.write_text(json.dumps(data))
+
     write.__name__ = "_scene_" + "_".join(f"{key}_{type(value).__name__}" for key, value in sections.items())
     return write
 
@@ -212,19 +216,52 @@ def _csv_missing_column(path):
 
 GENERIC = [_zero, _half, _garbage, _text]
 DAMAGES = {
-    "states.h5": [*GENERIC, _h5_without_datasets, _h5_wrong_shapes, _h5_without_depths, _h5_closed_form_not_numbers,
-                  _h5_times_damaged, _npy_file],
-    "checkpoint.npz": [*GENERIC, _npz_missing_keys, _npz_object_arrays, _pickle_file, _npy_file, _npz_wrong_shapes,
-                       _npz_other_cells, _npz_other_time],
-    "scene.json": [*GENERIC, _json([1, 2, 3]), _json(3.5), _json("scene"), _json({"colour": "red"}),
-                   _scene_edit(material={"mu_s": -1.0}), _scene_edit(material=5), _scene_edit(feed=[1]),
-                   _scene_edit(name=7), _scene_edit(numerics={"cells": "many"})],
+    "states.h5": [
+        *GENERIC,
+        _h5_without_datasets,
+        _h5_wrong_shapes,
+        _h5_without_depths,
+        _h5_closed_form_not_numbers,
+        _h5_times_damaged,
+        _npy_file,
+    ],
+    "checkpoint.npz": [
+        *GENERIC,
+        _npz_missing_keys,
+        _npz_object_arrays,
+        _pickle_file,
+        _npy_file,
+        _npz_wrong_shapes,
+        _npz_other_cells,
+        _npz_other_time,
+    ],
+    "scene.json": [
+        *GENERIC,
+        _json([1, 2, 3]),
+        _json(3.5),
+        _json("scene"),
+        _json({"colour": "red"}),
+        _scene_edit(material={"mu_s": -1.0}),
+        _scene_edit(material=5),
+        _scene_edit(feed=[1]),
+        _scene_edit(name=7),
+        _scene_edit(numerics={"cells": "many"}),
+    ],
     "summary.json": [*GENERIC, _json([1]), _json(None), _summary_status_not_text],
-    "diagnostics.csv": [*GENERIC, _csv_header_only, _csv_foreign, _csv_not_a_number, _csv_short_row_inside,
-                        _csv_missing_column],
+    "diagnostics.csv": [
+        *GENERIC,
+        _csv_header_only,
+        _csv_foreign,
+        _csv_not_a_number,
+        _csv_short_row_inside,
+        _csv_missing_column,
+    ],
 }
-CASES = [pytest.param(name, damage, id=f"{name}-{damage.__name__.strip('_')}")
-         for name, damages in DAMAGES.items() for damage in damages]
+CASES = [
+    pytest.param(name, damage, id=f"{name}-{damage.__name__.strip('_')}")
+    for name, damages in DAMAGES.items()
+    for damage in damages
+]
 LOAD_CASES = [case for case in CASES if case.values[0] in READ_BY_LOAD]
 
 
@@ -289,6 +326,7 @@ def test_cli_animate_prints_one_line_naming_the_file(run_copy, capsys, name, dam
 def _meta_edit(change):
     def write(path):
         _edit_npz(path, meta=lambda meta: np.array(change(str(meta))))
+
     return write
 
 
@@ -301,12 +339,16 @@ def _drop_meta_key(key):
         data = json.loads(text)
         del data[key]
         return json.dumps(data)
+
     return change
 
 
 FED_DAMAGES = [
-    pytest.param(_zero, id="zero"), pytest.param(_half, id="half"), pytest.param(_garbage, id="garbage"),
-    pytest.param(_npz_missing_keys, id="missing-keys"), pytest.param(_npz_object_arrays, id="object-arrays"),
+    pytest.param(_zero, id="zero"),
+    pytest.param(_half, id="half"),
+    pytest.param(_garbage, id="garbage"),
+    pytest.param(_npz_missing_keys, id="missing-keys"),
+    pytest.param(_npz_object_arrays, id="object-arrays"),
     pytest.param(_meta_edit(lambda text: text[: len(text) // 2]), id="meta-truncated"),
     pytest.param(_meta_edit(lambda text: "[1, 2]"), id="meta-not-an-object"),
     pytest.param(_meta_edit(_drop_meta_key("phase")), id="meta-without-phase"),
@@ -376,10 +418,17 @@ def test_a_directory_that_is_no_run_is_said_to_be_none(tmp_path, call):
         call(tmp_path / "absent")
 
 
-@pytest.mark.parametrize(("name", "call"), [
-    ("checkpoint.npz", "resume"), ("states.h5", "resume"), ("scene.json", "resume"),
-    ("diagnostics.csv", "resume"), ("states.h5", "load"), ("diagnostics.csv", "load"),
-])
+@pytest.mark.parametrize(
+    ("name", "call"),
+    [
+        ("checkpoint.npz", "resume"),
+        ("states.h5", "resume"),
+        ("scene.json", "resume"),
+        ("diagnostics.csv", "resume"),
+        ("states.h5", "load"),
+        ("diagnostics.csv", "load"),
+    ],
+)
 def test_a_missing_file_is_named(run_copy, name, call):
     (run_copy / name).unlink()
     with pytest.raises(RunFileError, match="missing") as info:

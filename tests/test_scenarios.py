@@ -101,8 +101,11 @@ def test_fast_scenarios_run_green_as_python_scripts(name, tmp_path):
 
 
 def test_a_scenario_runs_by_name_through_heaptransient_run(tmp_path):
-    proc = _cli(["run", "plane_vs_pile", "bottom=20", "cells=80", "--out", str(tmp_path / "r"), "--json",
-                 "--no-plots"], tmp_path, script=False)
+    proc = _cli(
+        ["run", "plane_vs_pile", "bottom=20", "cells=80", "--out", str(tmp_path / "r"), "--json", "--no-plots"],
+        tmp_path,
+        script=False,
+    )
     summary = _check(proc, "plane_vs_pile", tmp_path / "r")
     assert summary["bottom"] == 20.0 and summary["regime"] == "plane"
 

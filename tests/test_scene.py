@@ -44,8 +44,13 @@ INVALID = [
     (Material, "mu_s", None, "None", "a number is required"),
     (Material, "mu_2", 0.0, "0.0", "must be > 0"),
     (Material, "mu_2", 0.3, "0.3", "must be greater than material.mu_s = 0.381863"),
-    (Material, "mu_2", math.tan(math.radians(20.9)), repr(math.tan(math.radians(20.9))),
-     "must be greater than material.mu_s"),
+    (
+        Material,
+        "mu_2",
+        math.tan(math.radians(20.9)),
+        repr(math.tan(math.radians(20.9))),
+        "must be greater than material.mu_s",
+    ),
     (Material, "i0", 0.0, "0.0", "must be > 0"),
     (Material, "i0", -0.279, "-0.279", "must be > 0"),
     (Material, "mu_w", 0.0, "0.0", "must be > 0"),
@@ -116,7 +121,8 @@ INVALID = [
 
 
 @pytest.mark.parametrize(
-    "cls, name, value, shown, rule", INVALID,
+    "cls, name, value, shown, rule",
+    INVALID,
     ids=[f"{c.__name__.lower()}.{n}={v!r}" for c, n, v, _, _ in INVALID],
 )
 def test_invalid_field_names_path_value_and_range(cls, name, value, shown, rule):
@@ -135,12 +141,28 @@ def test_invalid_table_covers_every_field():
 
 # every real-valued field: NaN and ±inf are rejected
 REAL_FIELDS = [
-    (Material, "mu_s"), (Material, "mu_2"), (Material, "i0"), (Material, "mu_w"),
-    (Material, "phi"), (Material, "d_mm"), (Material, "rho_s"),
-    (Channel, "width"), (Drive, "angle"), (Drive, "flux"), (Bottom, "depth"),
-    (Numerics, "eps"), (Numerics, "wall_eps"), (Numerics, "rtol"), (Numerics, "atol"),
-    (Numerics, "depth_factor"), (Numerics, "depth"),
-    (Run, "t_end"), (Run, "t_store"), (Run, "steady_tol"), (Run, "initial"), (Run, "initial_angle"),
+    (Material, "mu_s"),
+    (Material, "mu_2"),
+    (Material, "i0"),
+    (Material, "mu_w"),
+    (Material, "phi"),
+    (Material, "d_mm"),
+    (Material, "rho_s"),
+    (Channel, "width"),
+    (Drive, "angle"),
+    (Drive, "flux"),
+    (Bottom, "depth"),
+    (Numerics, "eps"),
+    (Numerics, "wall_eps"),
+    (Numerics, "rtol"),
+    (Numerics, "atol"),
+    (Numerics, "depth_factor"),
+    (Numerics, "depth"),
+    (Run, "t_end"),
+    (Run, "t_store"),
+    (Run, "steady_tol"),
+    (Run, "initial"),
+    (Run, "initial_angle"),
 ]
 
 
@@ -149,13 +171,19 @@ INFINITE_IS_NONE = {(Channel, "width"), (Bottom, "depth")}
 INFINITE_IS_NONE_FIELDS = {("channel", "width"), ("bottom", "depth")}
 
 
-NON_FINITE = [(cls, name, bad, label) for cls, name in REAL_FIELDS
-              for bad, label in ((NAN, "nan"), (INF, "inf"), (-INF, "-inf"))
-              if not (bad == INF and (cls, name) in INFINITE_IS_NONE)]  # test_infinite_length_is_none
+NON_FINITE = [
+    (cls, name, bad, label)
+    for cls, name in REAL_FIELDS
+    for bad, label in ((NAN, "nan"), (INF, "inf"), (-INF, "-inf"))
+    if not (bad == INF and (cls, name) in INFINITE_IS_NONE)
+]  # test_infinite_length_is_none
 
 
-@pytest.mark.parametrize("cls, name, bad", [c[:3] for c in NON_FINITE],
-                         ids=[f"{c.__name__.lower()}.{n}-{label}" for c, n, _, label in NON_FINITE])
+@pytest.mark.parametrize(
+    "cls, name, bad",
+    [c[:3] for c in NON_FINITE],
+    ids=[f"{c.__name__.lower()}.{n}-{label}" for c, n, _, label in NON_FINITE],
+)
 def test_non_finite_rejected(cls, name, bad):
     path = f"{cls.__name__.lower()}.{name}"
     with pytest.raises(SceneError, match=invalid(path, repr(bad), "must be finite")):
@@ -177,16 +205,21 @@ def test_non_finite_cells_rejected(bad):
         Numerics(cells=bad)
 
 
-NON_FINITE_TEXT = [(key, text) for key in sorted(k for k in OVERRIDES if k not in ("cells", "regularisation", "method", "grid"))
-                   for text in ("nan", "inf", "-inf", "NaN")
-                   if not (text == "inf" and OVERRIDES[key] in INFINITE_IS_NONE_FIELDS)]
+NON_FINITE_TEXT = [
+    (key, text)
+    for key in sorted(k for k in OVERRIDES if k not in ("cells", "regularisation", "method", "grid"))
+    for text in ("nan", "inf", "-inf", "NaN")
+    if not (text == "inf" and OVERRIDES[key] in INFINITE_IS_NONE_FIELDS)
+]
 
 
 @pytest.mark.parametrize("key, text", NON_FINITE_TEXT, ids=[f"{k}-{t}" for k, t in NON_FINITE_TEXT])
 def test_non_finite_rejected_through_overrides(key, text):
     """The same check from a command-line string, with the section path in the message."""
     section, fname = OVERRIDES[key]
-    with pytest.raises(SceneError, match=re.escape(f"{section}.{fname} = ") + r"-?(nan|inf) is invalid: must be finite"):
+    with pytest.raises(
+        SceneError, match=re.escape(f"{section}.{fname} = ") + r"-?(nan|inf) is invalid: must be finite"
+    ):
         Scene().with_overrides(**{key: text})
 
 
@@ -218,8 +251,9 @@ VALID_EDGES = [
 ]
 
 
-@pytest.mark.parametrize("cls, name, value", VALID_EDGES,
-                         ids=[f"{c.__name__.lower()}.{n}={v!r}" for c, n, v in VALID_EDGES])
+@pytest.mark.parametrize(
+    "cls, name, value", VALID_EDGES, ids=[f"{c.__name__.lower()}.{n}={v!r}" for c, n, v in VALID_EDGES]
+)
 def test_valid_edge_values_accepted(cls, name, value):
     section = build(cls, **{name: value})
     got = getattr(section, name)
@@ -230,8 +264,9 @@ def test_valid_edge_values_accepted(cls, name, value):
         assert type(got) is int
 
 
-@pytest.mark.parametrize("kwargs", [{"angle": None, "flux": None}, {"angle": 25.0, "flux": 31.5}],
-                         ids=["neither", "both"])
+@pytest.mark.parametrize(
+    "kwargs", [{"angle": None, "flux": None}, {"angle": 25.0, "flux": 31.5}], ids=["neither", "both"]
+)
 def test_drive_needs_exactly_one_of_angle_and_flux(kwargs):
     with pytest.raises(SceneError, match=r"drive = .* is invalid: set exactly one of drive\.angle .* and drive\.flux"):
         Drive(**kwargs)
@@ -262,8 +297,17 @@ def test_no_side_walls_with_bottom_is_valid():
     assert scene.width is None and scene.bottom.depth == 20.0
 
 
-@pytest.mark.parametrize("part, cls", [("material", Material), ("channel", Channel), ("drive", Drive),
-                                       ("bottom", Bottom), ("numerics", Numerics), ("run", Run)])
+@pytest.mark.parametrize(
+    "part, cls",
+    [
+        ("material", Material),
+        ("channel", Channel),
+        ("drive", Drive),
+        ("bottom", Bottom),
+        ("numerics", Numerics),
+        ("run", Run),
+    ],
+)
 def test_scene_sections_must_have_their_type(part, cls):
     with pytest.raises(SceneError, match=invalid(part, "'glass'", f"must be a heaptransient.{cls.__name__}")):
         Scene(**{part: "glass"})
@@ -273,8 +317,14 @@ def test_frozen_dataclasses_cannot_be_mutated():
     scene = Scene()
     with pytest.raises(dataclasses.FrozenInstanceError):
         scene.name = "other"
-    for part, fname in [("material", "mu_s"), ("channel", "width"), ("drive", "flux"),
-                        ("bottom", "depth"), ("numerics", "cells"), ("run", "t_end")]:
+    for part, fname in [
+        ("material", "mu_s"),
+        ("channel", "width"),
+        ("drive", "flux"),
+        ("bottom", "depth"),
+        ("numerics", "cells"),
+        ("run", "t_end"),
+    ]:
         with pytest.raises(dataclasses.FrozenInstanceError):
             setattr(getattr(scene, part), fname, 1)
     assert scene == Scene()
@@ -298,11 +348,32 @@ def test_glass_beads_are_the_papers():
 # ------------------------------------------------------------------- overrides
 # flat name -> a valid value different from the default
 OVERRIDE_VALUES = {
-    "mu_s": 0.4, "mu_2": 0.7, "i0": 0.3, "mu_w": 0.2, "phi": 0.55, "d_mm": 1.0, "rho_s": 2500.0,
-    "width": 19.0, "angle": 25.0, "flux": 2.0, "bottom": 20.0,
-    "cells": 64, "regularisation": "capped", "eps": 1e-6, "wall_eps": 1e-5, "method": "euler",
-    "rtol": 1e-3, "atol": 1e-5, "depth_factor": 1.5, "grid_depth": 50.0, "grid": "uniform",
-    "t_end": 100.0, "t_store": 10.0, "steady_tol": 1e-6, "initial": "steady", "initial_angle": 30.0,
+    "mu_s": 0.4,
+    "mu_2": 0.7,
+    "i0": 0.3,
+    "mu_w": 0.2,
+    "phi": 0.55,
+    "d_mm": 1.0,
+    "rho_s": 2500.0,
+    "width": 19.0,
+    "angle": 25.0,
+    "flux": 2.0,
+    "bottom": 20.0,
+    "cells": 64,
+    "regularisation": "capped",
+    "eps": 1e-6,
+    "wall_eps": 1e-5,
+    "method": "euler",
+    "rtol": 1e-3,
+    "atol": 1e-5,
+    "depth_factor": 1.5,
+    "grid_depth": 50.0,
+    "grid": "uniform",
+    "t_end": 100.0,
+    "t_store": 10.0,
+    "steady_tol": 1e-6,
+    "initial": "steady",
+    "initial_angle": 30.0,
 }
 
 
@@ -338,8 +409,10 @@ def test_string_numbers_are_parsed(text, expected):
     assert width == expected and isinstance(width, float)
 
 
-@pytest.mark.parametrize("key, text", [("bottom", "none"), ("wall_eps", "None"), ("grid_depth", "null"),
-                                       ("t_store", "off"), ("initial_angle", "NONE")])
+@pytest.mark.parametrize(
+    "key, text",
+    [("bottom", "none"), ("wall_eps", "None"), ("grid_depth", "null"), ("t_store", "off"), ("initial_angle", "NONE")],
+)
 def test_none_words_give_none(key, text):
     base = Scene().with_overrides(**{key: OVERRIDE_VALUES[key]})
     section, fname = OVERRIDES[key]
@@ -357,10 +430,16 @@ def test_cells_string_becomes_int(text, expected):
     assert cells == expected and type(cells) is int
 
 
-@pytest.mark.parametrize("text, rule", [
-    ("4.5", "must be an integer"), ("abc", "must be a number"), ("", "must be a number"),
-    ("nan", "must be an integer"), ("inf", "must be an integer"),
-])
+@pytest.mark.parametrize(
+    "text, rule",
+    [
+        ("4.5", "must be an integer"),
+        ("abc", "must be a number"),
+        ("", "must be a number"),
+        ("nan", "must be an integer"),
+        ("inf", "must be an integer"),
+    ],
+)
 def test_cells_string_errors(text, rule):
     with pytest.raises(SceneError, match=invalid("cells", repr(text), rule)):
         Scene().with_overrides(cells=text)
@@ -419,8 +498,9 @@ def test_unknown_key_suggests_and_lists_valid_names():
         assert re.search(rf"\b{re.escape(name)}\b", message), name
 
 
-@pytest.mark.parametrize("typo, suggestion", [("widht", "width"), ("anlge", "angle"), ("cels", "cells"),
-                                              ("mu2", "mu_2"), ("t_ned", "t_end")])
+@pytest.mark.parametrize(
+    "typo, suggestion", [("widht", "width"), ("anlge", "angle"), ("cels", "cells"), ("mu2", "mu_2"), ("t_ned", "t_end")]
+)
 def test_unknown_key_close_match(typo, suggestion):
     with pytest.raises(SceneError, match=re.escape(f"Did you mean {suggestion!r}?")):
         Scene().with_overrides(**{typo: 1})
@@ -452,7 +532,8 @@ def test_flux_m2s_converts_with_grain_diameter():
     assert scene.drive.angle is None
     d1 = 1e-3
     assert Scene().with_overrides(d_mm=1.0, flux_m2s=1e-3).drive.flux == pytest.approx(
-        1e-3 / (d1 * math.sqrt(G * d1)), rel=1e-13)
+        1e-3 / (d1 * math.sqrt(G * d1)), rel=1e-13
+    )
 
 
 def test_flux_m2s_clears_angle():
@@ -476,7 +557,8 @@ def test_mass_flow_converts_with_width_density_and_solid_fraction():
     # with a dimensionless width
     q_si = m_dot / (19 * d * 2450.0 * 0.6)
     assert Scene().with_overrides(width=19, mass_flow=m_dot).drive.flux == pytest.approx(
-        q_si / (d * math.sqrt(G * d)), rel=1e-13)
+        q_si / (d * math.sqrt(G * d)), rel=1e-13
+    )
 
 
 def test_mass_flow_round_trips_the_steady_dimensional_output():
@@ -491,15 +573,18 @@ def test_mass_flow_needs_a_width():
         Scene().with_overrides(width=None, bottom=20, mass_flow=0.05)
 
 
-@pytest.mark.parametrize("key, value, shown, rule", [
-    ("width_cm", -1, "-1.0", "must be > 0"),
-    ("width_cm", 0, "0.0", "must be > 0"),
-    ("width_cm", "nan", "nan", "must be finite"),
-    ("flux_m2s", 0, "0.0", "must be > 0"),
-    ("flux_m2s", "-1e-3", "-0.001", "must be > 0"),
-    ("mass_flow", -0.05, "-0.05", "must be > 0"),
-    ("mass_flow", "inf", "inf", "must be finite"),
-])
+@pytest.mark.parametrize(
+    "key, value, shown, rule",
+    [
+        ("width_cm", -1, "-1.0", "must be > 0"),
+        ("width_cm", 0, "0.0", "must be > 0"),
+        ("width_cm", "nan", "nan", "must be finite"),
+        ("flux_m2s", 0, "0.0", "must be > 0"),
+        ("flux_m2s", "-1e-3", "-0.001", "must be > 0"),
+        ("mass_flow", -0.05, "-0.05", "must be > 0"),
+        ("mass_flow", "inf", "inf", "must be finite"),
+    ],
+)
 def test_dimensional_inputs_validated(key, value, shown, rule):
     with pytest.raises(SceneError, match=invalid(key, shown, rule)):
         Scene().with_overrides(**{key: value})
@@ -516,11 +601,15 @@ def test_mass_flow_with_zero_width_names_channel_width():
         Scene().with_overrides(width=0, mass_flow=0.05)
 
 
-@pytest.mark.parametrize("overrides", [
-    {"width": 19, "width_cm": 2},
-    {"flux": 1, "flux_m2s": 1e-4},
-    {"flux_m2s": 1e-4, "mass_flow": 0.05},
-], ids=["width+width_cm", "flux+flux_m2s", "flux_m2s+mass_flow"])
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {"width": 19, "width_cm": 2},
+        {"flux": 1, "flux_m2s": 1e-4},
+        {"flux_m2s": 1e-4, "mass_flow": 0.05},
+    ],
+    ids=["width+width_cm", "flux+flux_m2s", "flux_m2s+mass_flow"],
+)
 def test_conflicting_dimensional_and_dimensionless_inputs(overrides):
     with pytest.raises(SceneError):
         Scene().with_overrides(**overrides)
@@ -556,7 +645,11 @@ def test_parse_overrides_rejects_missing_equals(items, bad):
 
 def test_parse_overrides_keeps_strings():
     assert parse_overrides(["width=19", " flux =1", "initial=steady", "bottom="]) == {
-        "width": "19", "flux": "1", "initial": "steady", "bottom": ""}
+        "width": "19",
+        "flux": "1",
+        "initial": "steady",
+        "bottom": "",
+    }
 
 
 def test_missing_scenario_is_a_scene_error(tmp_path):

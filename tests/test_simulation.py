@@ -69,7 +69,9 @@ def test_default_steps_far_beyond_the_explicit_limit_with_few_newton_iterations(
 
 
 def test_regularisation_error_shrinks_with_eps():
-    errs = [abs(simulate(Scene().with_overrides(width=570, flux=1, eps=eps)).errors()["q"]) for eps in (1e-5, 1e-6, 1e-7)]
+    errs = [
+        abs(simulate(Scene().with_overrides(width=570, flux=1, eps=eps)).errors()["q"]) for eps in (1e-5, 1e-6, 1e-7)
+    ]
     assert errs[0] > errs[1] > errs[2]
     # creep of the static zone: the error is proportional to eps
     assert errs[0] / errs[1] == pytest.approx(10, rel=0.3)

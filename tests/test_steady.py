@@ -236,7 +236,9 @@ def test_bottom_above_yield_depth_is_a_plane(bottom):
 @pytest.mark.parametrize("bottom", [H25, 30.0, 1e4])
 def test_bottom_below_yield_depth_leaves_the_pile_unchanged(bottom):
     z = np.linspace(0.0, 1.5 * H25, 31)
-    assert np.array_equal(steady.velocity_profile(z, T25, 57.0, M, bottom=bottom), steady.velocity_profile(z, T25, 57.0, M))
+    assert np.array_equal(
+        steady.velocity_profile(z, T25, 57.0, M, bottom=bottom), steady.velocity_profile(z, T25, 57.0, M)
+    )
     assert steady.flux(T25, 57.0, M, bottom=bottom) == steady.flux(T25, 57.0, M)
     state = steady.steady_state(M, 57.0, tan_theta=T25, bottom=bottom)
     assert state.regime == "pile"
@@ -373,7 +375,14 @@ def test_appendix_c_eq_approxvq_misprint():
     # printed (Δμ/μw)^{2/7}, correct (μw/Δμ)^{2/7}: off by (Δμ/μw)^{4/7}
     x = steady.flux(T_SMALL, 1.0, M)
     exact = steady.surface_velocity(T_SMALL, 1.0, M)
-    printed = 4.0 / 15.0 * (35.0 / 4.0) ** (5.0 / 7.0) * C_S ** (2.0 / 7.0) * (DELTA_MU / M.mu_w) ** (2.0 / 7.0) * x ** (5.0 / 7.0)
+    printed = (
+        4.0
+        / 15.0
+        * (35.0 / 4.0) ** (5.0 / 7.0)
+        * C_S ** (2.0 / 7.0)
+        * (DELTA_MU / M.mu_w) ** (2.0 / 7.0)
+        * x ** (5.0 / 7.0)
+    )
     assert _relerr(printed / exact, (DELTA_MU / M.mu_w) ** (4.0 / 7.0)) < 1e-6
     assert _relerr(steady.lowflux_surface_velocity(x, M), exact) < 1e-6
 
@@ -455,7 +464,8 @@ def test_f_functions_give_the_steady_state_at_any_width(width):
     assert np.allclose(
         steady.f2(depths, x_scaled, M) * width**1.5,
         steady.velocity_profile(depths * width, t, width, M),
-        rtol=1e-12, atol=0.0,
+        rtol=1e-12,
+        atol=0.0,
     )
 
 

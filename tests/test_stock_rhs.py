@@ -2,14 +2,13 @@
 
 import numpy as np
 import pytest
+from columns import SCENES, profiles
 
 import heaptransient.solver  # noqa: F401  (registers "heap-implicit")
 from heaptransient.effects import Forcing
 from heaptransient.model import HeapFlowPDE
 from heaptransient.scene import Scene
 from heaptransient.stock_rhs import StockHeapFlowPDE
-
-from columns import SCENES, profiles
 
 
 @pytest.mark.parametrize("regularisation", ["sqrt", "capped", "papanastasiou"])

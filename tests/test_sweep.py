@@ -22,8 +22,12 @@ def _stable(rows):
 
 
 def test_expand_is_the_cartesian_product():
-    assert [s.name for s in SCENES] == ["s[width=19,flux=1]", "s[width=19,flux=31.5]",
-                                        "s[width=57,flux=1]", "s[width=57,flux=31.5]"]
+    assert [s.name for s in SCENES] == [
+        "s[width=19,flux=1]",
+        "s[width=19,flux=31.5]",
+        "s[width=57,flux=1]",
+        "s[width=57,flux=31.5]",
+    ]
     assert [(s.width, s.drive.flux) for s in SCENES] == [(19, 1), (19, 31.5), (57, 1), (57, 31.5)]
 
 
@@ -49,8 +53,10 @@ def test_local_processes_give_the_same_table(serial_rows):
 
 def test_dask_local_cluster_gives_the_same_table(serial_rows):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         rows = run_sweep(SCENES, scheduler=client)
         assert _stable(rows) == _stable(serial_rows)
         # and by scheduler address, as a user on a cluster gives it
@@ -70,8 +76,10 @@ def test_a_failing_scene_is_a_row(tmp_path, monkeypatch):
     monkeypatch.setattr(simulation, "simulate", fails_for_bad)
     bad = BASE.with_overrides(name="bad")
     rows = run_sweep([bad, SCENES[0]], workers=1)
-    assert rows[0]["status"] == "failed" and rows[0]["error"] == "ValueError: numerics.depth: no grid depth for " \
-        "a pile with no flowing layer"
+    assert (
+        rows[0]["status"] == "failed"
+        and rows[0]["error"] == "ValueError: numerics.depth: no grid depth for a pile with no flowing layer"
+    )
     assert rows[1]["status"] == "steady"
     table = read_csv(write_csv(rows, tmp_path / "t.csv"))
     assert [r["status"] for r in table] == ["failed", "steady"]
@@ -87,17 +95,20 @@ def test_sweep_command_writes_one_csv(tmp_path, capsys):
     assert all(r["status"] == "steady" for r in rows)
 
 
-@pytest.mark.parametrize("argv, fragment", [
-    (["sweep", "widht=19,57"], "widht"),
-    (["sweep", "width=19", "flux"], "key=v1,v2"),
-    (["sweep", "width=19,abc"], "width"),
-    # the last one used to win silently
-    (["sweep", "width=19", "width=57"], "sweep axis 'width' given twice: give all values in one, width=19,57"),
-    (["sweep", "width=19,57,19"], "repeats the value 19"),
-    (["sweep", "width=19", "--workers", "0"], "--workers"),
-    (["sweep", "width=19", "--workers", "-3"], "--workers"),
-    (["sweep", "width=19", "--resume"], "--out"),
-])
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["sweep", "widht=19,57"], "widht"),
+        (["sweep", "width=19", "flux"], "key=v1,v2"),
+        (["sweep", "width=19,abc"], "width"),
+        # the last one used to win silently
+        (["sweep", "width=19", "width=57"], "sweep axis 'width' given twice: give all values in one, width=19,57"),
+        (["sweep", "width=19,57,19"], "repeats the value 19"),
+        (["sweep", "width=19", "--workers", "0"], "--workers"),
+        (["sweep", "width=19", "--workers", "-3"], "--workers"),
+        (["sweep", "width=19", "--resume"], "--out"),
+    ],
+)
 def test_sweep_bad_axes_are_one_line_errors(argv, fragment, capsys, runs):
     assert main(argv) == 2
     err = capsys.readouterr().err
@@ -141,11 +152,16 @@ def _untimed(rows):
     return [{k: v for k, v in r.items() if k not in TIMING} for r in rows]
 
 
-@pytest.mark.parametrize("make_out", [
-    lambda tmp: "/proc/heaptransient-test/table.csv",  # not writable, even for root
-    lambda tmp: (tmp / "plain-file").write_text("x") and tmp / "plain-file" / "table.csv",  # a file, not a directory
-    lambda tmp: (tmp / "a-dir").mkdir() or tmp / "a-dir",  # a directory, not a file
-])
+@pytest.mark.parametrize(
+    "make_out",
+    [
+        lambda tmp: "/proc/heaptransient-test/table.csv",  # not writable, even for root
+        lambda tmp: (
+            (tmp / "plain-file").write_text("x") and tmp / "plain-file" / "table.csv"
+        ),  # a file, not a directory
+        lambda tmp: (tmp / "a-dir").mkdir() or tmp / "a-dir",  # a directory, not a file
+    ],
+)
 def test_unwritable_out_is_refused_before_any_run(make_out, tmp_path, capsys, runs):
     out = make_out(tmp_path)
     assert _sweep(out) == 2
@@ -229,10 +245,13 @@ def test_resume_keeps_rows_finished_in_any_order_and_writes_them_in_scene_order(
     assert [r["scene"] for r in read_csv(out)] == TINY_LABELS
 
 
-@pytest.mark.parametrize("content, fragment", [
-    ("scene,status,v_surf\nx,steady,1\n", "columns"),  # not a sweep table
-    (None, "not in this sweep"),  # another sweep's table
-])
+@pytest.mark.parametrize(
+    "content, fragment",
+    [
+        ("scene,status,v_surf\nx,steady,1\n", "columns"),  # not a sweep table
+        (None, "not in this sweep"),  # another sweep's table
+    ],
+)
 def test_resume_refuses_a_table_that_is_not_part_of_this_sweep(content, fragment, tmp_path, capsys, runs):
     out = tmp_path / "table.csv"
     if content is None:

@@ -100,7 +100,9 @@ def test_dimensional_width_round_trips_to_w_star(dimensional):
 
 
 def test_dimensional_velocity_and_depth_round_trip(default_state, dimensional):
-    assert dimensional["v_surf_m_per_s"] / units.velocity_scale(M.d_mm) == pytest.approx(default_state.v_surf, rel=1e-15)
+    assert dimensional["v_surf_m_per_s"] / units.velocity_scale(M.d_mm) == pytest.approx(
+        default_state.v_surf, rel=1e-15
+    )
     assert dimensional["h_m"] / (M.d_mm * 1e-3) == pytest.approx(default_state.h, rel=1e-15)
 
 

@@ -94,13 +94,17 @@ def plot_regime_map(path, width=57.0):
     q_b = [threshold_flux(tb, width, m) for tb in tans]
     ax.plot(q_b, angles, "k-", lw=1.2, label="Q(θ_b, W): the plane's largest flux")
     ax.axvline(st.max_flux(width, m), color="k", ls="--", lw=1.0, label="Q_max")
-    for label, colour, x, y in (("plane", "#1f78b4", 1.0, 29.5), ("pile", "#33a02c", 400.0, 24.0),
-                                ("accelerating", "#e31a1c", 3.0, 33.3)):
+    for label, colour, x, y in (
+        ("plane", "#1f78b4", 1.0, 29.5),
+        ("pile", "#33a02c", 400.0, 24.0),
+        ("accelerating", "#e31a1c", 3.0, 33.3),
+    ):
         ax.text(x, y, label, color=colour, fontsize=9)
     runs = []
     for q in (10.0, 20.0, 30.0, 35.0, 50.0, 200.0):
-        scene = Scene().with_overrides(width=width, feed=q, incline=25, length=1000, bottom=12, initial="steady",
-                                       t_end=2e5)
+        scene = Scene().with_overrides(
+            width=width, feed=q, incline=25, length=1000, bottom=12, initial="steady", t_end=2e5
+        )
         result = simulate(scene)
         if result.status != "steady":
             raise SystemExit(f"incline run at Q* = {q} ended {result.status}: {result.notes}")
@@ -124,9 +128,11 @@ def plot_regime_map(path, width=57.0):
 def main(out_dir=HERE):
     out_dir = Path(out_dir)
     expected = {"fed_heap": "steady", "fed_step": "steady", "fed_plane_to_pile": "steady"}
-    titles = {"fed_heap": "Fed heap, W* = 57, Q* = 31.5 from 24°",
-              "fed_step": "Step Q* 20 → 31.5 at t* = 2000, W* = 57",
-              "fed_plane_to_pile": "Incline θ_b = 25°, ramp Q* 25 → 38, W* = 57"}
+    titles = {
+        "fed_heap": "Fed heap, W* = 57, Q* = 31.5 from 24°",
+        "fed_step": "Step Q* 20 → 31.5 at t* = 2000, W* = 57",
+        "fed_plane_to_pile": "Incline θ_b = 25°, ramp Q* 25 → 38, W* = 57",
+    }
     paths = []
     for name, status in expected.items():
         result = _scenario(name).main()

@@ -15,6 +15,7 @@ from heaptransient.figures import make_figures
 
 if __name__ == "__main__":
     # this script regenerates the committed figures in place: replacing them is its purpose
-    report = make_figures(Path(__file__).resolve().parent, scheduler=sys.argv[1] if len(sys.argv) > 1 else None,
-                          overwrite=True)
+    report = make_figures(
+        Path(__file__).resolve().parent, scheduler=sys.argv[1] if len(sys.argv) > 1 else None, overwrite=True
+    )
     print(f"{report['runs']} runs in {report['seconds']:.1f} s; largest deviations: {report['max_deviation']}")

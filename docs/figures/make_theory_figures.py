@@ -57,8 +57,14 @@ def plot_profiles(path, q=31.5, widths=(19.0, 57.0, 283.0)):
         state = steady.steady_state(MATERIAL, width, q=q)
         z = np.linspace(0.0, 1.15 * state.h, 300)
         v = steady.velocity_profile(z, state.tan_theta, width, MATERIAL)
-        ax.plot(v, z, "k", ls=styles.get(width, "-"), lw=1.6,
-                label=rf"$W^* = {width:g}$: $\theta = {state.theta_deg:.2f}^\circ$, $h^* = {state.h:.1f}$")
+        ax.plot(
+            v,
+            z,
+            "k",
+            ls=styles.get(width, "-"),
+            lw=1.6,
+            label=rf"$W^* = {width:g}$: $\theta = {state.theta_deg:.2f}^\circ$, $h^* = {state.h:.1f}$",
+        )
         deepest = max(deepest, 1.15 * state.h)
     ax.set_ylim(deepest, 0.0)
     ax.set_xlim(left=0.0)

@@ -52,8 +52,14 @@ def table() -> str:
                 f"{' · **traceback**' if traceback else ''} |"
             )
     for group, lines in groups.items():
-        rows += [f"**{group}**", "", "| input | command | exit | what it says | files changed |",
-                 "|---|---|---|---|---|", *lines, ""]
+        rows += [
+            f"**{group}**",
+            "",
+            "| input | command | exit | what it says | files changed |",
+            "|---|---|---|---|---|",
+            *lines,
+            "",
+        ]
     return "\n".join(rows)
 
 
