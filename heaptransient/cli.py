@@ -148,9 +148,8 @@ def _run(args):
     out_dirs = commands.run_out_dirs(args, scenes)  # every directory checked before the first run
     for scene, out_dir in zip(scenes, out_dirs):
         # each run writes its directory (heaptransient.output; a fed scene: heaptransient.fed_output)
-        run_scene = commands.run_scene if scene.feed is None else _fed_run_scene
         try:
-            summary = run_scene(scene, args, out_dir)
+            summary = commands.run_scene(scene, args, out_dir)
         except RunInterrupted as err:
             print(f"heaptransient: {err}", file=sys.stderr)
             return 130
@@ -209,14 +208,6 @@ def _resume(args):
     summary["run_dir"] = str(run_dir)
     _report(summary, args)
     return 0
-
-
-def _fed_run_scene(scene, args, out_dir):
-    from .fed_output import run_scene
-
-    return run_scene(
-        scene, args, out_dir, on_stop=commands.acknowledge_stop, max_memory=commands.max_memory_bytes(args)
-    )
 
 
 def _print_summary(s):

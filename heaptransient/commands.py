@@ -191,15 +191,21 @@ def acknowledge_stop(signum: int) -> None:
 
 
 def run_scene(scene, args, out_dir=None):
-    """Run one scene into its directory; returns the summary dict (with ``run_dir``)."""
-    from .output import run_to_directory
+    """Run one scene into its directory; returns the summary dict (with ``run_dir``).
+
+    A fed scene (``feed=…``) is written by :func:`heaptransient.fed_output.run_fed_to_directory`,
+    any other by :func:`heaptransient.output.run_to_directory`; both take the same options.
+    """
+    if scene.feed is None:
+        from .output import run_to_directory as run
+    else:
+        from .fed_output import run_fed_to_directory as run
 
     progress = args.progress if args.progress is not None else sys.stderr.isatty()
-    progress = progress and not args.json
-    result, run_dir = run_to_directory(
+    result, run_dir = run(
         scene,
         out_dir,
-        progress=progress,
+        progress=progress and not args.json,
         plots=not args.no_plots,
         animate=args.animate,
         on_stop=acknowledge_stop,

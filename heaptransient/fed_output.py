@@ -1,6 +1,6 @@
 """Run directories of fed scenes, in the layout of :mod:`heaptransient.output`.
 
-``heaptransient run feed=Q …`` lands here (see :func:`run_scene`)::
+``heaptransient run feed=Q …`` lands here (:func:`run_fed_to_directory`, through :func:`heaptransient.commands.run_scene`)::
 
     RUN_DIR/
       scene.json        the scene, written before the run
@@ -257,23 +257,3 @@ def _execute(
     if result.status == "interrupted":
         t_reached = max(t_reached, offered[0])
     return finish_run(result, run_dir, run_data, t_reached=t_reached, plots=plots, animate=animate)
-
-
-def run_scene(scene, args, out_dir=None, on_stop=None, max_memory=None):
-    """``heaptransient run`` for a fed scene (as :func:`heaptransient.commands.run_scene`); returns the summary."""
-    import sys
-
-    progress = (args.progress if args.progress is not None else sys.stderr.isatty()) and not args.json
-    result, run_dir = run_fed_to_directory(
-        scene,
-        out_dir,
-        progress=progress,
-        plots=not args.no_plots,
-        animate=args.animate,
-        on_stop=on_stop,
-        overwrite=args.overwrite,
-        max_memory=max_memory,
-    )
-    summary = result.summary()
-    summary["run_dir"] = str(run_dir)
-    return summary
