@@ -83,16 +83,8 @@ def build_parser():
         help="directory for runs.csv, targets.csv, summary.json (default benchmarks/results/quick)",
     )
     bench.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    keep = bench.add_mutually_exclusive_group()
-    keep.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="write into a non-empty --out directory, replacing its results (default: refuse)",
-    )
-    keep.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl",
+    commands.add_keep_options(
+        bench, overwrite="write into a non-empty --out directory, replacing its results (default: refuse)"
     )
     commands.add_parsers(sub)  # scenarios, animate, sweep, figures
     parser.subcommands = sub.choices  # name -> parser, for parse_args

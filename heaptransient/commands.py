@@ -81,12 +81,10 @@ def add_parsers(sub):
         metavar="FILE",
         help="CSV file, a row appended as each run finishes (default: the table on stdout)",
     )
-    keep = sweep.add_mutually_exclusive_group()
-    keep.add_argument("--overwrite", action="store_true", help="replace an existing --out file (default: refuse)")
-    keep.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue the table in --out FILE: run only the scenes that have no row in it yet",
+    add_keep_options(
+        sweep,
+        overwrite="replace an existing --out file (default: refuse)",
+        resume="continue the table in --out FILE: run only the scenes that have no row in it yet",
     )
 
     figures = sub.add_parser("figures", help="regenerate the paper's figures from simulations")
@@ -97,19 +95,23 @@ def add_parsers(sub):
         help="directory for the PNGs (default ./figures; the committed ones in a checkout: "
         "--out docs/figures --overwrite)",
     )
-    keep = figures.add_mutually_exclusive_group()
-    keep.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="write into a non-empty --out directory, replacing the figures there (default: refuse)",
-    )
-    keep.add_argument(
-        "--resume",
-        action="store_true",
-        help="continue an interrupted call: reuse the runs stored in DIR/progress.jsonl",
+    add_keep_options(
+        figures, overwrite="write into a non-empty --out directory, replacing the figures there (default: refuse)"
     )
     _parallel_options(figures)
     figures.add_argument("--json", action="store_true", help="print the report as one JSON object")
+
+
+def add_keep_options(
+    parser: argparse.ArgumentParser,
+    *,
+    overwrite: str,
+    resume: str = "continue an interrupted call: reuse the runs stored in DIR/progress.jsonl",
+) -> None:
+    """``--overwrite`` or ``--resume`` (not both) for a command whose output is stored run by run."""
+    keep = parser.add_mutually_exclusive_group()
+    keep.add_argument("--overwrite", action="store_true", help=overwrite)
+    keep.add_argument("--resume", action="store_true", help=resume)
 
 
 def _parallel_options(parser: argparse.ArgumentParser) -> None:
