@@ -83,9 +83,11 @@ def test_sigkill_leaves_a_storage_that_opens_with_every_flushed_state(tmp_path, 
     proc.communicate(timeout=60)
     rows = sum(1 for _ in (run_dir / "diagnostics.csv").open()) - 1
     storage = pde.FileStorage(run_dir / "states.h5", write_mode="readonly")
-    # the state of every diagnostics row was written (and closed) before its row
+    # the state of every diagnostics row was written (and closed) before its row; a state
+    # after the last row may be the one the kill cut in half (HDF5 is not crash-safe
+    # inside a write), and the resume drops it with everything past the checkpoint
     assert len(storage) >= rows >= 30
-    assert np.all(np.isfinite(storage.data[: len(storage)]))
+    assert np.all(np.isfinite(storage.data[:rows]))
     storage.close()
     # and the run can be taken up again from its checkpoint
     done = subprocess.run(
