@@ -136,8 +136,10 @@ class ExactHeapSolver(SolverBase):
                 pde.step_residual = residual
                 info["history_t"].append(t)
                 info["history_residual"].append(residual)
-                grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**-0.5))
-                dt_next = max(dt_next, dt * grow) if last else dt * grow
+                if self.adaptive:  # a fixed step stays fixed (as in heap-implicit)
+                    grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**-0.5))
+                    # a step clipped to t_end says nothing about the next one
+                    dt_next = max(dt_next, dt * grow) if last else dt * grow
                 info["dt_last"] = dt
                 info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
             finish(state, t, u, dt_next)

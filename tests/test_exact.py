@@ -99,3 +99,25 @@ def test_paper_widths_reach_the_closed_form(width):
     assert result.status == "steady"
     for key in ("v_surf", "q", "h"):
         assert abs(result.errors()[key]) < 1e-3
+
+
+@pytest.mark.parametrize("solver", ["heap-exact", "heap-implicit"])
+def test_a_fixed_step_stays_fixed(solver):
+    """adaptive=False: dt = 0.1 on t ∈ [0, 1] is ten steps (the exact solver used to grow it: 3 steps)."""
+    import heaptransient.exact_solver  # noqa: F401  (registers both solvers with py-pde)
+
+    scene = exact(cells=40) if solver == "heap-exact" else Scene().with_overrides(cells=40)
+    eq = HeapFlowPDE(scene)
+    extra = {"method": "euler"} if solver == "heap-implicit" else {}
+    _, info = eq.solve(
+        eq.make_state(),
+        t_range=(0.0, 1.0),
+        dt=0.1,
+        solver=solver,
+        tracker=None,
+        adaptive=False,
+        ret_info=True,
+        **extra,
+    )
+    assert info["solver"]["steps"] == 10
+    assert info["solver"]["dt_max_accepted"] == pytest.approx(0.1, rel=1e-12)
