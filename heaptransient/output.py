@@ -358,19 +358,8 @@ def storage_info(eq):
     )
 
 
-RUN_FILES = (
-    SCENE,
-    STATES,
-    DIAGNOSTICS,
-    SUMMARY,
-    CHECKPOINT,
-    "profile.png",
-    "timeseries.png",
-    "kymograph.png",
-    "animation.mp4",
-    "animation.gif",
-)
-"""Every file a run writes into its directory (``overwrite`` replaces exactly these)."""
+PICTURE_FILES = ("profile.png", "timeseries.png", "kymograph.png", "animation.mp4", "animation.gif")
+"""The plots and animation a run may add to its directory (beside :data:`RUN_FILES`)."""
 
 
 def new_run_dir(scene, out_dir, root: str | Path = "runs", *, overwrite: bool = False) -> Path:
@@ -387,8 +376,8 @@ def new_run_dir(scene, out_dir, root: str | Path = "runs", *, overwrite: bool = 
 
 
 def clear_run_files(run_dir: Path) -> None:
-    """Remove an earlier run's files (:data:`RUN_FILES`) from ``run_dir``: a replaced run leaves nothing stale."""
-    for name in RUN_FILES:
+    """Remove an earlier run's files (:data:`RUN_FILES`, :data:`PICTURE_FILES`): a replaced run leaves nothing stale."""
+    for name in (*RUN_FILES, *PICTURE_FILES):
         (run_dir / name).unlink(missing_ok=True)
 
 

@@ -226,3 +226,22 @@ def test_throttle_writes_the_first_then_at_most_one_per_interval_and_the_last_on
     throttle.flush()  # a stop writes the newest, and only once
     throttle.flush()
     assert written == [0, 5, 6]
+
+
+def test_api_refuses_a_used_directory_and_overwrite_leaves_nothing_stale(tmp_path):
+    """run_to_directory(out_dir) never replaces a run unless asked; asked, it leaves no file of the old run."""
+    from heaptransient.errors import OutputExistsError
+
+    scene = Scene().with_overrides(width=19, flux=1, cells=40, t_end=5)
+    run_to_directory(scene, tmp_path, plots=True)
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert "profile.png" in before
+    with pytest.raises(OutputExistsError, match="out_dir .*not empty.*--overwrite"):
+        run_to_directory(scene, tmp_path, plots=False)
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    (tmp_path / "notes.txt").write_text("mine")
+    run_to_directory(scene.with_overrides(t_end=6), tmp_path, plots=False, overwrite=True)
+    names = {p.name for p in tmp_path.iterdir()}
+    assert "profile.png" not in names  # the old run's plots are gone with it
+    assert (tmp_path / "notes.txt").read_text() == "mine"  # files that are not a run's stay
+    assert json.loads((tmp_path / "summary.json").read_text())["t_end"] == 6.0
