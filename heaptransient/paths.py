@@ -128,3 +128,33 @@ def atomic_write_text(path: str | Path, text: str) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+class AppendOnlyFile:
+    """A text file rewritten at once with what it keeps, then appended to durably.
+
+    The file is first replaced atomically by ``kept`` (so a line a crash cut short is
+    never continued by the next one); each :meth:`append` is flushed and fsynced
+    before it returns: what was appended survives a crash of the process or of the
+    machine. Used for a sweep's table and for the run logs of figures and bench.
+    """
+
+    def __init__(self, path: str | Path, kept: str):
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(self.path, kept)
+        self._fh = self.path.open("a", newline="", encoding="utf-8")
+
+    def append(self, text: str) -> None:
+        self._fh.write(text)
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        self._fh.close()
+
+    def __enter__(self) -> AppendOnlyFile:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

@@ -44,6 +44,7 @@ from typing import Any
 
 from .errors import InputError, RunFileError
 from .paths import (
+    AppendOnlyFile,
     atomic_write_text,
     check_writable_dir,
     check_writable_file,
@@ -52,7 +53,6 @@ from .paths import (
     refuse_existing_file,
 )
 from .scene import Scene
-from .tables import cells as row_cells
 from .tables import csv_text, write_table
 
 SUMMARY_COLUMNS = (
@@ -427,17 +427,12 @@ class SweepTable:
         rows finished until then stay in the file.
         """
         todo = [s for s in self.scenes if s.name not in self.done]
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        # the kept rows only: a row a crash cut short must not have the next one appended to it
-        atomic_write_text(self.path, csv_text(self.done.values(), self.columns))
         new: dict[str, dict] = {}
-        with self.path.open("a", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
+        # the kept rows only: a row a crash cut short must not have the next one appended to it
+        with AppendOnlyFile(self.path, csv_text(self.done.values(), self.columns)) as table:
 
             def store(index, row):
-                writer.writerow(row_cells(row, self.columns))
-                fh.flush()
-                os.fsync(fh.fileno())  # on disk before the next run: survives a crash of the machine too
+                table.append(csv_text([row], self.columns, header=False))  # on disk before the next run
                 new[todo[index].name] = row
                 self.computed += 1
 
@@ -558,11 +553,9 @@ class RunLog:
 
     def open(self) -> None:
         """Create the directory and (re)write the file with the header and the stored results."""
-        self.path.parent.mkdir(parents=True, exist_ok=True)
         # rewritten, not appended to: a line a crash cut short must not have the next record glued to it
         lines = [json.dumps(self.header)] + [self._line(k, v) for k, v in self.records.items()]
-        atomic_write_text(self.path, "".join(line + "\n" for line in lines))
-        self._fh = self.path.open("a", encoding="utf-8")
+        self._fh = AppendOnlyFile(self.path, "".join(line + "\n" for line in lines))
 
     @staticmethod
     def _line(key: str, value: Any) -> str:
@@ -573,9 +566,7 @@ class RunLog:
         if self._fh is None:
             self.open()
         line = self._line(key, value)
-        self._fh.write(line + "\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        self._fh.append(line + "\n")
         stored = json.loads(line)["value"]
         self.records[key] = stored
         return stored

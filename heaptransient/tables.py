@@ -22,11 +22,12 @@ def cells(row: dict, columns: Sequence[str]) -> list:
     return ["" if row.get(k) is None else row.get(k) for k in columns]
 
 
-def csv_text(rows: Iterable[dict], columns: Sequence[str]) -> str:
-    """The table as text: the header, then one line per row."""
+def csv_text(rows: Iterable[dict], columns: Sequence[str], *, header: bool = True) -> str:
+    """The table as text: the header (unless ``header=False``), then one line per row."""
     buffer = io.StringIO(newline="")
     writer = csv.writer(buffer)
-    writer.writerow(columns)
+    if header:
+        writer.writerow(columns)
     for row in rows:
         writer.writerow(cells(row, columns))
     return buffer.getvalue()

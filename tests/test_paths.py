@@ -86,3 +86,16 @@ def test_atomic_write_replaces_whole_and_leaves_no_temporary(tmp_path):
     atomic_write_text(path, "new")
     assert path.read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["s.json"]
+
+
+def test_append_only_file_keeps_what_it_is_given_then_appends(tmp_path):
+    from heaptransient.paths import AppendOnlyFile
+
+    path = tmp_path / "sub" / "log.txt"
+    with AppendOnlyFile(path, "a\n") as log:
+        log.append("b\n")
+        assert path.read_text() == "a\nb\n"  # on disk before append returns
+    path.write_text("a\nb\nhalf-writ")  # a crash cut the last line short
+    with AppendOnlyFile(path, "a\nb\n") as log:  # the caller keeps the complete lines only
+        log.append("c\n")
+    assert path.read_text() == "a\nb\nc\n"
