@@ -280,11 +280,10 @@ def _animate(args):
     from pathlib import Path
 
     from .animate import animate_run, ffmpeg_path
+    from .output import check_run_dir
     from .paths import refuse_existing_file
 
-    run_dir = Path(args.run_dir)
-    if not (run_dir / "states.h5").is_file():
-        raise _usage(f"run_dir {args.run_dir!r} holds no states.h5: give a directory written by heaptransient run")
+    run_dir = check_run_dir(args.run_dir)  # its files are checked when animate_run reads them
     if args.fps < 1 or args.frames < 2:
         raise _usage("--fps must be ≥ 1 and --frames ≥ 2")
     mp4 = not args.gif and ffmpeg_path() is not None

@@ -125,7 +125,7 @@ def test_animate_command_and_bad_directory(short_run, tmp_path, capsys):
     assert (tmp_path / "x.gif").stat().st_size > 0
     assert main(["animate", str(tmp_path / "nothing")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "run_dir" in err and "states.h5" in err
+    assert err.count("\n") == 1 and str(tmp_path / "nothing") in err and "no such directory" in err
 
 
 def test_frame_indices_are_bounded_sorted_and_end_at_the_last_state():
