@@ -37,11 +37,6 @@ def _float(text):
     return value
 
 
-def _length_or_none(text):
-    """A length that may be absent: ``none`` or ``inf`` (walls or a bottom infinitely far) mean None."""
-    return None if text.strip().lower() in ("none", "inf", "+inf", "infinity") else _float(text)
-
-
 class _Parser(argparse.ArgumentParser):
     def error(self, message):
         raise UsageError(message)
@@ -60,8 +55,7 @@ def build_parser():
     steady = sub.add_parser("steady", help="closed-form steady state of the paper")
     steady.add_argument(
         "--width",
-        type=_length_or_none,
-        default=57.0,
+        default=57.0,  # text is parsed and checked by the scene, as run's width=… (none and inf: no walls)
         help="channel width W* = W/d (none or inf: no side walls; default 57)",
     )
     group = steady.add_mutually_exclusive_group()
@@ -69,8 +63,7 @@ def build_parser():
     group.add_argument("--angle", type=_float, help="surface angle in degrees")
     steady.add_argument(
         "--bottom",
-        type=_length_or_none,
-        default=None,
+        default=None,  # as run's bottom=… (none and inf: no bottom)
         help="depth z_b* of a rigid bottom (default none: a semi-infinite pile)",
     )
     steady.add_argument("--json", action="store_true", help="print one JSON object")
