@@ -123,7 +123,7 @@ BENCH_MODULES = (
     "heaptransient.tools.bench",
     "heaptransient.benchmarks.bench",
     "heaptransient.cli.bench",
-    "heaptransient.commands.bench",
+    "heaptransient.cli.commands.bench",
 )
 """Import paths tried, in order, for the module with ``quick(out_dir, log=...)``."""
 
@@ -136,7 +136,7 @@ BENCH_WALL_DEPENDENT = ("capped", "skipped")
 
 BENCH_STOCK_PREFIX = "pde-"
 """Bench rows of py-pde's stock solvers are shown, not compared: py-pde compiles their right-hand side
-(heaptransient.stock_rhs) with fastmath, and whether numba inlines a freshly compiled heap_rate into it or calls
+(heaptransient.column.stock_rhs) with fastmath, and whether numba inlines a freshly compiled heap_rate into it or calls
 a disk-cached one changes its rounding (~1e-14), which scipy's adaptive BDF turns into other steps (found at
 b79d623: 1073 vs 1124 right-hand sides, errors 1.6e-5 apart, between a fresh and a cached compile)."""
 

@@ -34,7 +34,7 @@ from heaptransient.bench import (
     _Runner,
     errors,
 )
-from heaptransient.scene import Scene
+from heaptransient.config.scene import Scene
 
 
 # ------------------------------------------------------------------- plan
@@ -96,8 +96,8 @@ def full_plan():
 # ------------------------------------------------------------ physical time
 def physical_times(widths=(19, 57, 142, 283, 570), scaled_fluxes=(1e-4, 1e-3, 1e-2), log=print, t_end=1e6):
     """Time to steady state of heaptransient's default run, in √(d/g) and in seconds (d = 0.53 mm)."""
-    from heaptransient.simulation import simulate
-    from heaptransient.units import time_scale
+    from heaptransient.run.simulation import simulate
+    from heaptransient.theory.units import time_scale
 
     rows = []
     for w in widths:
@@ -141,7 +141,7 @@ def fed_work_precision(cells=(50, 100, 200, 400), rtols=(1e-2, 1e-3, 1e-4), log=
     24°) relaxes to the pile that carries the feed; its errors are measured against
     that closed form (θ in degrees, V_surf, q, h relative) with the mass balance.
     """
-    from heaptransient.fed_simulation import simulate_fed
+    from heaptransient.run.fed_simulation import simulate_fed
 
     rows = []
     for n in cells:
@@ -231,7 +231,7 @@ def end_to_end(config, t_end, repeats=3):
 FIRST_STEP_CHILD = r"""
 import sys, time
 t_launch = float(sys.argv[1])
-from heaptransient import solver as _solver
+from heaptransient.solvers import implicit as _solver
 _orig = _solver.ImplicitHeapSolver._step
 def _step(self, *a, **k):
     if not hasattr(_solver, "_first"):

@@ -4,7 +4,7 @@ Runs, in one process and side by side on the same scenes (a pile at W* = 57 fed 
 Q* = 31.5 from rest; a rigid-bottom plane), heaptransient's implicit solver (TR-BDF2
 and backward Euler, each regularisation) and py-pde's explicit adaptive, implicit
 and scipy (BDF) solvers, on the same semi-discrete equation (the stock solvers get
-the numba right-hand side of heaptransient.stock_rhs). What is measured and how:
+the numba right-hand side of heaptransient.column.stock_rhs). What is measured and how:
 see the docstrings of heaptransient/bench.py (one measurement, the quick mode) and
 benchmarks/harness.py (the full benchmark's plan and sections), and docs/performance.md.
 
@@ -60,8 +60,8 @@ def run(sections, out, limit, repeats, solvers=None):
     import harness
 
     from heaptransient import bench
-    from heaptransient.jsonio import write_json
-    from heaptransient.tables import write_table
+    from heaptransient.tools.jsonio import write_json
+    from heaptransient.tools.tables import write_table
 
     def log(msg):
         print(msg, flush=True)
@@ -113,7 +113,7 @@ KEY = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")
 
 def _merge_csv(path, rows, fields):
     """Write ``rows`` into ``path``, replacing the rows of the same configurations (others are kept)."""
-    from heaptransient.tables import write_table
+    from heaptransient.tools.tables import write_table
 
     def key(r):
         return tuple(str(_num(str(r[k]))) for k in KEY)
@@ -923,7 +923,7 @@ def main(argv=None):
     if a.quick:
         from heaptransient import bench
         from heaptransient.errors import InputError
-        from heaptransient.jsonio import dumps
+        from heaptransient.tools.jsonio import dumps
 
         try:
             s = bench.quick(a.out, overwrite=a.overwrite, resume=a.resume)

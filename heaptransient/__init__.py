@@ -3,12 +3,12 @@
 The depth-resolved momentum balance of Jop, Forterre & Pouliquen (J. Fluid Mech. 541,
 2005) with the μ(I) rheology and Coulomb side-wall friction, solved in time on
 py-pde. Start with :class:`Scene` and :func:`simulate`; the paper's closed-form
-steady state is in :mod:`heaptransient.steady`.
+steady state is in :mod:`heaptransient.theory.steady`.
 
 Heavy imports (py-pde, numba) happen on first use of :func:`simulate` or the PDE.
 """
 
-from .scene import Bottom, Channel, Drive, Material, Numerics, Run, Scene, SceneError
+from heaptransient.config.scene import Bottom, Channel, Drive, Material, Numerics, Run, Scene, SceneError
 
 __version__ = "0.1.0"
 
@@ -30,15 +30,15 @@ __all__ = [
 
 def __getattr__(name):
     if name == "simulate":
-        from .simulation import simulate
+        from heaptransient.run.simulation import simulate
 
         return simulate
     if name == "HeapFlowPDE":
-        from .model import HeapFlowPDE
+        from heaptransient.column.model import HeapFlowPDE
 
         return HeapFlowPDE
     if name == "ImplicitHeapSolver":
-        from .solver import ImplicitHeapSolver
+        from heaptransient.solvers.implicit import ImplicitHeapSolver
 
         return ImplicitHeapSolver
     if name == "steady":

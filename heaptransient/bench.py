@@ -1,11 +1,11 @@
 r"""What accuracy costs: work–precision benchmarks of heaptransient against py-pde's stock solvers.
 
 Everything runs in one process, side by side, on the same scenes and the same
-semi-discrete equation :math:`M\dot u = F(u)` (:class:`~heaptransient.model.HeapFlowPDE`;
-the stock solvers get its compiled twin :class:`~heaptransient.stock_rhs.StockHeapFlowPDE`).
+semi-discrete equation :math:`M\dot u = F(u)` (:class:`~heaptransient.column.model.HeapFlowPDE`;
+the stock solvers get its compiled twin :class:`~heaptransient.column.stock_rhs.StockHeapFlowPDE`).
 
 Solvers (:data:`SOLVERS`)
-    ``heap-trbdf2``, ``heap-euler``: :class:`~heaptransient.solver.ImplicitHeapSolver`;
+    ``heap-trbdf2``, ``heap-euler``: :class:`~heaptransient.solvers.implicit.ImplicitHeapSolver`;
     ``pde-euler``, ``pde-rk45``: py-pde's explicit adaptive solvers (``"explicit"`` with
     ``adaptive=True``, scheme Euler or Runge–Kutta–Fehlberg; py-pde 0.59 names them
     ``"euler"`` and ``"runge-kutta"``); ``pde-implicit``: py-pde's backward Euler
@@ -46,7 +46,7 @@ is removed once the outputs are written.
 What only the full benchmark (``benchmarks/work_precision.py``) needs — its plan, the
 physical-time and fed-heap sections, the end-to-end and cold-start timings of fresh
 processes — is in ``benchmarks/harness.py``. Tables are written by
-:func:`heaptransient.tables.write_table`, JSON by :func:`heaptransient.jsonio.write_json`.
+:func:`heaptransient.tools.tables.write_table`, JSON by :func:`heaptransient.tools.jsonio.write_json`.
 """
 
 from __future__ import annotations
@@ -61,11 +61,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import diagnostics as diag
+from heaptransient.config.scene import Scene
+from heaptransient.run import diagnostics as diag
+from heaptransient.tools.jsonio import write_json
+from heaptransient.tools.tables import write_table
+
 from .errors import InputError
-from .jsonio import write_json
-from .scene import Scene
-from .tables import write_table
 
 SOLVERS = {
     "heap-trbdf2": {"family": "heap", "method": "trbdf2", "label": "heaptransient TR-BDF2"},
@@ -86,7 +87,7 @@ SCENES = {
         "overrides": {"angle": 25.0, "bottom": 15.0},
     },
 }
-"""Benchmark scenes: overrides of the default :class:`~heaptransient.scene.Scene`."""
+"""Benchmark scenes: overrides of the default :class:`~heaptransient.config.scene.Scene`."""
 
 TOLERANCES = (1e-1, 1e-2, 1e-3, 1e-4, 1e-5)
 """Accuracy targets: relative distance to the closed form."""
@@ -217,11 +218,11 @@ class _Runner:
         self.spec = spec
         self.config = config
         if spec["family"] == "heap":
-            from .model import HeapFlowPDE
+            from heaptransient.column.model import HeapFlowPDE
 
             self.eq = HeapFlowPDE(scene)
         else:
-            from .stock_rhs import StockHeapFlowPDE
+            from heaptransient.column.stock_rhs import StockHeapFlowPDE
 
             self.eq = StockHeapFlowPDE(scene)
         self.u0 = self.eq.initial_velocity()
@@ -233,8 +234,8 @@ class _Runner:
         spec, c, eq = self.spec, self.config, self.eq
         v = eq.velocity_scale
         if spec["family"] == "heap":
-            from .exact_solver import ExactHeapSolver
-            from .solver import ImplicitHeapSolver
+            from heaptransient.solvers.exact import ExactHeapSolver
+            from heaptransient.solvers.implicit import ImplicitHeapSolver
 
             if spec["method"] == "exact":
                 self.solver = ExactHeapSolver(eq, rtol=c.rtol, atol=ATOL)
@@ -499,7 +500,7 @@ def verify_target(row):
 # ------------------------------------------------------------------- sweeps
 def reference_t_end(scene_name, factor=2.0):
     """Simulation time to run a scene: ``factor`` × the time the default solver takes to reach steady state."""
-    from .simulation import simulate
+    from heaptransient.run.simulation import simulate
 
     over = dict(SCENES[scene_name]["overrides"], cells=200, eps=1e-7, rtol=1e-5, steady_tol=STEADY_TOL)
     res = simulate(Scene().with_overrides(**over))

@@ -2,7 +2,7 @@ r"""The paper's figures, regenerated from transient simulations (``heaptransient
 
 Every simulated point comes from a run started from rest that reached steady
 state (status ``steady``; a run that did not is an error), and is drawn over the
-paper's closed-form curves (:mod:`heaptransient.steady`):
+paper's closed-form curves (:mod:`heaptransient.theory.steady`):
 
 fig. 7
     the μ(I) law. Simulated points are :math:`(I, |\tau|/P)` on the faces of the
@@ -45,7 +45,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .scene import Scene
+from heaptransient.config.scene import Scene
+
 from .sweep import RunLog, RunsInterrupted, flat_summary, run_sweep
 
 PAPER_WIDTHS = (19.0, 57.0, 142.0, 283.0, 570.0)
@@ -85,7 +86,7 @@ def transition_scenes():
 
 def figure_row(scene, samples=14):
     """Simulate ``scene``; its summary row plus the final profile, the closed form and μ(I) samples."""
-    from .simulation import simulate
+    from heaptransient.run.simulation import simulate
 
     return row_from_result(simulate(scene), samples)
 
@@ -123,7 +124,7 @@ def _mu_samples(eq, u, h, samples):
 # ------------------------------------------------------------------ checks
 def scaling_deviations(row, material):
     """Relative distance of one run's points on figs. 10–13 to the closed-form curves at X = q*/W*^{5/2}."""
-    from .steady import f1, f2, f3
+    from heaptransient.theory.steady import f1, f2, f3
 
     w = row["width"]
     x = row["q"] / w**2.5
@@ -162,7 +163,7 @@ def check_scaling_points(rows, material=None, tolerance=TOLERANCE):
 
 def mu_deviation(rows, material=None):
     """Largest |μ_balance/μ(I) − 1| over the fig. 7 samples."""
-    from .rheology import friction
+    from heaptransient.theory.rheology import friction
 
     m = material or Scene().material
     devs = [
@@ -175,7 +176,7 @@ def mu_deviation(rows, material=None):
 
 # ---------------------------------------------------------------- drawing
 def _pyplot():
-    from .plotting import _pyplot as get
+    from heaptransient.viz.plotting import _pyplot as get
 
     return get()
 
@@ -200,7 +201,7 @@ def _by_width(rows):
 
 
 def fig7(rows, path, material):
-    from .rheology import friction
+    from heaptransient.theory.rheology import friction
 
     plt = _pyplot()
     m = material
@@ -248,7 +249,7 @@ def fig9(rows, path):
 
 
 def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc):
-    from .steady import max_flux
+    from heaptransient.theory.steady import max_flux
 
     plt = _pyplot()
     fig, ax = plt.subplots(figsize=(5.2, 4.0))
@@ -286,7 +287,7 @@ def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc
 
 
 def fig10(rows, path, material):
-    from .steady import f1
+    from heaptransient.theory.steady import f1
 
     return _scaling_figure(
         rows,
@@ -301,7 +302,7 @@ def fig10(rows, path, material):
 
 
 def fig11(rows, path, material):
-    from .steady import f2
+    from heaptransient.theory.steady import f2
 
     return _scaling_figure(
         rows,
@@ -316,7 +317,7 @@ def fig11(rows, path, material):
 
 
 def fig12(rows, path, material):
-    from .steady import f3
+    from heaptransient.theory.steady import f3
 
     return _scaling_figure(
         rows,
@@ -357,7 +358,7 @@ def fig13(rows, path, material):
 
 def fig14(rows, path):
     plt = _pyplot()
-    from .steady import velocity_profile
+    from heaptransient.theory.steady import velocity_profile
 
     m = Scene().material
     tan = math.tan(math.radians(FIG14_ANGLE))

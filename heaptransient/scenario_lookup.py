@@ -7,7 +7,7 @@ expected outcome, the run time), a module-level ``SCENE`` and a
 scenarios installed with the package (:func:`find_scenario`) — or any path to
 such a file; with no name it runs :data:`DEFAULT_SCENE`.
 
-:mod:`heaptransient.commands` imports this module; :mod:`heaptransient.scenarios`
+:mod:`heaptransient.cli.commands` imports this module; :mod:`heaptransient.scenarios`
 re-exports it beside the helpers of the scripts (``script`` calls the CLI), so
 that the CLI and the scenarios import each other in no cycle.
 """
@@ -18,7 +18,7 @@ import importlib.util
 import types
 from pathlib import Path
 
-from .scene import Scene, SceneError
+from heaptransient.config.scene import Scene, SceneError
 
 DEFAULT_SCENE = Scene(name="default")
 """A pile at W* = 57 fed at Q* = 31.5 (θ ≈ 25.00°), the paper's glass beads, from rest."""

@@ -38,20 +38,20 @@ def plot_result(result, out_dir):
 
     A fed run's time series add θ(t) and H(t).
     """
-    from .plotting import plot_run
+    from heaptransient.viz.plotting import plot_run
 
     if result.scene.feed is not None:
-        from .fed_output import run_data
+        from heaptransient.output.fed_rundir import run_data
 
         return plot_run(run_data(result), out_dir)
-    from .output import RunData
+    from heaptransient.output.rundir import RunData
 
     return plot_run(RunData.from_result(result), out_dir)
 
 
 def plot_panel(results, out_dir, figure, filename):
     """The paper panel ``figure`` (from :mod:`heaptransient.figures`) of several Results, or one Result's plots."""
-    from . import figures
+    from heaptransient import figures
 
     if not isinstance(results, (list, tuple)):
         return plot_result(results, out_dir)
@@ -64,6 +64,6 @@ def script(path, argv=None):
     """``python scenarios/NAME.py key=value …`` does what ``heaptransient run NAME key=value …`` does."""
     import sys
 
-    from . import cli
+    from heaptransient import cli
 
     return cli.main(["run", str(path), *(sys.argv[1:] if argv is None else argv)])

@@ -42,8 +42,8 @@ from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from .errors import InputError, RunFileError
-from .paths import (
+from heaptransient.config.scene import Scene
+from heaptransient.tools.paths import (
     AppendOnlyFile,
     atomic_write_text,
     check_writable_dir,
@@ -52,8 +52,9 @@ from .paths import (
     refuse_existing_dir,
     refuse_existing_file,
 )
-from .scene import Scene
-from .tables import csv_text, write_table
+from heaptransient.tools.tables import csv_text, write_table
+
+from .errors import InputError, RunFileError
 
 SUMMARY_COLUMNS = (
     "scene",
@@ -105,7 +106,7 @@ def expand(base=None, **axes):
 
 def summary_row(scene):
     """Simulate ``scene`` and return its summary as one flat row (keys :data:`SUMMARY_COLUMNS`)."""
-    from .simulation import simulate
+    from heaptransient.run.simulation import simulate
 
     return flat_summary(simulate(scene).summary(), scene)
 
@@ -266,7 +267,7 @@ def write_csv(rows, path, columns=None):
     """Write ``rows`` (dicts) as one CSV table to a path (atomically) or an open text file; returns the path (or file).
 
     Columns are :data:`SUMMARY_COLUMNS` (or ``columns``) then any others the rows have; missing
-    values are empty (:func:`heaptransient.tables.write_table`).
+    values are empty (:func:`heaptransient.tools.tables.write_table`).
     """
     rows = list(rows)
     columns = list(columns or SUMMARY_COLUMNS)

@@ -43,9 +43,9 @@ _TEMPLATES: dict[str, Path] = {}
 def _template(kind: str, root: Path) -> Path:
     """A finished or an interrupted small run, made once per process and copied."""
     if kind not in _TEMPLATES:
-        from heaptransient import interrupt
-        from heaptransient.output import CsvDiagnostics, RunInterrupted, run_to_directory
-        from heaptransient.scene import Scene
+        from heaptransient.config.scene import Scene
+        from heaptransient.output.rundir import CsvDiagnostics, RunInterrupted, run_to_directory
+        from heaptransient.tools import interrupt
 
         out = root / f"template-{kind}"
         scene = Scene().with_overrides(cells=40, t_end=20 if kind == "interrupted" else 5, width=19, flux=1)

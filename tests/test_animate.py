@@ -10,11 +10,11 @@ import imageio_ffmpeg
 import numpy as np
 import pytest
 
-import heaptransient.animate as animate
+import heaptransient.viz.animate as animate
 from heaptransient import Scene
-from heaptransient.animate import _even_frame, animate_run, ffmpeg_path, frame_indices
 from heaptransient.cli import main
-from heaptransient.output import load_run, run_to_directory
+from heaptransient.output.rundir import load_run, run_to_directory
+from heaptransient.viz.animate import _even_frame, animate_run, ffmpeg_path, frame_indices
 
 
 @pytest.fixture(scope="module")
@@ -103,7 +103,7 @@ def test_mp4_path_uses_no_private_matplotlib_writer(short_run, tmp_path):
     for private in ("_proc", "FFMpegWriter", "matplotlib.animation", "grab_frame"):
         assert private not in source
     code = (
-        "import sys; from heaptransient.animate import animate_run; "
+        "import sys; from heaptransient.viz.animate import animate_run; "
         f"p = animate_run({str(short_run)!r}, {str(tmp_path / 'b.mp4')!r}, max_frames=3, fmt='mp4'); "
         "print(p.suffix, 'matplotlib.animation' in sys.modules)"
     )

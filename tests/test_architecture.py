@@ -68,9 +68,9 @@ def test_exempt_imports_still_exist(graph):
 
 def test_exempt_imports_are_the_cycle_left(graph):
     """The exemptions are not decoration: with them, output and fed_output, animate, fed_checkpoint form a cycle."""
-    pairs = set(_cycle_pairs(graph))
-    assert ("heaptransient.fed_output", "heaptransient.output") in pairs
-    assert ("heaptransient.animate", "heaptransient.output") in pairs
+    pairs = {frozenset(pair) for pair in _cycle_pairs(graph)}
+    assert frozenset(("heaptransient.output.fed_rundir", "heaptransient.output.rundir")) in pairs
+    assert frozenset(("heaptransient.viz.animate", "heaptransient.output.rundir")) in pairs
 
 
 def test_cli_and_steady_load_neither_pde_nor_numba():

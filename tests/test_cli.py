@@ -16,7 +16,7 @@ import pytest
 
 from heaptransient import Material
 from heaptransient.cli import main
-from heaptransient.steady import steady_state
+from heaptransient.theory.steady import steady_state
 
 GLASS = Material.glass_beads()
 STEADY_KEYS = ("theta_deg", "h", "v_surf", "q", "regime")

@@ -1,4 +1,4 @@
-"""``heaptransient run`` directories and ``--all``, ``animate`` outputs (heaptransient.commands).
+"""``heaptransient run`` directories and ``--all``, ``animate`` outputs (heaptransient.cli.commands).
 
 Nothing is ever overwritten unless asked: every test that is refused checks that
 the files already there are byte-for-byte unchanged and that no run started.
@@ -35,7 +35,7 @@ def snapshot(directory):
 @pytest.fixture
 def no_run(monkeypatch):
     """Fail the test if a simulation starts."""
-    import heaptransient.output as output
+    import heaptransient.output.rundir as output
 
     def forbidden(*args, **kwargs):
         raise AssertionError("a run started although its output was refused")
@@ -167,7 +167,7 @@ def test_animate_refuses_to_replace_an_animation(capsys, tmp_path):
 def test_animate_checks_its_output_before_drawing(capsys, tmp_path, monkeypatch):
     run_dir = tmp_path / "r"
     assert run_cli(capsys, "run", *QUICK, "--out", str(run_dir))[0] == 0
-    import heaptransient.animate as animate
+    import heaptransient.viz.animate as animate
 
     monkeypatch.setattr(animate, "animate_run", lambda *a, **k: pytest.fail("drew frames for an unwritable output"))
     status, _, err = run_cli(capsys, "animate", str(run_dir), "--out", "/proc/heaptransient.mp4")

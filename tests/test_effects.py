@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from heaptransient import effects
-from heaptransient.model import HeapFlowPDE
-from heaptransient.rheology import REGULARISATIONS
-from heaptransient.scene import Scene
+from heaptransient.column import effects
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.config.scene import Scene
+from heaptransient.theory.rheology import REGULARISATIONS
 
 
 def _random_profile(eq, seed=0):

@@ -6,9 +6,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from heaptransient import simulate
-from heaptransient.diagnostics import front_depth
-from heaptransient.model import HeapFlowPDE
-from heaptransient.scene import Scene
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.config.scene import Scene
+from heaptransient.run.diagnostics import front_depth
 
 
 def exact(**overrides):
@@ -104,7 +104,7 @@ def test_paper_widths_reach_the_closed_form(width):
 @pytest.mark.parametrize("solver", ["heap-exact", "heap-implicit"])
 def test_a_fixed_step_stays_fixed(solver):
     """adaptive=False: dt = 0.1 on t ∈ [0, 1] is ten steps (the exact solver used to grow it: 3 steps)."""
-    import heaptransient.exact_solver  # noqa: F401  (registers both solvers with py-pde)
+    import heaptransient.solvers.exact  # noqa: F401  (registers both solvers with py-pde)
 
     scene = exact(cells=40) if solver == "heap-exact" else Scene().with_overrides(cells=40)
     eq = HeapFlowPDE(scene)

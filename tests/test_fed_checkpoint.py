@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from heaptransient import fed_checkpoint
+from heaptransient.output import fed_checkpoint
 
 
 def _snapshot(rng, *, stepped=True, pile=True):

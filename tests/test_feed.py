@@ -1,7 +1,7 @@
 """Feeds (issue #4), the parts that need no time stepping: schedules, scenes, closed forms, Jacobians.
 
 Independent truths: quadrature of the schedule, the steady flux of the paper
-(heaptransient.steady), finite differences of the semi-discrete rate, a dense
+(heaptransient.theory.steady), finite differences of the semi-discrete rate, a dense
 linear solve.
 """
 
@@ -14,20 +14,20 @@ import pytest
 from scipy.integrate import quad
 
 from heaptransient import Scene, SceneError
-from heaptransient import steady as st
-from heaptransient.fed_model import stress_pressure_derivative
-from heaptransient.fed_setup import build_pde, output_grid, pile_from_plane
-from heaptransient.fed_solver import BorderedJacobian
-from heaptransient.fed_steady import (
+from heaptransient.column.fed_model import stress_pressure_derivative
+from heaptransient.column.fed_setup import build_pde, output_grid, pile_from_plane
+from heaptransient.config.scene import FEED_OVERRIDES, Feed
+from heaptransient.solvers.fed import BorderedJacobian
+from heaptransient.theory import steady as st
+from heaptransient.theory.fed_steady import (
     plane_depth,
     regime,
     regime_map,
     steady_for_feed,
     threshold_flux,
 )
-from heaptransient.feed import FeedSchedule
-from heaptransient.rheology import stress
-from heaptransient.scene import FEED_OVERRIDES, Feed
+from heaptransient.theory.feed import FeedSchedule
+from heaptransient.theory.rheology import stress
 
 M = Scene().material
 TAN25 = math.tan(math.radians(25.0))

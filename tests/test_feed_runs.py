@@ -1,6 +1,6 @@
 """Fed heaps and inclines in time (issue #4): the floors, checked against independent truths.
 
-- the paper's closed forms (heaptransient.steady, computed here, not by the code under test):
+- the paper's closed forms (heaptransient.theory.steady, computed here, not by the code under test):
   θ(Q*, W), h, V_surf of the pile; the plane depth H with q(θ_b, H) = Q_in solved here
   with scipy; the plane's largest flux Q(θ_b, W);
 - the mass balance: the fed mass integrated here in closed form, the stored mass from the
@@ -22,10 +22,10 @@ import pytest
 from scipy.optimize import brentq
 
 from heaptransient import Scene, simulate
-from heaptransient import steady as st
 from heaptransient.cli import main as cli_main
-from heaptransient.fed_steady import regime
-from heaptransient.simulation import Result
+from heaptransient.run.simulation import Result
+from heaptransient.theory import steady as st
+from heaptransient.theory.fed_steady import regime
 
 M = Scene().material
 TAN_B = math.tan(math.radians(25.0))
@@ -144,7 +144,7 @@ def test_a_step_in_the_feed_is_conserved_and_relaxes_to_the_new_angle():
 
 def _relaxation_time(length):
     """τ of the exponential tail of tan θ after a step 20 → 31.5 at W* = 57, column at the lip."""
-    from heaptransient.fed_steady import heap_relaxation_time
+    from heaptransient.theory.fed_steady import heap_relaxation_time
 
     tau_qs = heap_relaxation_time(31.5, 57.0, M, length)
     scene = Scene().with_overrides(
@@ -333,13 +333,13 @@ def test_scenes_without_a_feed_never_load_the_fed_modules():
         "print(type(r).__module__, sorted(m for m in sys.modules if m.startswith('heaptransient.fed')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
-    assert out.stdout.split() == ["heaptransient.simulation", "[]"]
+    assert out.stdout.split() == ["heaptransient.run.simulation", "[]"]
     assert isinstance(simulate(Scene().with_overrides(cells=40, t_end=5)), Result)
 
 
 def test_the_fed_solver_is_a_py_pde_solver():
-    from heaptransient.fed_setup import build_pde
-    from heaptransient.model import HeapFlowPDE
+    from heaptransient.column.fed_setup import build_pde
+    from heaptransient.column.model import HeapFlowPDE
 
     eq = build_pde(Scene().with_overrides(width=57, feed=31.5, length=1000, initial_angle=24.5))
     state = eq.make_state()
@@ -370,7 +370,7 @@ def test_cli_runs_a_fed_heap_and_reports_the_mass_error(tmp_path, capsys):
     assert abs(summary["theta_deg"] - theta_of(31.5, 57)) < 0.01
     for name in ("states.h5", "diagnostics.csv", "summary.json", "scene.json", "timeseries.png"):
         assert (out / name).is_file()
-    from heaptransient.output import load_run
+    from heaptransient.output.rundir import load_run
 
     data = load_run(out)
     assert data.u.shape == (len(data.times), data.z.size) and "theta" in data.diagnostics

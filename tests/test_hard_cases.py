@@ -11,8 +11,8 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from heaptransient import simulate
-from heaptransient.model import HeapFlowPDE, ShallowGridError
-from heaptransient.scene import Scene
+from heaptransient.column.model import HeapFlowPDE, ShallowGridError
+from heaptransient.config.scene import Scene
 
 M = Scene().material
 

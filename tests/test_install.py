@@ -34,7 +34,9 @@ SCENARIO_FILES = sorted(p.name for p in (ROOT / "scenarios").glob("*.py") if not
 # assemble and face_stress), then reports where every kernel's cache lives.
 PROBE = r"""
 import json, numba, numpy as np
-from heaptransient import kernels, stock_rhs
+from heaptransient.column import kernels
+from heaptransient.column import stock_rhs
+from heaptransient.tools import compiled
 kernels.falsi_point(0.0, -1.0, 1.0, 1.0)
 n = 4
 out = np.empty(n)
@@ -43,7 +45,7 @@ stock_rhs.heap_rate(np.linspace(1.0, 0.0, n), np.ones(n), np.ones(n), np.ones(n)
 dispatchers = [getattr(kernels, name) for name in dir(kernels) if hasattr(getattr(kernels, name), "stats")]
 dispatchers.append(stock_rhs.heap_rate)
 print(json.dumps({
-    "cache_dir": None if kernels.CACHE_DIR is None else str(kernels.CACHE_DIR),
+    "cache_dir": None if compiled.CACHE_DIR is None else str(compiled.CACHE_DIR),
     "paths": {d.__name__: d.stats.cache_path for d in dispatchers},
     "numba_cache_dir": numba.config.CACHE_DIR,
 }))
@@ -86,8 +88,8 @@ def test_kernels_cache_where_the_env_var_says_and_nothing_in_the_package(tmp_pat
 
 def test_cache_dir_order_numba_setting_then_xdg(tmp_path):
     code = (
-        "import json, numba; from heaptransient import kernels; "
-        "print(json.dumps({'cache_dir': str(kernels.CACHE_DIR), 'numba_cache_dir': numba.config.CACHE_DIR}))"
+        "import json, numba; from heaptransient.tools import compiled; "
+        "print(json.dumps({'cache_dir': str(compiled.CACHE_DIR), 'numba_cache_dir': numba.config.CACHE_DIR}))"
     )
     info = _probe(_clean_env(NUMBA_CACHE_DIR=str(tmp_path / "nb")), code)
     assert info == {"cache_dir": str(tmp_path / "nb"), "numba_cache_dir": str(tmp_path / "nb")}
@@ -108,12 +110,12 @@ import json, sys, warnings
 from pathlib import Path
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
-    from heaptransient import kernels
+    from heaptransient.tools import compiled
 sys.path.insert(0, {str(tmp_path)!r})
 import user_module
-kernels.CACHE_DIR = Path({str(blocker / "sub")!r})  # became unusable after it was chosen
-f = kernels.cached_njit(user_module.add_one)
-print(json.dumps({{"cache_dir": str(kernels.CACHE_DIR), "value": f(1), "path": f.stats.cache_path,
+compiled.CACHE_DIR = Path({str(blocker / "sub")!r})  # became unusable after it was chosen
+f = compiled.cached_njit(user_module.add_one)
+print(json.dumps({{"cache_dir": str(compiled.CACHE_DIR), "value": f(1), "path": f.stats.cache_path,
                    "warnings": [str(w.message) for w in caught]}}))
 """
     info = _probe(_clean_env(HEAPTRANSIENT_CACHE_DIR=str(blocker / "sub"), XDG_CACHE_HOME=str(tmp_path / "xdg")), code)
@@ -123,14 +125,12 @@ print(json.dumps({{"cache_dir": str(kernels.CACHE_DIR), "value": f(1), "path": f
 
 
 def test_kernel_cache_in_this_process_is_outside_the_package():
-    from heaptransient import kernels
+    from heaptransient.column import kernels
+    from heaptransient.tools.compiled import CACHE_DIR
 
-    assert kernels.CACHE_DIR is None or PACKAGE not in (
-        kernels.CACHE_DIR.resolve(),
-        *kernels.CACHE_DIR.resolve().parents,
-    )
+    assert CACHE_DIR is None or PACKAGE not in (CACHE_DIR.resolve(), *CACHE_DIR.resolve().parents)
     path = kernels.newton.stats.cache_path
-    assert path is None or Path(path).parent == kernels.CACHE_DIR
+    assert path is None or Path(path).parent == CACHE_DIR
 
 
 # ------------------------------------------------------------------ scenarios
@@ -249,7 +249,9 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
     # README: python3 -m pip install -e ".[test]"
     sh(python, "-m", "pip", "install", "-e", ".[test]")
     assert not (site / "heaptransient").exists(), "the regular install left site-packages/heaptransient behind"
-    assert "heaptransient.scene" in sh(python, "-c", "from heaptransient import Scene; print(Scene)", cwd=elsewhere)
+    assert "heaptransient.config.scene" in sh(
+        python, "-c", "from heaptransient import Scene; print(Scene)", cwd=elsewhere
+    )
     assert "fig9_profiles" in sh(ht, "scenarios", cwd=elsewhere)
     sh(ht, "run", "fig9_profiles", "--out", tmp_path / "r-fig9-editable", *quick, cwd=elsewhere)
     sh(
@@ -258,7 +260,9 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
 
     # back to a regular install, then uninstall: nothing of the package stays
     sh(python, "-m", "pip", "install", ".")
-    assert "heaptransient.scene" in sh(python, "-c", "from heaptransient import Scene; print(Scene)", cwd=elsewhere)
+    assert "heaptransient.config.scene" in sh(
+        python, "-c", "from heaptransient import Scene; print(Scene)", cwd=elsewhere
+    )
     sh(ht, "run", "--out", tmp_path / "r-default-2", *quick, "t_end=5")
     sh(python, "-m", "pip", "uninstall", "-y", "heaptransient")
     assert _package_files(site) == []

@@ -15,12 +15,13 @@ import numba
 import numpy as np
 import pytest
 
-from heaptransient import interrupt, solver
-from heaptransient.commands import STOP_NOTICE
-from heaptransient.fed_output import run_fed_to_directory
-from heaptransient.fed_solver import FedHeapSolver
-from heaptransient.output import RunInterrupted, read_diagnostics, resume_run, run_to_directory
-from heaptransient.scene import Scene
+from heaptransient.cli.commands import STOP_NOTICE
+from heaptransient.config.scene import Scene
+from heaptransient.output.fed_rundir import run_fed_to_directory
+from heaptransient.output.rundir import RunInterrupted, read_diagnostics, resume_run, run_to_directory
+from heaptransient.solvers import implicit as solver
+from heaptransient.solvers.fed import FedHeapSolver
+from heaptransient.tools import interrupt
 
 pytestmark = pytest.mark.skipif(sys.platform == "win32", reason="POSIX signals")
 

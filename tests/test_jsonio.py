@@ -1,4 +1,4 @@
-"""One JSON encoder and one CSV table writer for every output (heaptransient.jsonio, heaptransient.tables)."""
+"""One JSON encoder and one CSV table writer for every output (heaptransient.tools.jsonio, heaptransient.tools.tables)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,11 @@ import math
 
 import numpy as np
 
-from heaptransient import cli, output
-from heaptransient.jsonio import dumps, jsonable, write_json
+from heaptransient import cli
+from heaptransient.output import rundir as output
 from heaptransient.sweep import read_csv, write_csv
-from heaptransient.tables import write_table
+from heaptransient.tools.jsonio import dumps, jsonable, write_json
+from heaptransient.tools.tables import write_table
 
 VALUES = {
     "nan": math.nan,

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 from columns import SCENES, profiles
 
-from heaptransient import kernels
-from heaptransient.effects import Forcing
-from heaptransient.model import HeapFlowPDE
-from heaptransient.scene import Scene
+from heaptransient.column import kernels
+from heaptransient.column.effects import Forcing
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.config.scene import Scene
 
 
 def _compiled(eq, u, t=0.0):

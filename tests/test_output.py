@@ -16,7 +16,7 @@ import pytest
 
 from heaptransient import Scene
 from heaptransient.cli import main
-from heaptransient.output import RunInterrupted, load_run, read_diagnostics, run_to_directory
+from heaptransient.output.rundir import RunInterrupted, load_run, read_diagnostics, run_to_directory
 
 QUICK = Scene(name="quick").with_overrides(width=19, flux=1, cells=60)
 
@@ -150,7 +150,7 @@ def test_fed_run_progress_bar_spans_the_phases_and_leaves_the_steps_alone(tmp_pa
 
 def test_keyboard_interrupt_keeps_what_was_written(tmp_path, monkeypatch):
     """An interrupt mid-run leaves a readable HDF5, the CSV rows and a summary saying 'interrupted'."""
-    from heaptransient import output
+    from heaptransient.output import rundir as output
 
     calls = {"n": 0}
     original = output.CsvDiagnostics.handle
@@ -209,7 +209,8 @@ def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
 
 
 def test_throttle_writes_the_first_then_at_most_one_per_interval_and_the_last_on_flush(monkeypatch):
-    from heaptransient import output, trackers
+    from heaptransient.output import rundir as output
+    from heaptransient.run import trackers
 
     clock = [100.0]
     monkeypatch.setattr(trackers.time, "monotonic", lambda: clock[0])  # Throttle lives in trackers

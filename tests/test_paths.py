@@ -1,11 +1,11 @@
-"""Output locations: checked before any computing, never overwritten unless asked (heaptransient.paths)."""
+"""Output locations: checked before any computing, never overwritten unless asked (heaptransient.tools.paths)."""
 
 from __future__ import annotations
 
 import pytest
 
 from heaptransient.errors import InputError, OutputExistsError
-from heaptransient.paths import (
+from heaptransient.tools.paths import (
     atomic_write_text,
     check_writable_dir,
     check_writable_file,
@@ -89,7 +89,7 @@ def test_atomic_write_replaces_whole_and_leaves_no_temporary(tmp_path):
 
 
 def test_append_only_file_keeps_what_it_is_given_then_appends(tmp_path):
-    from heaptransient.paths import AppendOnlyFile
+    from heaptransient.tools.paths import AppendOnlyFile
 
     path = tmp_path / "sub" / "log.txt"
     with AppendOnlyFile(path, "a\n") as log:

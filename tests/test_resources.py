@@ -10,14 +10,14 @@ from collections import namedtuple
 
 import pytest
 
-from heaptransient import resources
 from heaptransient.cli import main
+from heaptransient.config.scene import Scene
 from heaptransient.errors import InputError
-from heaptransient.fed_output import run_fed_to_directory
-from heaptransient.output import run_to_directory
-from heaptransient.resources import Estimate, check_fits, estimate, stored_states
-from heaptransient.scene import Scene
-from heaptransient.simulation import simulate
+from heaptransient.output.fed_rundir import run_fed_to_directory
+from heaptransient.output.rundir import run_to_directory
+from heaptransient.run import resources
+from heaptransient.run.resources import Estimate, check_fits, estimate, stored_states
+from heaptransient.run.simulation import simulate
 
 BILLION = Scene().with_overrides(cells=10**9)
 FED = dict(feed=31.5, length=1000, initial_angle=24.5)
@@ -123,9 +123,9 @@ def test_stored_states_are_counted_without_listing_them():
 
 _PEAK = """
 import json, sys
-from heaptransient.output import run_to_directory
-from heaptransient.resources import estimate
-from heaptransient.scene import Scene
+from heaptransient.output.rundir import run_to_directory
+from heaptransient.run.resources import estimate
+from heaptransient.config.scene import Scene
 scene = Scene().with_overrides(cells=200000, t_end=1e-6, t_store=1e-6)
 run_to_directory(scene, sys.argv[1], plots=False)
 peak = [int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM")][0]

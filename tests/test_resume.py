@@ -10,9 +10,9 @@ import numpy as np
 import pde
 import pytest
 
-from heaptransient.fed_output import run_fed_to_directory
-from heaptransient.output import RunInterrupted, read_diagnostics, resume_run, run_to_directory
-from heaptransient.scene import Scene
+from heaptransient.config.scene import Scene
+from heaptransient.output.fed_rundir import run_fed_to_directory
+from heaptransient.output.rundir import RunInterrupted, read_diagnostics, resume_run, run_to_directory
 
 # slow enough (a few seconds) to be interrupted half way
 SLOW = ["cells=1500"]
@@ -180,8 +180,8 @@ def plane_to_pile(tmp_path_factory):
 
 def _interrupt_at_record(monkeypatch, k):
     """Request a stop (as SIGTERM does) right after the k-th stored state."""
-    from heaptransient import interrupt
-    from heaptransient.fed_simulation import FedRecorder
+    from heaptransient.run.fed_simulation import FedRecorder
+    from heaptransient.tools import interrupt
 
     record, count = FedRecorder.record, [0]
 

@@ -1,4 +1,4 @@
-r"""The μ(I) law and its regularised stresses (heaptransient.rheology).
+r"""The μ(I) law and its regularised stresses (heaptransient.theory.rheology).
 
 Truths: the paper's eq. (muI) written here, its limits μs (I → 0) and μ2 (I → ∞),
 the midpoint μ(I0) = (μs + μ2)/2, central finite differences for every returned
@@ -13,9 +13,9 @@ import pytest
 from hypothesis import example, given, settings
 from hypothesis import strategies as hst
 
-from heaptransient import rheology
-from heaptransient.rheology import REGULARISATIONS
-from heaptransient.scene import Material
+from heaptransient.config.scene import Material
+from heaptransient.theory import rheology
+from heaptransient.theory.rheology import REGULARISATIONS
 
 M = Material()
 LAW = (M.mu_s, M.mu_2, M.i0)

@@ -17,12 +17,12 @@ import h5py
 import numpy as np
 import pytest
 
-from heaptransient import interrupt
 from heaptransient.cli import main
+from heaptransient.config.scene import Scene
 from heaptransient.errors import InputError, RunFileError
-from heaptransient.fed_output import run_fed_to_directory
-from heaptransient.output import RunInterrupted, load_run, resume_run, run_to_directory
-from heaptransient.scene import Scene
+from heaptransient.output.fed_rundir import run_fed_to_directory
+from heaptransient.output.rundir import RunInterrupted, load_run, resume_run, run_to_directory
+from heaptransient.tools import interrupt
 
 SCENE = dict(cells=40, t_end=20)
 FED_SCENE = dict(feed=31.5, length=1000, initial_angle=24.5, cells=40, t_end=200)
@@ -51,7 +51,7 @@ def _interrupted(scene, run, out, patch_target, method, after=10):
 @pytest.fixture(scope="module")
 def plain_run(tmp_path_factory):
     """An interrupted plain run: all five files, resumable."""
-    from heaptransient.output import CsvDiagnostics
+    from heaptransient.output.rundir import CsvDiagnostics
 
     out = tmp_path_factory.mktemp("runs") / "plain"
     return _interrupted(Scene().with_overrides(**SCENE), run_to_directory, out, CsvDiagnostics, "handle")
@@ -60,7 +60,7 @@ def plain_run(tmp_path_factory):
 @pytest.fixture(scope="module")
 def fed_run(tmp_path_factory):
     """An interrupted fed run (its checkpoint is the fed kind, with JSON meta)."""
-    from heaptransient.fed_simulation import FedRecorder
+    from heaptransient.run.fed_simulation import FedRecorder
 
     out = tmp_path_factory.mktemp("runs") / "fed"
     return _interrupted(Scene().with_overrides(**FED_SCENE), run_fed_to_directory, out, FedRecorder, "record")

@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from heaptransient import Bottom, Channel, Drive, Material, Numerics, Run, Scene, SceneError
+from heaptransient.config.scene import DIMENSIONAL, OVERRIDES
 from heaptransient.scenarios import DEFAULT_SCENE, load_scene, parse_overrides
-from heaptransient.scene import DIMENSIONAL, OVERRIDES
 
 NAN, INF = float("nan"), float("inf")
-G = 9.81  # m/s², as the paper and heaptransient.units use
+G = 9.81  # m/s², as the paper and heaptransient.theory.units use
 
 
 def invalid(path, value_repr, rule):

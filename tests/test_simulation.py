@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from heaptransient import simulate
-from heaptransient.scene import Scene
-from heaptransient.steady import flowing_depth
+from heaptransient.config.scene import Scene
+from heaptransient.theory.steady import flowing_depth
 
 
 @pytest.mark.parametrize("width", [19, 57, 283, 570])

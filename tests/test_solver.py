@@ -9,10 +9,10 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from pde.solvers.base import ConvergenceError
 
-from heaptransient.effects import Forcing
-from heaptransient.model import HeapFlowPDE
-from heaptransient.scene import Scene
-from heaptransient.solver import C_ERR, ImplicitHeapSolver
+from heaptransient.column.effects import Forcing
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.config.scene import Scene
+from heaptransient.solvers.implicit import C_ERR, ImplicitHeapSolver
 
 
 def _manufactured(cells=40, eps=1e-3, width=57.0):

@@ -1,4 +1,4 @@
-r"""The closed-form steady state (heaptransient.steady) against truths it does not compute.
+r"""The closed-form steady state (heaptransient.theory.steady) against truths it does not compute.
 
 Oracles, in order of independence:
 
@@ -20,8 +20,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as hst
 from scipy.integrate import quad
 
-from heaptransient import steady
-from heaptransient.scene import Material
+from heaptransient.config.scene import Material
+from heaptransient.theory import steady
 
 M = Material()
 THETA_S = math.atan(M.mu_s)

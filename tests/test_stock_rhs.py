@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 from columns import SCENES, profiles
 
-import heaptransient.solver  # noqa: F401  (registers "heap-implicit")
-from heaptransient.effects import Forcing
-from heaptransient.model import HeapFlowPDE
-from heaptransient.scene import Scene
-from heaptransient.stock_rhs import StockHeapFlowPDE
+import heaptransient.solvers.implicit  # noqa: F401  (registers "heap-implicit")
+from heaptransient.column.effects import Forcing
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.column.stock_rhs import StockHeapFlowPDE
+from heaptransient.config.scene import Scene
 
 
 @pytest.mark.parametrize("regularisation", ["sqrt", "capped", "papanastasiou"])

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import pytest
 
-from heaptransient import Scene, simulation
+from heaptransient import Scene
 from heaptransient.cli import main
+from heaptransient.run import simulation
 from heaptransient.sweep import expand, read_csv, run_sweep, write_csv
 
 BASE = Scene(name="s").with_overrides(cells=60)

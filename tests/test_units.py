@@ -1,4 +1,4 @@
-r"""Dimensional input and output (heaptransient.units, SteadyState.to_dict).
+r"""Dimensional input and output (heaptransient.theory.units, SteadyState.to_dict).
 
 Truths: the definitions of §2 of the paper (W* = W/d, Q* = Q/(d√(gd)), V* = V/√(gd),
 Q = ṁ/(W ρs φ)), the widths it quotes (1 cm = 19 d, 30 cm = 570 d for d = 0.53 mm),
@@ -10,8 +10,8 @@ import math
 
 import pytest
 
-from heaptransient import steady, units
-from heaptransient.scene import Material, Scene
+from heaptransient.config.scene import Material, Scene
+from heaptransient.theory import steady, units
 
 M = Material()  # d = 0.53 mm, ρs = 2450 kg/m³, φ = 0.6
 D = 0.53e-3  # m

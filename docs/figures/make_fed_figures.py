@@ -10,7 +10,7 @@ and writes, next to this file,
   X tan(θ − θ_base) above the lip level on a heap), h(t), q(t) with Q_in(t) and
   V_surf(t), each against the closed form the feed leads to;
 * ``fed_regime_map.png``: the regime (θ_b, Q_in) → plane / pile / accelerating of an
-  incline at W* = 57 from the closed forms (heaptransient.fed_steady), with the
+  incline at W* = 57 from the closed forms (heaptransient.theory.fed_steady), with the
   outcomes of transient runs at θ_b = 25° marked on it.
 
 Runs in about 10 s; needs matplotlib (Agg backend) and heaptransient. Every run
@@ -30,8 +30,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from heaptransient import Scene, simulate  # noqa: E402
-from heaptransient import steady as st  # noqa: E402
-from heaptransient.fed_steady import REGIMES, regime_map, threshold_flux  # noqa: E402
+from heaptransient.theory import steady as st  # noqa: E402
+from heaptransient.theory.fed_steady import REGIMES, regime_map, threshold_flux  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent.parent

@@ -20,8 +20,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from heaptransient import rheology, steady  # noqa: E402
-from heaptransient.scene import Material  # noqa: E402
+from heaptransient.config.scene import Material  # noqa: E402
+from heaptransient.theory import (
+    rheology,  # noqa: E402
+    steady,
+)
 
 HERE = Path(__file__).resolve().parent
 DPI = 100

@@ -1,0 +1,1 @@
+"""Run directories: writing while a run goes, checkpoints and resume, the checking readers."""

@@ -1,0 +1,223 @@
+"""Animations of a stored run: the profile u(z, t) evolving, read from the run's HDF5.
+
+Each frame shows, as in the paper's figures, the velocity profile with depth
+downward, the steady closed form V(z) dashed beside it, the simulated yield depth
+h(t) and the closed-form h, and the time and status (relaxing, steady, arrested,
+accelerating). A second panel traces V_surf(t) and q(t) against their steady values
+with a cursor at the frame's time.
+
+Animation reads the storage after the run: it never slows the solver. MP4 frames
+(the blitted canvas's RGBA pixels) are piped to ffmpeg through the public
+``imageio_ffmpeg.write_frames`` of the ``imageio-ffmpeg`` wheel (H.264, yuv420p);
+where that is unavailable a GIF is written with Pillow.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from heaptransient.output.rundir import RunData, load_run
+
+
+def ffmpeg_path():
+    """Path of the ffmpeg binary shipped by imageio-ffmpeg (None if it cannot be found)."""
+    try:
+        import imageio_ffmpeg
+
+        return imageio_ffmpeg.get_ffmpeg_exe()
+    except (ImportError, RuntimeError, OSError):
+        return None
+
+
+def frame_indices(times, max_frames):
+    """At most ``max_frames`` stored states, evenly spaced in log t when storage is geometric."""
+    n = len(times)
+    if n <= max_frames:
+        return np.arange(n)
+    positive = times[times > 0]
+    if positive.size > 2 and positive[-1] / positive[0] > 100:
+        targets = np.concatenate([[times[0]], np.geomspace(positive[0], times[-1], max_frames - 1)])
+    else:
+        targets = np.linspace(times[0], times[-1], max_frames)
+    picks = np.searchsorted(times, targets).clip(0, n - 1)
+    return np.unique(np.append(picks, n - 1))
+
+
+def _blit_frames(fig, frames, draw, animated):
+    """Yield each frame's pixels (RGBA array): the static figure is rendered once, the moving artists blitted on it."""
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    for i in frames:
+        canvas.restore_region(background)
+        draw(i)
+        for artist in animated:
+            fig.draw_artist(artist)
+        yield np.asarray(canvas.buffer_rgba())
+
+
+def _even_frame(rgba):
+    """The frame padded to even width and height (libx264's yuv420p halves both for chroma).
+
+    An odd last row or column is repeated once, so the drawn pixels are kept as they
+    are (no rescaling); a frame of even size is returned unchanged (no copy).
+    """
+    height, width = rgba.shape[:2]
+    if height % 2 == 0 and width % 2 == 0:
+        return rgba
+    return np.pad(rgba, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
+
+
+def _write_mp4(path, frames, fps):
+    """Pipe RGBA frames (arrays of one size) to ffmpeg as an H.264/yuv420p MP4 at ``path``.
+
+    Uses the public generator ``imageio_ffmpeg.write_frames``; ``macro_block_size=1``
+    keeps imageio from rescaling sizes that are not multiples of 16 (frames are
+    padded to even sizes instead). The generator is closed in every case, which
+    waits for ffmpeg to exit (no stray process); if writing fails or is interrupted
+    the partial file is removed and the error raised.
+    """
+    import imageio_ffmpeg
+
+    path = Path(path)
+    writer = None
+    size = None
+    done = False
+    try:
+        for rgba in frames:
+            rgba = _even_frame(np.asarray(rgba))
+            if writer is None:
+                size = (rgba.shape[1], rgba.shape[0])  # (width, height)
+                writer = imageio_ffmpeg.write_frames(
+                    str(path),
+                    size,
+                    fps=fps,
+                    codec="libx264",
+                    pix_fmt_in="rgba",
+                    pix_fmt_out="yuv420p",
+                    quality=None,  # libx264's default quality (crf 23), as before
+                    macro_block_size=1,
+                    ffmpeg_log_level="error",
+                )
+                writer.send(None)  # starts ffmpeg
+            elif (rgba.shape[1], rgba.shape[0]) != size:
+                raise ValueError(
+                    f"frame size {rgba.shape[1]}x{rgba.shape[0]} differs from the first {size[0]}x{size[1]}"
+                )
+            writer.send(np.ascontiguousarray(rgba, dtype=np.uint8))
+        if writer is None:
+            raise ValueError("no frames to write")
+        done = True
+    finally:
+        if writer is not None:
+            writer.close()  # closes ffmpeg's stdin and waits for it to exit
+        if not done:
+            path.unlink(missing_ok=True)
+    if not path.is_file() or path.stat().st_size == 0:
+        raise RuntimeError(f"ffmpeg wrote no video to {path}")
+    return path
+
+
+def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100):
+    """Write an animation of a run directory (or a :class:`RunData`); returns the file's path.
+
+    ``fmt`` is ``"mp4"``, ``"gif"`` or ``"auto"`` (MP4 when ffmpeg is available).
+    ``out`` defaults to ``RUN_DIR/animation.mp4`` (``.gif``).
+    """
+    from heaptransient.viz.plotting import _pyplot
+
+    plt = _pyplot()
+    data = source if isinstance(source, RunData) else load_run(source)
+    ffmpeg = ffmpeg_path() if fmt in ("auto", "mp4") else None
+    if fmt == "mp4" and ffmpeg is None:
+        raise RuntimeError("MP4 needs the ffmpeg binary of imageio-ffmpeg (pip install imageio-ffmpeg); use fmt='gif'")
+    use_mp4 = ffmpeg is not None
+    if out is None:
+        if isinstance(source, RunData):
+            raise ValueError("out: give the output file when animating in-memory data")
+        out = Path(source) / ("animation.mp4" if use_mp4 else "animation.gif")
+    out = Path(out)
+    if use_mp4 and out.suffix.lower() == ".gif":
+        use_mp4 = False
+
+    frames = frame_indices(data.times, max_frames)
+    z, u, t, d = data.z, data.u, data.times, data.diagnostics
+    cf = data.closed_form
+    from heaptransient.viz.plotting import _depth_limit, _log_time
+
+    fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(8.0, 4.5), dpi=dpi, gridspec_kw={"width_ratios": [1.1, 1]})
+    umax = max(float(np.max(u)), float(np.max(data.closed_form_u)) if data.closed_form_u is not None else 0.0)
+    umax = umax if umax > 0 else 1.0
+    if data.closed_form_u is not None:
+        ax.plot(data.closed_form_u, z, "k--", lw=1.2, label="closed form (steady)")
+    h_cf = cf.get("yield_depth")
+    if h_cf is not None and np.isfinite(h_cf) and h_cf > 0:
+        ax.axhline(h_cf, color="k", ls=":", lw=1, label=f"closed-form h* = {h_cf:.4g}")
+    (line,) = ax.plot(u[0], z, color="C0", lw=2, label="u(z, t)")
+    h_line = ax.axhline(np.nan, color="C3", ls="-.", lw=1.2, label="yield depth h*(t)")
+    ax.set_xlim(min(0.0, float(np.min(u))), 1.05 * umax)
+    ax.set_ylim(_depth_limit(data), 0)
+    ax.set_xlabel("u*")
+    ax.set_ylabel("z*  (depth)")
+    ax.legend(fontsize=7, loc="lower right")
+    label = ax.text(
+        0.03,
+        0.04,
+        "",
+        transform=ax.transAxes,
+        fontsize=9,
+        family="monospace",
+        bbox=dict(boxstyle="round", fc="w", alpha=0.8),
+    )
+    ax.set_title(data.name, fontsize=10)
+
+    keep = t > 0 if _log_time(t) else np.ones_like(t, dtype=bool)
+    for key, colour, ref in (("v_surf", "C0", cf.get("v_surf")), ("q", "C1", cf.get("q"))):
+        scale = ref if ref is not None and np.isfinite(ref) and ref > 0 else max(1e-300, float(np.max(np.abs(d[key]))))
+        ax_t.plot(
+            t[keep],
+            d[key][keep] / scale,
+            color=colour,
+            lw=1.5,
+            label=f"{key} / {'steady' if scale == ref else 'max'} ({scale:.4g})",
+        )
+    ax_t.axhline(1.0, color="k", ls="--", lw=0.8)
+    if _log_time(t):
+        ax_t.set_xscale("log")
+    cursor = ax_t.axvline(t[keep][0] if keep.any() else t[0], color="C3", lw=1)
+    ax_t.set_xlabel("t*")
+    ax_t.set_title("approach to the steady state", fontsize=10)
+    ax_t.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+
+    animated = (line, h_line, cursor, label)
+    for artist in animated:
+        artist.set_animated(True)
+
+    def draw(i):
+        line.set_xdata(u[i])
+        h = d["h"][i] if "h" in d else np.nan
+        h_line.set_ydata([h, h])
+        cursor.set_xdata([max(t[i], t[keep][0]) if keep.any() else t[i]] * 2)
+        label.set_text(f"t* = {t[i]:.4g}\nstatus: {data.status_at(t[i])}\nV_surf* = {d['v_surf'][i]:.4g}")
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if use_mp4:
+        out = out.with_suffix(".mp4")
+        try:
+            _write_mp4(out, _blit_frames(fig, frames, draw, animated), fps)
+        finally:
+            plt.close(fig)
+    else:
+        from PIL import Image
+
+        out = out.with_suffix(".gif")
+        images = [
+            Image.fromarray(rgba).convert("P", palette=Image.Palette.ADAPTIVE)
+            for rgba in _blit_frames(fig, frames, draw, animated)
+        ]
+        images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    plt.close(fig)
+    return out
