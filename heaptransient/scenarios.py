@@ -38,13 +38,8 @@ def plot_result(result, out_dir):
 
     A fed run's time series add θ(t) and H(t).
     """
+    from heaptransient.output.rundata import RunData
     from heaptransient.viz.plotting import plot_run
-
-    if result.scene.feed is not None:
-        from heaptransient.output.fed_rundir import run_data
-
-        return plot_run(run_data(result), out_dir)
-    from heaptransient.output.rundir import RunData
 
     return plot_run(RunData.from_result(result), out_dir)
 

@@ -44,7 +44,8 @@ def _template(kind: str, root: Path) -> Path:
     """A finished or an interrupted small run, made once per process and copied."""
     if kind not in _TEMPLATES:
         from heaptransient.config.scene import Scene
-        from heaptransient.output.rundir import CsvDiagnostics, RunInterrupted, run_to_directory
+        from heaptransient.output.writer import CsvDiagnostics
+        from heaptransient.rundirs import RunInterrupted, run_to_directory
         from heaptransient.tools import interrupt
 
         out = root / f"template-{kind}"

@@ -13,7 +13,8 @@ import pytest
 import heaptransient.viz.animate as animate
 from heaptransient import Scene
 from heaptransient.cli import main
-from heaptransient.output.rundir import load_run, run_to_directory
+from heaptransient.output import load_run
+from heaptransient.rundirs import run_to_directory
 from heaptransient.viz.animate import _even_frame, animate_run, ffmpeg_path, frame_indices
 
 

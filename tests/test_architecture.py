@@ -21,15 +21,23 @@ import pytest
 PYPROJECT = Path(__file__).resolve().parents[1] / "pyproject.toml"
 
 
-def _exempt_imports() -> list[tuple[str, str]]:
-    """The imports the ``acyclic`` contract of pyproject.toml ignores: the cycle left for the re-layout."""
-    contracts = tomllib.loads(PYPROJECT.read_text())["tool"]["importlinter"]["contracts"]
-    (acyclic,) = [c for c in contracts if c["id"] == "acyclic"]
+def _contracts() -> list[dict]:
+    return tomllib.loads(PYPROJECT.read_text())["tool"]["importlinter"]["contracts"]
+
+
+def _ignored(contract: dict) -> list[tuple[str, str]]:
+    """The ``importer -> imported`` pairs a contract of pyproject.toml ignores."""
     pairs = []
-    for expression in acyclic.get("ignore_imports", []):
+    for expression in contract.get("ignore_imports", []):
         importer, _, imported = (s.strip() for s in expression.partition("->"))
         pairs.append((importer, imported))
     return pairs
+
+
+def _exempt_imports() -> list[tuple[str, str]]:
+    """The imports the ``acyclic`` contract of pyproject.toml ignores: cycles left for the re-layout (none, once done)."""
+    (acyclic,) = [c for c in _contracts() if c["id"] == "acyclic"]
+    return _ignored(acyclic)
 
 
 @pytest.fixture
@@ -66,11 +74,51 @@ def test_exempt_imports_still_exist(graph):
         )
 
 
+def _siblings(importer: str, imported: str) -> tuple[str, str]:
+    """The two siblings (children of the deepest common parent) that hold ``importer`` and ``imported``."""
+    a, b = importer.split("."), imported.split(".")
+    common = 0
+    while common < min(len(a), len(b)) - 1 and a[common] == b[common]:
+        common += 1
+    return ".".join(a[: common + 1]), ".".join(b[: common + 1])
+
+
 def test_exempt_imports_are_the_cycle_left(graph):
-    """The exemptions are not decoration: with them, output and fed_output, animate, fed_checkpoint form a cycle."""
-    pairs = {frozenset(pair) for pair in _cycle_pairs(graph)}
-    assert frozenset(("heaptransient.output.fed_rundir", "heaptransient.output.rundir")) in pairs
-    assert frozenset(("heaptransient.viz.animate", "heaptransient.output.rundir")) in pairs
+    """The exemptions are not decoration: each exempted import closes a cycle of siblings (the other imports it back)."""
+    for importer, imported in _exempt_imports():
+        mine, theirs = _siblings(importer, imported)
+        assert graph.chain_exists(importer=theirs, imported=mine, as_packages=True), (
+            f"{importer} -> {imported} closes no cycle of {mine} and {theirs}: "
+            "remove it from ignore_imports of the acyclic contract"
+        )
+
+
+@pytest.mark.parametrize("part", ["heaptransient.output", "heaptransient.viz"])
+def test_no_exemption_is_left_for_output_or_viz(part):
+    """The run-directory files and the driver are split (#13): no contract ignores an import of output or viz."""
+    left = [
+        f"{contract['id']}: {importer} -> {imported}"
+        for contract in _contracts()
+        for importer, imported in _ignored(contract)
+        if any(name == part or name.startswith(part + ".") for name in (importer, imported))
+    ]
+    assert not left, "exemptions left:\n" + "\n".join(left)
+
+
+@pytest.mark.parametrize(
+    ("importer", "imported"),
+    [
+        ("heaptransient.output", "heaptransient.viz"),  # the driver (heaptransient.rundirs) draws the plots
+        ("heaptransient.output", "heaptransient.rundirs"),
+        ("heaptransient.run", "heaptransient.output"),  # trackers are passed in by the caller
+        ("heaptransient.viz", "heaptransient.rundirs"),
+    ],
+)
+def test_layers_below_the_driver_do_not_reach_it(graph, importer, imported):
+    """Output imports no visualisation and no driver; running imports no output — inside functions included."""
+    assert not graph.chain_exists(importer=importer, imported=imported, as_packages=True), graph.find_shortest_chains(
+        importer=importer, imported=imported, as_packages=True
+    )
 
 
 def test_cli_and_steady_load_neither_pde_nor_numba():

@@ -35,12 +35,12 @@ def snapshot(directory):
 @pytest.fixture
 def no_run(monkeypatch):
     """Fail the test if a simulation starts."""
-    import heaptransient.output.rundir as output
+    import heaptransient.rundirs as rundirs
 
     def forbidden(*args, **kwargs):
         raise AssertionError("a run started although its output was refused")
 
-    monkeypatch.setattr(output, "run_to_directory", forbidden)
+    monkeypatch.setattr(rundirs, "run_to_directory", forbidden)
 
 
 # ----------------------------------------------------------------- --out

@@ -370,7 +370,7 @@ def test_cli_runs_a_fed_heap_and_reports_the_mass_error(tmp_path, capsys):
     assert abs(summary["theta_deg"] - theta_of(31.5, 57)) < 0.01
     for name in ("states.h5", "diagnostics.csv", "summary.json", "scene.json", "timeseries.png"):
         assert (out / name).is_file()
-    from heaptransient.output.rundir import load_run
+    from heaptransient.output import load_run
 
     data = load_run(out)
     assert data.u.shape == (len(data.times), data.z.size) and "theta" in data.diagnostics

@@ -17,8 +17,8 @@ import pytest
 
 from heaptransient.cli.commands import STOP_NOTICE
 from heaptransient.config.scene import Scene
-from heaptransient.output.fed_rundir import run_fed_to_directory
-from heaptransient.output.rundir import RunInterrupted, read_diagnostics, resume_run, run_to_directory
+from heaptransient.output import read_checkpoint, read_diagnostics
+from heaptransient.rundirs import RunInterrupted, resume_run, run_to_directory
 from heaptransient.solvers import implicit as solver
 from heaptransient.solvers.fed import FedHeapSolver
 from heaptransient.tools import interrupt
@@ -182,8 +182,7 @@ def test_a_stop_between_stored_times_is_checkpointed_and_resumes_as_the_uninterr
     monkeypatch.undo()
     summary = json.loads((tmp_path / "summary.json").read_text())
     stored = read_diagnostics(tmp_path / "diagnostics.csv")["t"]
-    with np.load(tmp_path / "checkpoint.npz") as ck:
-        t_ck = float(ck["t"])
+    t_ck = read_checkpoint(tmp_path / "checkpoint.npz", "fixed")["t"]
     # the checkpoint holds the step boundary the run stopped at, after its last stored state
     assert stored[-1] < t_ck == summary["t_reached"] == err.value.t_reached < ref.times[-1]
     assert t_ck in ref.solver_info["history_t"]
@@ -196,10 +195,10 @@ def test_a_stop_between_stored_times_is_checkpointed_and_resumes_as_the_uninterr
 
 def test_a_fed_run_stopped_between_stored_times_resumes_as_the_uninterrupted_run(tmp_path, monkeypatch):
     scene = Scene().with_overrides(**FED_SCENE)
-    ref, _ = run_fed_to_directory(scene, tmp_path / "ref", plots=False)
+    ref, _ = run_to_directory(scene, tmp_path / "ref", plots=False)
     _stop_after(monkeypatch, FedHeapSolver, "_step", 25)
     with pytest.raises(RunInterrupted) as err:
-        run_fed_to_directory(scene, tmp_path / "run", plots=False)
+        run_to_directory(scene, tmp_path / "run", plots=False)
     monkeypatch.undo()
     stored = read_diagnostics(tmp_path / "run" / "diagnostics.csv")["t"]
     assert stored[-1] < err.value.t_reached < ref.times[-1]
@@ -256,8 +255,9 @@ def _stop_mid_run(args, out_dir, *, after_first_state=1.0, timeout=600):
 def _check_stopped_and_resume(out_dir, resume_timeout):
     summary = json.loads((out_dir / "summary.json").read_text())
     assert summary["status"] == "interrupted"
-    with np.load(out_dir / "checkpoint.npz") as ck:
-        assert float(ck["t"]) == summary["t_reached"] > 0  # the step boundary it stopped at
+    assert (
+        read_checkpoint(out_dir / "checkpoint.npz", "fixed")["t"] == summary["t_reached"] > 0
+    )  # the step boundary it stopped at
     done = subprocess.run(
         [*CLI, "run", "--resume", str(out_dir), "--json", "--no-plots"],
         capture_output=True,
@@ -287,8 +287,7 @@ def test_a_million_cells_acknowledge_at_once_and_stop_at_the_next_step(tmp_path)
     assert code == 130 and "Traceback" not in "\n".join(err)
     assert stop < 60.0  # the rest of a Newton stage (≤ 5 s here), then the summary of 10^6 cells
     summary = json.loads((out_dir / "summary.json").read_text())
-    with np.load(out_dir / "checkpoint.npz") as ck:
-        assert float(ck["t"]) == summary["t_reached"] > 0
+    assert read_checkpoint(out_dir / "checkpoint.npz", "fixed")["t"] == summary["t_reached"] > 0
     # resumable: it goes on from that step (the run takes hours: stopped again)
     proc = subprocess.Popen(
         [*CLI, "run", "--resume", str(out_dir), "--no-plots"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
@@ -298,5 +297,6 @@ def test_a_million_cells_acknowledge_at_once_and_stop_at_the_next_step(tmp_path)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and STOP_NOTICE in err and "Traceback" not in err
     again = json.loads((out_dir / "summary.json").read_text())
-    with np.load(out_dir / "checkpoint.npz") as ck:
-        assert float(ck["t"]) == again["t_reached"] >= summary["t_reached"]  # from there on, not from t = 0
+    assert (
+        read_checkpoint(out_dir / "checkpoint.npz", "fixed")["t"] == again["t_reached"] >= summary["t_reached"]
+    )  # from there on, not from t = 0

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from heaptransient import cli
-from heaptransient.output import rundir as output
+from heaptransient.output import storage as output
 from heaptransient.sweep import read_csv, write_csv
 from heaptransient.tools.jsonio import dumps, jsonable, write_json
 from heaptransient.tools.tables import write_table

@@ -16,7 +16,8 @@ import pytest
 
 from heaptransient import Scene
 from heaptransient.cli import main
-from heaptransient.output.rundir import RunInterrupted, load_run, read_diagnostics, run_to_directory
+from heaptransient.output import FORMAT_VERSION, load_run, read_diagnostics
+from heaptransient.rundirs import RunInterrupted, run_to_directory
 
 QUICK = Scene(name="quick").with_overrides(width=19, flux=1, cells=60)
 
@@ -42,7 +43,10 @@ def test_run_directory_holds_storage_summary_diagnostics_and_plots(quick_run):
     } <= names
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["status"] == "steady" == result.status
-    assert summary["scene_fields"] == json.loads((run_dir / "scene.json").read_text())
+    scene_file = json.loads((run_dir / "scene.json").read_text())
+    # every file says which run-file format it is in (heaptransient.output.files.FORMAT_VERSION)
+    assert scene_file.pop("format_version") == summary["format_version"] == FORMAT_VERSION
+    assert summary["scene_fields"] == scene_file
     assert summary["scene_fields"]["channel"]["width"] == 19.0
     for png in ("profile.png", "timeseries.png", "kymograph.png"):
         assert (run_dir / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -57,6 +61,7 @@ def test_hdf5_opens_with_pde_filestorage_and_holds_every_state(quick_run):
         np.testing.assert_array_equal(storage[-1].data, result.u[-1])
         np.testing.assert_allclose(storage.info["z"], result.z, rtol=0, atol=0)
         np.testing.assert_allclose(storage.info["closed_form_u"], result.pde.closed_form(), rtol=1e-15)
+        assert storage.info["format_version"] == FORMAT_VERSION
     finally:
         storage.close()
 
@@ -150,10 +155,10 @@ def test_fed_run_progress_bar_spans_the_phases_and_leaves_the_steps_alone(tmp_pa
 
 def test_keyboard_interrupt_keeps_what_was_written(tmp_path, monkeypatch):
     """An interrupt mid-run leaves a readable HDF5, the CSV rows and a summary saying 'interrupted'."""
-    from heaptransient.output import rundir as output
+    from heaptransient.output import writer
 
     calls = {"n": 0}
-    original = output.CsvDiagnostics.handle
+    original = writer.CsvDiagnostics.handle
 
     def handle(self, field, t):
         original(self, field, t)
@@ -161,7 +166,7 @@ def test_keyboard_interrupt_keeps_what_was_written(tmp_path, monkeypatch):
         if calls["n"] == 40:
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(output.CsvDiagnostics, "handle", handle)
+    monkeypatch.setattr(writer.CsvDiagnostics, "handle", handle)
     with pytest.raises(RunInterrupted) as info:
         run_to_directory(QUICK, tmp_path / "cut")
     summary = json.loads((tmp_path / "cut" / "summary.json").read_text())
@@ -209,13 +214,12 @@ def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
 
 
 def test_throttle_writes_the_first_then_at_most_one_per_interval_and_the_last_on_flush(monkeypatch):
-    from heaptransient.output import rundir as output
     from heaptransient.run import trackers
 
     clock = [100.0]
     monkeypatch.setattr(trackers.time, "monotonic", lambda: clock[0])  # Throttle lives in trackers
     written = []
-    throttle = output.Throttle(written.append, interval=0.5)
+    throttle = trackers.Throttle(written.append, interval=0.5)
     for k in range(5):  # five stored times within 0.4 s
         throttle.offer(k)
         clock[0] += 0.1
@@ -246,3 +250,21 @@ def test_api_refuses_a_used_directory_and_overwrite_leaves_nothing_stale(tmp_pat
     assert "profile.png" not in names  # the old run's plots are gone with it
     assert (tmp_path / "notes.txt").read_text() == "mine"  # files that are not a run's stay
     assert json.loads((tmp_path / "summary.json").read_text())["t_end"] == 6.0
+
+
+def test_the_reader_api_loads_no_pde_and_the_driver_names_its_new_place():
+    """``from heaptransient.output import load_run`` (docs/scenarios.md) loads neither py-pde nor h5py;
+    the driver's names, documented as heaptransient.output.<name> before the re-layout, say where they went."""
+    code = (
+        "import sys\n"
+        "from heaptransient.output import load_run, read_diagnostics, read_summary\n"
+        "print(sorted(m for m in ('pde', 'h5py', 'numba', 'matplotlib') if m in sys.modules))\n"
+        "import heaptransient.output as output\n"
+        "try:\n"
+        "    output.run_to_directory\n"
+        "except AttributeError as err:\n"
+        "    print(err)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.splitlines()
+    assert out[0] == "[]", out
+    assert "heaptransient.rundirs.run_to_directory" in out[1], out

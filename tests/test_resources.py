@@ -13,11 +13,10 @@ import pytest
 from heaptransient.cli import main
 from heaptransient.config.scene import Scene
 from heaptransient.errors import InputError
-from heaptransient.output.fed_rundir import run_fed_to_directory
-from heaptransient.output.rundir import run_to_directory
 from heaptransient.run import resources
 from heaptransient.run.resources import Estimate, check_fits, estimate, stored_states
 from heaptransient.run.simulation import simulate
+from heaptransient.rundirs import run_to_directory
 
 BILLION = Scene().with_overrides(cells=10**9)
 FED = dict(feed=31.5, length=1000, initial_angle=24.5)
@@ -41,7 +40,7 @@ def test_a_billion_cells_are_refused_at_once_and_nothing_is_written(tmp_path):
 def test_fed_runs_and_simulate_refuse_too(tmp_path):
     start = time.perf_counter()
     with pytest.raises(InputError, match=r"^cells = 1000000000: "):
-        run_fed_to_directory(BILLION.with_overrides(**FED), tmp_path / "fed")
+        run_to_directory(BILLION.with_overrides(**FED), tmp_path / "fed")
     with pytest.raises(InputError, match=r"^cells = 1000000000: "):
         simulate(BILLION)  # in process: the states would be held in memory as well
     assert time.perf_counter() - start < 0.5
@@ -123,7 +122,7 @@ def test_stored_states_are_counted_without_listing_them():
 
 _PEAK = """
 import json, sys
-from heaptransient.output.rundir import run_to_directory
+from heaptransient.rundirs import run_to_directory
 from heaptransient.run.resources import estimate
 from heaptransient.config.scene import Scene
 scene = Scene().with_overrides(cells=200000, t_end=1e-6, t_store=1e-6)

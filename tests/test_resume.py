@@ -9,10 +9,11 @@ import time
 import numpy as np
 import pde
 import pytest
+from stop_runs import stop_after
 
 from heaptransient.config.scene import Scene
-from heaptransient.output.fed_rundir import run_fed_to_directory
-from heaptransient.output.rundir import RunInterrupted, read_diagnostics, resume_run, run_to_directory
+from heaptransient.output import read_diagnostics
+from heaptransient.rundirs import RunInterrupted, resume_run, run_to_directory
 
 # slow enough (a few seconds) to be interrupted half way
 SLOW = ["cells=1500"]
@@ -117,7 +118,7 @@ SUMMARY_KEYS = ("status", "t_end", "t_steady", "v_surf", "q", "h", "theta_deg", 
 @pytest.fixture(scope="module")
 def fed_uninterrupted(tmp_path_factory):
     scene = Scene().with_overrides(**dict(arg.split("=") for arg in FED))
-    result, _ = run_fed_to_directory(scene, tmp_path_factory.mktemp("fed"), plots=False)
+    result, _ = run_to_directory(scene, tmp_path_factory.mktemp("fed"), plots=False)
     return {**result.summary(), "times": np.array(result.times)}
 
 
@@ -173,29 +174,15 @@ PLANE_TO_PILE = dict(
 @pytest.fixture(scope="module")
 def plane_to_pile(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("ptp")
-    result, _ = run_fed_to_directory(Scene().with_overrides(**PLANE_TO_PILE), run_dir, plots=False)
+    result, _ = run_to_directory(Scene().with_overrides(**PLANE_TO_PILE), run_dir, plots=False)
     assert result.status == "steady" and result.nucleation is not None
     return result, run_dir
 
 
-def _interrupt_at_record(monkeypatch, k):
-    """Request a stop (as SIGTERM does) right after the k-th stored state."""
-    from heaptransient.run.fed_simulation import FedRecorder
-    from heaptransient.tools import interrupt
-
-    record, count = FedRecorder.record, [0]
-
-    def counted(self, *args, **kwargs):
-        record(self, *args, **kwargs)
-        count[0] += 1
-        if count[0] == k:
-            interrupt.requested = True
-
-    monkeypatch.setattr(FedRecorder, "record", counted)
-
-
 @pytest.mark.parametrize("where", ["plane", "at nucleation", "first pile state", "pile"])
-def test_fed_resume_across_the_phases_ends_as_the_uninterrupted_run(tmp_path, monkeypatch, plane_to_pile, where):
+def test_fed_resume_across_the_phases_ends_as_the_uninterrupted_run(tmp_path, plane_to_pile, where):
+    from heaptransient.run.fed_simulation import FedRecorder
+
     reference, ref_dir = plane_to_pile
     n_plane = int(np.searchsorted(reference.times, reference.nucleation["t"], side="right"))  # states up to it
     k = {
@@ -205,11 +192,9 @@ def test_fed_resume_across_the_phases_ends_as_the_uninterrupted_run(tmp_path, mo
         "pile": (n_plane + len(reference.times)) // 2,
     }[where]
     scene = Scene().with_overrides(**PLANE_TO_PILE)
-    _interrupt_at_record(monkeypatch, k)
-    with pytest.raises(RunInterrupted):
-        run_fed_to_directory(scene, tmp_path, plots=False)
+    with stop_after(FedRecorder, "record", k), pytest.raises(RunInterrupted):  # right after the k-th stored state
+        run_to_directory(scene, tmp_path, plots=False)
     assert json.loads((tmp_path / "summary.json").read_text())["status"] == "interrupted"
-    monkeypatch.undo()
     resumed, _ = resume_run(tmp_path, plots=False)
     _same_summary(resumed.summary(), reference.summary())
     assert resumed.nucleation == reference.nucleation

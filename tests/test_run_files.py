@@ -16,13 +16,13 @@ import shutil
 import h5py
 import numpy as np
 import pytest
+from stop_runs import stop_after
 
 from heaptransient.cli import main
 from heaptransient.config.scene import Scene
 from heaptransient.errors import InputError, RunFileError
-from heaptransient.output.fed_rundir import run_fed_to_directory
-from heaptransient.output.rundir import RunInterrupted, load_run, resume_run, run_to_directory
-from heaptransient.tools import interrupt
+from heaptransient.output import load_run
+from heaptransient.rundirs import RunInterrupted, resume_run, run_to_directory
 
 SCENE = dict(cells=40, t_end=20)
 FED_SCENE = dict(feed=31.5, length=1000, initial_angle=24.5, cells=40, t_end=200)
@@ -33,25 +33,15 @@ PICKLE_INVITATION = ("allow_pickle", "pickle.load", "trust the file", "unsafely"
 
 def _interrupted(scene, run, out, patch_target, method, after=10):
     """Run ``scene`` into ``out`` and stop it (as SIGTERM does) after the ``after``-th stored state."""
-    original, count = getattr(patch_target, method), [0]
-
-    def counted(self, *args, **kwargs):
-        original(self, *args, **kwargs)
-        count[0] += 1
-        if count[0] == after:
-            interrupt.requested = True
-
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(patch_target, method, counted)
-        with pytest.raises(RunInterrupted):
-            run(scene, out, plots=False)
+    with stop_after(patch_target, method, after), pytest.raises(RunInterrupted):
+        run(scene, out, plots=False)
     return out
 
 
 @pytest.fixture(scope="module")
 def plain_run(tmp_path_factory):
     """An interrupted plain run: all five files, resumable."""
-    from heaptransient.output.rundir import CsvDiagnostics
+    from heaptransient.output.writer import CsvDiagnostics
 
     out = tmp_path_factory.mktemp("runs") / "plain"
     return _interrupted(Scene().with_overrides(**SCENE), run_to_directory, out, CsvDiagnostics, "handle")
@@ -63,7 +53,7 @@ def fed_run(tmp_path_factory):
     from heaptransient.run.fed_simulation import FedRecorder
 
     out = tmp_path_factory.mktemp("runs") / "fed"
-    return _interrupted(Scene().with_overrides(**FED_SCENE), run_fed_to_directory, out, FedRecorder, "record")
+    return _interrupted(Scene().with_overrides(**FED_SCENE), run_to_directory, out, FedRecorder, "record")
 
 
 @pytest.fixture
@@ -158,8 +148,19 @@ def _npz_other_cells(path):
     _edit_npz(path, u=lambda u: np.zeros(17))
 
 
+def _edit_snapshot(path, change):
+    """Rewrite the JSON part of a checkpoint (format 1: ``meta`` = {kind, snapshot, arrays}) with ``change(snapshot)``."""
+
+    def edit(meta):
+        data = json.loads(str(meta))
+        change(data["snapshot"])
+        return np.array(json.dumps(data))
+
+    _edit_npz(path, meta=edit)
+
+
 def _npz_other_time(path):
-    _edit_npz(path, t=lambda t: np.array(float(t) * 0.5 + 1e-9))  # not a stored time
+    _edit_snapshot(path, lambda snap: snap.update(t=snap["t"] * 0.5 + 1e-9))  # not a stored time
 
 
 def _json(value):
@@ -334,13 +335,11 @@ def _fed_y_other_size(path):
     _edit_npz(path, y=lambda y: np.zeros(7))
 
 
-def _drop_meta_key(key):
-    def change(text):
-        data = json.loads(text)
-        del data[key]
-        return json.dumps(data)
+def _drop_snapshot_key(key):
+    def write(path):
+        _edit_snapshot(path, lambda snap: snap.pop(key))
 
-    return change
+    return write
 
 
 FED_DAMAGES = [
@@ -351,8 +350,8 @@ FED_DAMAGES = [
     pytest.param(_npz_object_arrays, id="object-arrays"),
     pytest.param(_meta_edit(lambda text: text[: len(text) // 2]), id="meta-truncated"),
     pytest.param(_meta_edit(lambda text: "[1, 2]"), id="meta-not-an-object"),
-    pytest.param(_meta_edit(_drop_meta_key("phase")), id="meta-without-phase"),
-    pytest.param(_meta_edit(_drop_meta_key("monitor")), id="meta-without-monitor"),
+    pytest.param(_drop_snapshot_key("phase"), id="meta-without-phase"),
+    pytest.param(_drop_snapshot_key("monitor"), id="meta-without-monitor"),
     pytest.param(_fed_y_other_size, id="y-of-another-size"),
 ]
 

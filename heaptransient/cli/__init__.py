@@ -2,7 +2,7 @@
 
 ``heaptransient run [SCENARIO] [key=value ...] [--out DIR] [--animate] [--json]``
     simulate a scene (default: a pile at W* = 57 fed at Q* = 31.5, from rest), write
-    its run directory (:mod:`heaptransient.output.rundir`) and print its summary.
+    its run directory (:mod:`heaptransient.rundirs`) and print its summary.
 ``heaptransient scenarios | animate | sweep | figures``
     see :mod:`heaptransient.cli.commands`.
 ``heaptransient steady --width W (--flux Q | --angle DEG) [--bottom Z] [--json]``
@@ -123,7 +123,7 @@ def _steady(args):
 
 
 def _run(args):
-    from heaptransient.output.rundir import RunInterrupted
+    from heaptransient.rundirs import RunInterrupted
 
     if args.resume is not None:
         if args.scenario is not None or args.overrides or args.all:
@@ -132,7 +132,7 @@ def _run(args):
     scenes = commands.run_scenes(args)
     out_dirs = commands.run_out_dirs(args, scenes)  # every directory checked before the first run
     for scene, out_dir in zip(scenes, out_dirs):
-        # each run writes its directory (heaptransient.output.rundir; a fed scene: heaptransient.output.fed_rundir)
+        # each run writes its directory (heaptransient.rundirs.run_to_directory, fixed and fed scenes alike)
         try:
             summary = commands.run_scene(scene, args, out_dir)
         except RunInterrupted as err:
@@ -175,7 +175,7 @@ def _bench(args):
 def _resume(args):
     import sys as _sys
 
-    from heaptransient.output.rundir import RunInterrupted, resume_run
+    from heaptransient.rundirs import RunInterrupted, resume_run
 
     progress = args.progress if args.progress is not None else _sys.stderr.isatty()
     try:

@@ -2,7 +2,7 @@
 
 ``heaptransient run [SCENARIO] [key=value ...] [--out DIR] [--animate] [--all] [--progress] [--json]``
     simulate and write a run directory (default ``runs/<scene>-<timestamp>/``,
-    see :mod:`heaptransient.output.rundir`); ``--all`` runs every scene of a scenario's ``SCENES``.
+    see :mod:`heaptransient.rundirs`); ``--all`` runs every scene of a scenario's ``SCENES``.
 ``heaptransient scenarios``
     list the scenario files, one line each.
 ``heaptransient animate RUN_DIR [--out FILE] [--gif] [--fps N] [--frames N]``
@@ -195,16 +195,12 @@ def acknowledge_stop(signum: int) -> None:
 def run_scene(scene, args, out_dir=None):
     """Run one scene into its directory; returns the summary dict (with ``run_dir``).
 
-    A fed scene (``feed=…``) is written by :func:`heaptransient.output.fed_rundir.run_fed_to_directory`,
-    any other by :func:`heaptransient.output.rundir.run_to_directory`; both take the same options.
+    Fixed and fed scenes alike are written by :func:`heaptransient.rundirs.run_to_directory`.
     """
-    if scene.feed is None:
-        from heaptransient.output.rundir import run_to_directory as run
-    else:
-        from heaptransient.output.fed_rundir import run_fed_to_directory as run
+    from heaptransient.rundirs import run_to_directory
 
     progress = args.progress if args.progress is not None else sys.stderr.isatty()
-    result, run_dir = run(
+    result, run_dir = run_to_directory(
         scene,
         out_dir,
         progress=progress and not args.json,
@@ -248,7 +244,7 @@ def run_out_dirs(args, scenes):
 def _run_dir_hint(path):
     """What an existing run directory holds, for the refusal message."""
     from heaptransient.errors import InputError
-    from heaptransient.output.rundir import read_summary
+    from heaptransient.output.files import read_summary
 
     if not (path / "scene.json").is_file():
         return ""
@@ -279,7 +275,7 @@ def _scenarios(args):
 def _animate(args):
     from pathlib import Path
 
-    from heaptransient.output.rundir import check_run_dir
+    from heaptransient.output.files import check_run_dir
     from heaptransient.tools.paths import refuse_existing_file
     from heaptransient.viz.animate import animate_run, ffmpeg_path
 

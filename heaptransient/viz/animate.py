@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from heaptransient.output.rundir import RunData, load_run
+from heaptransient.output.rundata import RunData, load_run
 
 
 def ffmpeg_path():

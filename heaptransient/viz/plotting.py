@@ -1,4 +1,4 @@
-"""Plots of one run, drawn from a :class:`~heaptransient.output.rundir.RunData` (stored or in memory).
+"""Plots of one run, drawn from a :class:`~heaptransient.output.rundata.RunData` (stored or in memory).
 
 Conventions of the paper: depth z* downward, velocities in √(gd), times in √(d/g).
 
