@@ -228,12 +228,12 @@ def _start(args, out_dir):
     return proc, lines, reader
 
 
-def _stop_mid_run(args, out_dir, *, after_first_state=1.0, timeout=600):
-    """Start a run, SIGTERM it ``after_first_state`` s after its first stored state; (ack s, exit s, stderr)."""
+def _stop_mid_run(args, out_dir, *, after_first_state=1.0, timeout=600, states=1):
+    """Start a run, SIGTERM it ``after_first_state`` s after its ``states``-th stored state; (ack s, exit s, stderr)."""
     proc, lines, reader = _start(args, out_dir)
     rows = out_dir / "diagnostics.csv"
     start = time.monotonic()
-    while not (rows.is_file() and rows.read_text().count("\n") >= 2):
+    while not (rows.is_file() and rows.read_text().count("\n") >= 1 + states):
         if proc.poll() is not None:
             pytest.fail(f"the run ended before it could be stopped: {lines}")
         if time.monotonic() - start > timeout:
@@ -269,14 +269,20 @@ def _check_stopped_and_resume(out_dir, resume_timeout):
 
 
 def test_sigterm_is_acknowledged_within_a_second_and_the_run_resumes(tmp_path):
-    """2·10^5 cells: one compiled Newton solve takes about a second; t_end short enough to resume quickly."""
+    """2·10^5 cells: one compiled Newton solve takes about a second; t_end short enough to resume quickly.
+
+    The stop comes after the second stored state (t = 1e-5, so at least one step was taken: the
+    boundary it stops at is > 0 however loaded the machine is) and three intervals before t_end.
+    """
     out_dir = tmp_path / "run"
-    ack, _, code, err = _stop_mid_run(["cells=200000", "t_end=3e-5", "t_store=1e-5"], out_dir, after_first_state=0.5)
+    ack, _, code, err = _stop_mid_run(
+        ["cells=200000", "t_end=5e-5", "t_store=1e-5"], out_dir, after_first_state=0.5, states=2
+    )
     assert ack < 1.0
     assert code == 130 and "Traceback" not in "\n".join(err)
     assert err[-1].startswith("heaptransient: interrupted at t* = ")
     resumed = _check_stopped_and_resume(out_dir, resume_timeout=300)
-    assert resumed["status"] != "interrupted" and resumed["t_end"] == pytest.approx(3e-5)
+    assert resumed["status"] != "interrupted" and resumed["t_end"] == pytest.approx(5e-5)
 
 
 @pytest.mark.slow

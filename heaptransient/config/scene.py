@@ -657,7 +657,11 @@ class Scene:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Scene:
-        """The inverse of :meth:`to_dict` (e.g. a run directory's scene.json); unknown keys are errors."""
+        """The inverse of :meth:`to_dict` (e.g. a run directory's scene.json); unknown keys are errors.
+
+        A ``format_version`` key (the run-file format of a scene.json, checked by
+        :func:`heaptransient.output.files.read_scene_file`) is not part of the scene and is ignored.
+        """
         sections = {
             "material": Material,
             "channel": Channel,
@@ -666,7 +670,7 @@ class Scene:
             "numerics": Numerics,
             "run": Run,
         }
-        unknown = set(data) - set(sections) - {"name", "feed"}
+        unknown = set(data) - set(sections) - {"name", "feed", "format_version"}
         if unknown:
             raise SceneError(f"unknown scene section(s) {sorted(unknown)}; valid: {sorted(sections)} and 'name'")
         built = {}
