@@ -680,5 +680,6 @@ def test_scenario_file_without_scene_is_an_error(tmp_path):
 
 def test_from_dict_reads_a_run_directorys_scene_json_with_its_format_version():
     """scene.json carries the run-file format_version beside the sections: the scene itself is unchanged."""
-    data = Scene(width=19.0).to_dict()
-    assert Scene.from_dict({**data, "format_version": 1}) == Scene.from_dict(data) == Scene(width=19.0)
+    scene = Scene(channel=Channel(width=19.0))
+    data = scene.to_dict()
+    assert Scene.from_dict({**data, "format_version": 1}) == Scene.from_dict(data) == scene
