@@ -4,7 +4,8 @@
 and runs a plan of them (:func:`~heaptransient.bench.run_plan`); its quick mode is
 ``heaptransient bench``. What only the full benchmark needs is here:
 
-- :func:`full_plan`: every configuration of the full benchmark's sweeps;
+- :func:`full_plan`: every configuration of the full benchmark's sweeps, and :func:`dominated`,
+  the rule by which a stock solver's configuration is not run once a cheaper one passed the limit;
 - :func:`physical_times`, :func:`fed_work_precision`: the "physical" and "fed" sections;
 - :func:`end_to_end`, :func:`cold_start`: fresh processes timed from outside. The
   end-to-end child is this file run as a script: ``python3 benchmarks/harness.py e2e …``
@@ -27,6 +28,7 @@ import numpy as np
 from heaptransient.bench import (
     HEAP,
     SCENES,
+    SOLVERS,
     STOCK,
     Config,
     _first,
@@ -91,6 +93,24 @@ def full_plan():
         for rtol in (1e-2, 1e-3, 3e-4, 1e-4):
             out.append(C("pile", "heap-exact", "exact", n, 1e-7, rtol, "best"))
     return out
+
+
+def dominated(config, capped):
+    """The configuration of ``capped`` (runs that passed the limit) that makes ``config`` hopeless, or None.
+
+    Only py-pde's stock solvers are skipped (heaptransient's are always measured): a stock
+    configuration of the same scene, solver and regularisation with at least as many cells,
+    no larger eps and no looser rtol costs at least as much as the capped one.
+    ``heaptransient.bench.run_plan(..., skip=dominated)`` reports it as ``> limit``.
+    """
+    if SOLVERS[config.solver]["family"] != "pde":
+        return None
+    for c in capped:
+        if (c.scene, c.solver, c.regularisation) != (config.scene, config.solver, config.regularisation):
+            continue
+        if config.cells >= c.cells and config.eps <= c.eps and config.rtol <= c.rtol:
+            return c
+    return None
 
 
 # ------------------------------------------------------------ physical time

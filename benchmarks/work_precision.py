@@ -82,7 +82,7 @@ def run(sections, out, limit, repeats, solvers=None):
         configs = [c for c in harness.full_plan() if c.sweep in sweeps and (solvers is None or c.solver in solvers)]
         start = time.perf_counter()
         runs, targets, series, t_ends = bench.run_plan(
-            configs, limit=limit, repeats=repeats, log=log, t_ends=summary.get("t_end")
+            configs, limit=limit, repeats=repeats, log=log, t_ends=summary.get("t_end"), skip=harness.dominated
         )
         summary["t_end"] = t_ends
         summary["sweep_wall_s"] = time.perf_counter() - start

@@ -44,8 +44,10 @@ and ``resume=True`` reuses the stored ones and measures only the rest. The file
 is removed once the outputs are written.
 
 What only the full benchmark (``benchmarks/work_precision.py``) needs — its plan, the
-physical-time and fed-heap sections, the end-to-end and cold-start timings of fresh
-processes — is in ``benchmarks/harness.py``. Tables are written by
+rule that skips a stock configuration costlier than one that passed the limit (the
+``skip`` of :func:`run_plan`), the physical-time and fed-heap sections, the end-to-end
+and cold-start timings of fresh processes — is in ``benchmarks/harness.py``;
+``benchmarks/compare_trees.py`` times its rows for two source trees in one session. Tables are written by
 :func:`heaptransient.tools.tables.write_table`, JSON by :func:`heaptransient.tools.jsonio.write_json`.
 """
 
@@ -96,14 +98,14 @@ CHECKPOINTS_PER_DECADE = 16
 STEADY_TOL = 1e-7
 ATOL = 1e-6
 
+KEY_FIELDS = ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")
+"""The fields of :class:`Config`: what names a configuration in every row of the outputs."""
+
+ERROR_FIELDS = ("err_v_surf", "err_q", "err_h", "err_profile")
+"""The relative errors against the closed form (:func:`errors`)."""
+
 RUN_FIELDS = (
-    "sweep",
-    "scene",
-    "solver",
-    "regularisation",
-    "cells",
-    "eps",
-    "rtol",
+    *KEY_FIELDS,
     "status",
     "note",
     "setup_wall_s",
@@ -117,34 +119,22 @@ RUN_FIELDS = (
     "newton_iterations",
     "rhs_evaluations",
     "time_per_step_s",
-    "err_v_surf",
-    "err_q",
-    "err_h",
-    "err_profile",
+    *ERROR_FIELDS,
     "repeats",
     "limit_s",
 )
+TARGET_MEASURES = ("steps", "rhs_evaluations", "newton_iterations", *ERROR_FIELDS)
+"""What a target row reports of the clean run stopped at the target (besides its times)."""
+
 TARGET_FIELDS = (
-    "sweep",
-    "scene",
-    "solver",
-    "regularisation",
-    "cells",
-    "eps",
-    "rtol",
+    *KEY_FIELDS,
     "quantity",
     "tol",
     "status",
     "t_target",
     "stepping_wall_s",
     "stepping_cpu_s",
-    "steps",
-    "rhs_evaluations",
-    "newton_iterations",
-    "err_v_surf",
-    "err_q",
-    "err_h",
-    "err_profile",
+    *TARGET_MEASURES,
     "repeats",
 )
 
@@ -314,15 +304,6 @@ def _first(times, mask):
     return None if idx.size == 0 else float(times[idx[0]])
 
 
-def _first_to_stay(times, mask):
-    """First time from which ``mask`` holds at every later time of the run (None if it does not hold at the end)."""
-    mask = np.asarray(mask, dtype=bool)
-    if mask.size == 0 or not mask[-1]:
-        return None
-    bad = np.nonzero(~mask)[0]
-    return float(times[0] if bad.size == 0 else times[bad[-1] + 1])
-
-
 QUANTITIES = {
     "v_surf": "V_surf first within tol of the closed form (the issue's definition; a regularised run "
     "whose steady V_surf misses by more than tol can still cross the closed-form value on its way)",
@@ -338,7 +319,7 @@ def _target_series(ser, worst):
 
 def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
     """Measure ``config``; returns ``(run_row, target_rows, series)`` (see the module docstring)."""
-    base = {k: getattr(config, k) for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")}
+    base = {k: getattr(config, k) for k in KEY_FIELDS}
     row = dict.fromkeys(RUN_FIELDS)
     row.update(base, limit_s=limit, repeats=0, note="")
     scene = config.scene_object(t_end)
@@ -392,7 +373,7 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
     ser = {k: np.array(v) for k, v in series.items()}
     row.update(status=status, note=note, t_steady=t_steady, t_stop=t if series["t"] else 0.0)
     if series["t"]:
-        row.update({k: float(ser[k][-1]) for k in ("err_v_surf", "err_q", "err_h", "err_profile")})
+        row.update({k: float(ser[k][-1]) for k in ERROR_FIELDS})
     row.update(runner.counters())
     row.update(stepping_wall_s=clock.wall, stepping_cpu_s=clock.cpu)
 
@@ -402,7 +383,7 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
         worst = np.maximum.reduce([ser["err_v_surf"], ser["err_q"], ser["err_h"]])
         for quantity, err, stay in _target_series(ser, worst):
             for tol in tolerances:
-                t_hit = (_first_to_stay if stay else _first)(ser["t"], err <= tol)
+                t_hit = (diag.first_time if stay else _first)(ser["t"], err <= tol)  # at a checkpoint
                 targets.append({"quantity": quantity, "tol": tol, "t_target": t_hit})
     stops = sorted({tg["t_target"] for tg in targets if tg["t_target"] is not None} | {row["t_stop"]})
 
@@ -427,7 +408,7 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
             stepping_cpu_s=statistics.median(s[last]["cpu"] for s in samples),
         )
         row.update({k: samples[-1][last][k] for k in ("steps", "rejected", "newton_iterations", "rhs_evaluations")})
-        row.update({k: samples[-1][last][k] for k in ("err_v_surf", "err_q", "err_h", "err_profile")})
+        row.update({k: samples[-1][last][k] for k in ERROR_FIELDS})
         for tg in targets:
             if tg["t_target"] is None:
                 continue
@@ -435,18 +416,7 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
             tg.update(
                 stepping_wall_s=statistics.median(r["wall"] for r in recs),
                 stepping_cpu_s=statistics.median(r["cpu"] for r in recs),
-                **{
-                    k: recs[-1][k]
-                    for k in (
-                        "steps",
-                        "rhs_evaluations",
-                        "newton_iterations",
-                        "err_v_surf",
-                        "err_q",
-                        "err_h",
-                        "err_profile",
-                    )
-                },
+                **{k: recs[-1][k] for k in TARGET_MEASURES},
                 repeats=n_rep,
             )
     if row["steps"]:
@@ -520,20 +490,12 @@ def quick_plan():
     ]
 
 
-def _hopeless(config, capped):
-    """A configuration at least as costly as one that already hit the limit (finer grid, smaller eps, tighter rtol)."""
-    for c in capped:
-        if (c.scene, c.solver, c.regularisation) != (config.scene, config.solver, config.regularisation):
-            continue
-        if config.cells >= c.cells and config.eps <= c.eps and config.rtol <= c.rtol:
-            return c
-    return None
+def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None, skip=None):
+    """Run ``configs`` in order; returns ``(runs, targets, series, t_ends)``.
 
-
-def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None):
-    """Run ``configs``; configurations dominated by a capped one are not run but reported as ``> limit``.
-
-    Returns ``(runs, targets, series, t_ends)``. With ``progress`` (a
+    ``skip(config, capped)``, if given, names a configuration of ``capped`` (those that passed
+    the limit so far) that makes ``config`` hopeless; it is then not run but reported as
+    ``> limit`` (the full benchmark's rule: ``benchmarks/harness.py``, ``dominated``). Returns ``(runs, targets, series, t_ends)``. With ``progress`` (a
     :class:`heaptransient.sweep.RunLog`), each scene's reference ``t_end`` and each measured
     configuration are stored in it as soon as they are known, and those it holds already
     (from an interrupted call) are reused instead of being measured again. Every result
@@ -558,12 +520,10 @@ def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None):
             if progress is not None:
                 t_ends[c.scene] = progress.append(f"t_end|{c.scene}", t_ends[c.scene])
             log(f"scene {c.scene}: t_end = {t_ends[c.scene]:.4g}")
-        dominated = _hopeless(c, capped) if SOLVERS[c.solver]["family"] == "pde" else None
+        dominated = None if skip is None else skip(c, capped)
         if dominated is not None:
             row = dict.fromkeys(RUN_FIELDS)
-            row.update(
-                {k: getattr(c, k) for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")}
-            )
+            row.update({k: getattr(c, k) for k in KEY_FIELDS})
             row.update(
                 status="skipped",
                 limit_s=limit,
@@ -575,9 +535,7 @@ def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None):
             for quantity in QUANTITIES:
                 for tol in TOLERANCES:
                     out = dict.fromkeys(TARGET_FIELDS)
-                    out.update(
-                        {k: row[k] for k in ("sweep", "scene", "solver", "regularisation", "cells", "eps", "rtol")}
-                    )
+                    out.update({k: row[k] for k in KEY_FIELDS})
                     out.update(quantity=quantity, tol=tol, status=f"> {limit:g} s")
                     targets.append(out)
             log(f"[{i + 1}/{len(configs)}] {c.solver} N={c.cells} eps={c.eps:g} rtol={c.rtol:g}: skipped (> limit)")
@@ -652,8 +610,8 @@ def machine_info():
     return info
 
 
-def write_outputs(out_dir, runs, targets, summary, series=None):
-    """``runs.csv``, ``targets.csv``, ``summary.json`` (and ``series.json``) in ``out_dir``, each written atomically.
+def write_outputs(out_dir, runs, targets, summary):
+    """``runs.csv``, ``targets.csv``, ``summary.json`` in ``out_dir``, each written atomically.
 
     The caller checks ``out_dir`` (:func:`quick` does, before any run): existing files are replaced.
     """
@@ -662,8 +620,6 @@ def write_outputs(out_dir, runs, targets, summary, series=None):
     write_table(runs, out_dir / "runs.csv", RUN_FIELDS)
     write_table(targets, out_dir / "targets.csv", TARGET_FIELDS)
     write_json(out_dir / "summary.json", summary, indent=1)
-    if series is not None:
-        write_json(out_dir / "series.json", series, indent=None)
     return out_dir
 
 

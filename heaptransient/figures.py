@@ -26,6 +26,9 @@ fig. 16
     the simulated points, and the plane's flow threshold (Forterre & Pouliquen 2003)
     :math:`h_{stop}/d = (L_0/d)(\mu_2 - \tan\theta)/(\tan\theta - \mu_s)`, :math:`L_0/d = 1.65`.
 
+The drawing is in :mod:`heaptransient.viz.paper_figures` (the only part that imports
+matplotlib); this module holds the plan (the scenes), the runs, the figure rows and the checks.
+
 Floor: each simulated point of figs. 10–13 lies within :data:`TOLERANCE` (relative)
 of the closed-form curve at the simulated abscissa; :func:`check_scaling_points`
 asserts it. The runs go through :func:`heaptransient.sweep.run_sweep`.
@@ -46,6 +49,7 @@ from pathlib import Path
 import numpy as np
 
 from heaptransient.config.scene import Scene
+from heaptransient.viz import paper_figures as draw
 
 from .sweep import RunLog, RunsInterrupted, flat_summary, run_sweep
 
@@ -61,8 +65,6 @@ FIG14_ANGLE, FIG14_WIDTH = 25.0, 57.0
 FIG14_BOTTOMS = (None, 35.0, 15.0)  # h(25°, W* = 57) = 26.2: no bottom, z_b > h, z_b < h
 L0_OVER_D = 1.65
 TOLERANCE = 1e-3
-MARKERS = {19.0: "o", 57.0: "s", 142.0: "D", 283.0: "v", 570.0: "^"}  # the paper's symbols
-DPI = 100
 
 
 class FigureCheckError(RuntimeError):
@@ -174,248 +176,6 @@ def mu_deviation(rows, material=None):
     return float(max(devs)) if devs else math.nan
 
 
-# ---------------------------------------------------------------- drawing
-def _pyplot():
-    from heaptransient.viz.plotting import _pyplot as get
-
-    return get()
-
-
-def _save(fig, path):
-    plt = _pyplot()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
-
-
-def _even_in_depth(z, zmax, n=22):
-    """Indices of the cells nearest to n depths evenly spaced over [0, zmax] (the grid clusters at the surface)."""
-    return np.unique([int(np.argmin(np.abs(z - x))) for x in np.linspace(z[0], zmax, n)])
-
-
-def _by_width(rows):
-    out = {}
-    for r in rows:
-        out.setdefault(r["width"], []).append(r)
-    return out
-
-
-def fig7(rows, path, material):
-    from heaptransient.theory.rheology import friction
-
-    plt = _pyplot()
-    m = material
-    fig, ax = plt.subplots(figsize=(5.2, 3.8))
-    i = np.geomspace(1e-3, 5, 300)
-    ax.plot(i, friction(i, m.mu_s, m.mu_2, m.i0), "k-", lw=1.5, label="μ(I) law")
-    ax.axhline(m.mu_s, color="k", ls=":", lw=0.8)
-    ax.axhline(m.mu_2, color="k", ls=":", lw=0.8)
-    ax.text(0.5, m.mu_s - 0.014, "μs", fontsize=8)
-    ax.text(3.5e-3, m.mu_2 - 0.018, "μ2", fontsize=8)
-    for w, group in _by_width(rows).items():
-        ii = np.concatenate([r["i_samples"] for r in group])
-        mu = np.concatenate([r["mu_samples"] for r in group])
-        ax.plot(ii, mu, MARKERS.get(w, "o"), mfc="none", ms=4, label=f"W* = {w:g}")
-    ax.set_xscale("log")
-    ax.set_ylim(m.mu_s - 0.025, m.mu_2 + 0.015)
-    ax.set_xlabel("I")
-    ax.set_ylabel("μ = |τ|/P")
-    ax.set_title("fig. 7: friction law, from steady runs", fontsize=10)
-    ax.legend(fontsize=7, loc="lower right", bbox_to_anchor=(1.0, 0.06))
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def fig9(rows, path):
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(4.6, 4.0))
-    styles = {19.0: "--", 57.0: ":", 283.0: "-"}  # the paper's dashed, dotted, solid
-    hmax = 0.0
-    for r in sorted(rows, key=lambda r: r["width"]):
-        w = r["width"]
-        colour = f"C{FIG9_WIDTHS.index(w)}"
-        ax.plot(r["u_cf"], r["z"], styles[w], color=colour, lw=1.5, label=f"W* = {w:g}, closed form")
-        k = _even_in_depth(r["z"], 1.1 * r["h_cf"])
-        ax.plot(r["u"][k], r["z"][k], MARKERS[w], mfc="none", ms=4, color=colour, label="simulation")
-        hmax = max(hmax, r["h_cf"])
-    ax.set_ylim(1.15 * hmax, 0)
-    ax.set_xlim(left=0)
-    ax.set_xlabel("$V^*$")
-    ax.set_ylabel("$z^*$")
-    ax.set_title(f"fig. 9: profiles at Q* = {FIG9_FLUX:g}", fontsize=10)
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc):
-    from heaptransient.theory.steady import max_flux
-
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 4.0))
-    x_max = max_flux(1.0, material)
-    x = np.geomspace(5e-8, x_max, 200)
-    y = np.array([curve(xx) for xx in x])
-    inset = ax.inset_axes(inset_loc)
-    for axis in (ax, inset):
-        axis.plot(x, y, "k-", lw=1.3, label="closed form (eq. scaling)")
-    for w, group in _by_width(rows).items():
-        xs = np.array([r["q"] / w**2.5 for r in group])
-        ys = np.array([value(r) for r in group])
-        for axis, ms in ((ax, 5), (inset, 3)):
-            axis.plot(xs, ys, MARKERS.get(w, "o"), mfc="none", ms=ms, label=f"W* = {w:g}")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    if "tan" in ylabel:  # less than a decade: plain numbers on the log axis
-        from matplotlib.ticker import FormatStrFormatter, MultipleLocator
-
-        ax.yaxis.set_major_locator(MultipleLocator(0.05))
-        ax.yaxis.set_major_formatter(FormatStrFormatter("%.2f"))
-        ax.yaxis.set_minor_formatter(FormatStrFormatter(""))
-    ax.set_xlabel("$Q^*/W^{*5/2}$")
-    ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=10)
-    xs_all = np.array([r["q"] / r["width"] ** 2.5 for r in rows])
-    ys_all = np.array([value(r) for r in rows])
-    inset.set_xlim(0, 1.1 * xs_all.max())
-    inset.set_ylim(0.95 * ys_all.min() if "tan" in ylabel else 0, 1.1 * ys_all.max())
-    inset.tick_params(labelsize=6)
-    inset.set_title("lin-lin", fontsize=6, pad=2)
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def fig10(rows, path, material):
-    from heaptransient.theory.steady import f1
-
-    return _scaling_figure(
-        rows,
-        path,
-        material,
-        "tan θ",
-        "fig. 10: slope against scaled flux",
-        lambda r: r["tan_theta"],
-        lambda x: f1(x, material),
-        [0.1, 0.55, 0.35, 0.35],
-    )
-
-
-def fig11(rows, path, material):
-    from heaptransient.theory.steady import f2
-
-    return _scaling_figure(
-        rows,
-        path,
-        material,
-        "$V^*_{surf}/W^{*3/2}$",
-        "fig. 11: surface velocity",
-        lambda r: r["v_surf"] / r["width"] ** 1.5,
-        lambda x: float(f2(0.0, x, material)),
-        [0.1, 0.55, 0.35, 0.35],
-    )
-
-
-def fig12(rows, path, material):
-    from heaptransient.theory.steady import f3
-
-    return _scaling_figure(
-        rows,
-        path,
-        material,
-        "$h^*/W^*$",
-        "fig. 12: flowing thickness",
-        lambda r: r["h"] / r["width"],
-        lambda x: f3(x, material),
-        [0.1, 0.55, 0.35, 0.35],
-    )
-
-
-def fig13(rows, path, material):
-    plt = _pyplot()
-    m = material
-    fig, ax = plt.subplots(figsize=(5.0, 3.8))
-    tan = np.linspace(m.mu_s, max(r["tan_theta"] for r in rows) * 1.02, 50)
-    ax.plot(tan, (tan - m.mu_s) / m.mu_w, "k-", lw=1.3, label="(tan θ − μs)/μw (eq. htheta)")
-    for w, group in _by_width(rows).items():
-        ax.plot(
-            [r["tan_theta"] for r in group],
-            [r["h"] / w for r in group],
-            MARKERS.get(w, "o"),
-            mfc="none",
-            ms=5,
-            label=f"W* = {w:g}",
-        )
-    ax.set_xlabel("tan θ")
-    ax.set_ylabel("h* / W*")
-    ax.set_xlim(m.mu_s - 0.005, None)
-    ax.set_ylim(bottom=0)
-    ax.set_title("fig. 13: thickness against slope", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def fig14(rows, path):
-    plt = _pyplot()
-    from heaptransient.theory.steady import velocity_profile
-
-    m = Scene().material
-    tan = math.tan(math.radians(FIG14_ANGLE))
-    fig, axes = plt.subplots(1, 3, figsize=(8.0, 3.6), sharey=True)
-    titles = ("(a) no bottom", "(b) z_b > h", "(c) z_b < h")
-    depth = 1.3 * max(r["z"][-1] for r in rows)
-    for ax, r, title in zip(axes, rows, titles):
-        z_fine = np.linspace(0, depth, 300)
-        pile = velocity_profile(z_fine, tan, FIG14_WIDTH, m)
-        if r["bottom"] is not None:
-            ax.plot(pile, z_fine, "k--", lw=1, label="semi-infinite pile")
-            ax.axhspan(r["bottom"], depth, color="0.85", hatch="//", ec="0.5", lw=0)
-            ax.axhline(r["bottom"], color="k", lw=1.5)
-        ax.plot(r["u_cf"], r["z"], "-", color="C0", lw=1.5, label="closed form")
-        k = _even_in_depth(r["z"], r["z"][-1])
-        ax.plot(r["u"][k], r["z"][k], "o", color="C1", mfc="none", ms=4, label="simulation")
-        ax.set_title(f"{title}  ({r['regime']})", fontsize=9)
-        ax.set_xlabel("V*")
-        ax.set_xlim(left=0)
-    axes[0].set_ylim(depth, 0)
-    axes[0].set_ylabel("z*")
-    axes[0].legend(fontsize=7, loc="lower right")
-    axes[2].legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"fig. 14: plane versus pile, θ = {FIG14_ANGLE:g}°, W* = {FIG14_WIDTH:g}", fontsize=10)
-    fig.tight_layout()
-    return _save(fig, path)
-
-
-def fig16(rows, path, material):
-    plt = _pyplot()
-    m = material
-    fig, ax = plt.subplots(figsize=(6.8, 4.0))
-    tan = np.linspace(m.mu_s + 1e-4, m.mu_2 - 1e-4, 400)
-    h_stop = L0_OVER_D * (m.mu_2 - tan) / (tan - m.mu_s)
-    ax.plot(tan, h_stop, "k--", lw=1.3, label="$h_{stop}/d$, $L_0/d$ = 1.65\n(inclined plane)")
-    for i, (w, group) in enumerate(_by_width(rows).items()):
-        ax.plot(tan, w * (tan - m.mu_s) / m.mu_w, "-", color=f"C{i}", lw=1)
-        ax.plot(
-            [r["tan_theta"] for r in group],
-            [r["h"] for r in group],
-            MARKERS.get(w, "o"),
-            color=f"C{i}",
-            mfc="none",
-            ms=5,
-            label=f"heap, W* = {w:g}",
-        )
-    ax.set_yscale("log")
-    ax.set_xlim(m.mu_s - 0.005, 0.56)
-    ax.set_ylim(0.5, 2000)
-    ax.set_xlabel("tan θ")
-    ax.set_ylabel("h / d")
-    ax.set_title("fig. 16: heap lines and the plane's h_stop", fontsize=10)
-    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    fig.tight_layout()
-    return _save(fig, path)
-
-
 # ------------------------------------------------------------------ driver
 ARRAY_KEYS = ("z", "u", "u_cf", "i_samples", "mu_samples")
 """The entries of a figure row that are arrays (stored as lists in the run log)."""
@@ -456,16 +216,19 @@ def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=No
 def draw_figures(
     out: Path, scaling_rows: list[dict], fig9_rows: list[dict], transition_rows: list[dict], material
 ) -> list[Path]:
-    """Draw every figure from the rows into ``out`` (existing PNGs of the same names are replaced)."""
+    """Draw every figure from the rows into ``out`` (existing PNGs of the same names are replaced).
+
+    The drawing is :mod:`heaptransient.viz.paper_figures`; this says which rows and settings go into which file.
+    """
     return [
-        fig7(scaling_rows, out / "fig07_mu_of_I.png", material),
-        fig9(fig9_rows, out / "fig09_profiles.png"),
-        fig10(scaling_rows, out / "fig10_tan_theta.png", material),
-        fig11(scaling_rows, out / "fig11_surface_velocity.png", material),
-        fig12(scaling_rows, out / "fig12_thickness.png", material),
-        fig13(scaling_rows, out / "fig13_thickness_vs_slope.png", material),
-        fig14(transition_rows, out / "fig14_plane_vs_pile.png"),
-        fig16(scaling_rows, out / "fig16_hstop.png", material),
+        draw.fig7(scaling_rows, out / "fig07_mu_of_I.png", material),
+        draw.fig9(fig9_rows, out / "fig09_profiles.png", FIG9_WIDTHS, FIG9_FLUX),
+        draw.fig10(scaling_rows, out / "fig10_tan_theta.png", material),
+        draw.fig11(scaling_rows, out / "fig11_surface_velocity.png", material),
+        draw.fig12(scaling_rows, out / "fig12_thickness.png", material),
+        draw.fig13(scaling_rows, out / "fig13_thickness_vs_slope.png", material),
+        draw.fig14(transition_rows, out / "fig14_plane_vs_pile.png", material, FIG14_ANGLE, FIG14_WIDTH),
+        draw.fig16(scaling_rows, out / "fig16_hstop.png", material, L0_OVER_D),
     ]
 
 

@@ -43,6 +43,7 @@ from pathlib import Path
 from typing import Any
 
 from heaptransient.config.scene import Scene
+from heaptransient.tools.jsonio import dumps
 from heaptransient.tools.paths import (
     AppendOnlyFile,
     atomic_write_text,
@@ -447,15 +448,6 @@ class SweepTable:
         return rows
 
 
-def _plain(obj: Any) -> Any:
-    """JSON for what rows hold besides plain types: numpy arrays and scalars, paths."""
-    if hasattr(obj, "tolist"):  # numpy arrays and scalars: Python floats print exactly (repr round-trips)
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"cannot store a {type(obj).__name__} in a run log")
-
-
 class RunLog:
     """Per-run results of a long command, one JSON line each, appended and flushed as the runs finish.
 
@@ -499,7 +491,7 @@ class RunLog:
         _check_flags(overwrite, resume)
         out = check_writable_dir(out_dir, what)
         path = out / cls.NAME
-        header = json.loads(json.dumps(header, default=_plain))  # as it reads back
+        header = json.loads(dumps(header, strict=False))  # as it reads back
         header = {"command": command, **header}
         if not resume:
             hint = ""
@@ -555,12 +547,12 @@ class RunLog:
     def open(self) -> None:
         """Create the directory and (re)write the file with the header and the stored results."""
         # rewritten, not appended to: a line a crash cut short must not have the next record glued to it
-        lines = [json.dumps(self.header)] + [self._line(k, v) for k, v in self.records.items()]
+        lines = [dumps(self.header, strict=False)] + [self._line(k, v) for k, v in self.records.items()]
         self._fh = AppendOnlyFile(self.path, "".join(line + "\n" for line in lines))
 
     @staticmethod
     def _line(key: str, value: Any) -> str:
-        return json.dumps({"key": key, "value": value}, default=_plain)  # NaN and inf as JSON5 tokens: they read back
+        return dumps({"key": key, "value": value}, strict=False)  # NaN and inf as JSON5 tokens: they read back
 
     def append(self, key: str, value: Any) -> Any:
         """Store ``value`` under ``key`` (on disk before this returns); returns it as read back from the file."""

@@ -17,6 +17,7 @@ import pytest
 
 from heaptransient import bench
 from heaptransient.cli import main
+from heaptransient.run.diagnostics import first_time
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -124,8 +125,11 @@ def test_checkpoints_and_targets():
     t = np.array([1.0, 2.0, 3.0, 4.0])
     mask = np.array([False, True, False, True])
     assert bench._first(t, mask) == 2.0
-    assert bench._first_to_stay(t, mask) == 4.0
-    assert bench._first_to_stay(t, ~mask) is None
+    assert bench._first(t, np.zeros(4, dtype=bool)) is None
+    # "stays within tol": the first checkpoint from which the mask holds to the end (bench's targets rely on
+    # it being a checkpoint time, where the clean re-run stops and checks the error)
+    assert first_time(t, mask) == 4.0 and first_time(t, np.ones(4, dtype=bool)) == 1.0
+    assert first_time(t, ~mask) is None
 
 
 def test_tridiagonal_pattern():

@@ -44,3 +44,40 @@ def test_end_to_end_runs_this_file_as_its_child_process():
 def test_harness_script_refuses_anything_but_its_child_mode(capsys):
     assert harness.main([]) == 2
     assert "work_precision.py" in capsys.readouterr().err
+
+
+def test_a_stock_configuration_costlier_than_a_capped_one_is_dominated():
+    capped = [bench.Config("pile", "pde-euler", "sqrt", 100, 1e-3, 1e-4, "solvers")]
+    finer = bench.Config("pile", "pde-euler", "sqrt", 200, 1e-4, 1e-4, "solvers")
+    assert harness.dominated(finer, capped) is capped[0]
+    coarser = bench.Config("pile", "pde-euler", "sqrt", 50, 1e-4, 1e-4, "solvers")
+    other = bench.Config("pile", "pde-euler", "capped", 200, 1e-4, 1e-4, "solvers")
+    heap = bench.Config("pile", "heap-trbdf2", "sqrt", 200, 1e-4, 1e-4, "solvers")
+    heap_capped = [bench.Config("pile", "heap-trbdf2", "sqrt", 100, 1e-3, 1e-4, "solvers")]
+    assert harness.dominated(coarser, capped) is None and harness.dominated(other, capped) is None
+    assert harness.dominated(heap, heap_capped) is None  # heaptransient's solvers are always measured
+
+
+def test_run_plan_skips_what_the_rule_dominates_without_running_it(monkeypatch):
+    first = bench.Config("pile", "pde-euler", "sqrt", 100, 1e-3, 1e-4, "solvers")
+    second = bench.Config("pile", "pde-euler", "sqrt", 200, 1e-4, 1e-4, "solvers")
+    ran = []
+
+    def capped_run(config, **kwargs):
+        ran.append(config)
+        row = dict.fromkeys(bench.RUN_FIELDS)
+        row.update({k: getattr(config, k) for k in bench.KEY_FIELDS}, status="capped", note="")
+        return row, [], {}
+
+    monkeypatch.setattr(bench, "run_config", capped_run)
+    runs, targets, _, _ = bench.run_plan(
+        [first, second], limit=1.0, repeats=1, log=lambda msg: None, t_ends={"pile": 10.0}, skip=harness.dominated
+    )
+    assert ran == [first] and [r["status"] for r in runs] == ["capped", "skipped"]
+    assert "cells=100" in runs[1]["note"]
+    assert len(targets) == len(bench.QUANTITIES) * len(bench.TOLERANCES)
+    assert {t["status"] for t in targets} == {"> 1 s"}
+    # without the rule both run
+    ran.clear()
+    bench.run_plan([first, second], limit=1.0, repeats=1, log=lambda msg: None, t_ends={"pile": 10.0})
+    assert ran == [first, second]

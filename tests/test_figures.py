@@ -23,6 +23,7 @@ from heaptransient.figures import (
     scaling_deviations,
     scaling_scenes,
 )
+from heaptransient.viz import paper_figures
 
 MATERIAL = Scene().material
 
@@ -103,7 +104,7 @@ def small(monkeypatch):
         return draw
 
     for name in FIGS:
-        monkeypatch.setattr(figures, name, recorder(name))
+        monkeypatch.setattr(paper_figures, name, recorder(name))
     real = figures.figure_row
 
     def counting(scene, *args):

@@ -71,3 +71,19 @@ def test_one_table_format_for_sweep_and_bench(tmp_path):
         {"a": "0.1", "b": "", "c": "1e-05", "extra": "x"},
         {"a": repr(1 / 3), "b": "", "c": "7", "extra": ""},
     ]
+
+
+def test_the_run_log_encoding_keeps_non_finite_values_and_reads_back():
+    """strict=False (heaptransient.sweep.RunLog): NaN and inf as JSON5 tokens, read back as they were."""
+    record = {"u": np.array([0.5, np.nan, -np.inf]), "n": np.int64(7), "t": (np.float64(1 / 3), math.inf), "p": None}
+    text = dumps(record, strict=False)
+    # the format the run logs had before the encoders were merged: the standard library's, numpy via tolist()
+    assert text == json.dumps(record, default=lambda obj: obj.tolist())
+    back = json.loads(text)
+    assert back["u"][0] == 0.5 and math.isnan(back["u"][1]) and back["u"][2] == -math.inf
+    assert back["n"] == 7 and back["t"] == [1 / 3, math.inf] and back["p"] is None
+    assert "NaN" not in dumps(record) and json.loads(dumps(record))["u"] == [0.5, None, "-inf"]  # strict: any reader
+
+
+def test_paths_are_written_as_strings(tmp_path):
+    assert jsonable({"dir": tmp_path}) == {"dir": str(tmp_path)}

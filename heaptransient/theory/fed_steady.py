@@ -45,7 +45,7 @@ from heaptransient.theory import steady as st
 if TYPE_CHECKING:
     import numpy.typing as npt
 
-    from heaptransient.config.scene import Material, Scene
+    from heaptransient.theory.protocols import FedScene, Material
 
 REGIMES = ("plane", "pile", "accelerating", "arrested")
 
@@ -135,14 +135,16 @@ def _with_flux(state: st.SteadyState, q: float) -> st.SteadyState:
     return replace(state, q=q)
 
 
-def fed_steady_state(scene: Scene) -> st.SteadyState:
+def fed_steady_state(scene: FedScene) -> st.SteadyState:
     """The steady state of a fed scene: the closed form for the feed's final value."""
     from heaptransient.theory.feed import FeedSchedule
 
-    feed = scene.feed  # a fed scene: Scene.steady calls this only when scene.feed is set
-    tan_b = None if feed.incline is None else math.tan(math.radians(feed.incline))  # type: ignore[union-attr]
+    feed = scene.feed
+    if feed is None:  # Scene.steady calls this only when scene.feed is set
+        raise ValueError("fed_steady_state: the scene has no feed (its steady state is steady.steady_state's)")
+    tan_b = None if feed.incline is None else math.tan(math.radians(feed.incline))
     return steady_for_feed(
-        FeedSchedule.from_feed(feed).final,  # type: ignore[arg-type]
+        FeedSchedule.from_feed(feed).final,
         scene.width,
         scene.material,
         tan_b,

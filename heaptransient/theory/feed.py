@@ -28,7 +28,7 @@ import numpy as np
 if TYPE_CHECKING:
     import numpy.typing as npt
 
-    from heaptransient.config.scene import Feed
+    from heaptransient.theory.protocols import Feed
 
 
 class FeedSchedule:
@@ -49,7 +49,7 @@ class FeedSchedule:
 
     @classmethod
     def from_feed(cls, feed: Feed) -> FeedSchedule:
-        """The schedule of a :class:`heaptransient.config.scene.Feed`."""
+        """The schedule of a feed (a :class:`heaptransient.config.scene.Feed`; :class:`~heaptransient.theory.protocols.Feed` says what is read)."""
         q0 = feed.flux
         if feed.kind == "constant":
             return cls([0.0], [q0])

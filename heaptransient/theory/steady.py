@@ -55,7 +55,7 @@ from heaptransient.theory.units import GRAVITY
 if TYPE_CHECKING:
     import numpy.typing as npt
 
-    from heaptransient.config.scene import Material
+    from heaptransient.theory.protocols import Material
 
 
 class FluxAboveMaximum(InputError):

@@ -31,9 +31,13 @@ import tempfile
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numba as nb
-import numba.core.config as _nb_config
+import numba.core.config
+
+# numba sets its configuration attributes at run time (from the environment): no static type knows them
+_nb_config: Any = numba.core.config
 
 CACHE_ENV = "HEAPTRANSIENT_CACHE_DIR"
 """Environment variable naming the directory of the compiled-kernel cache."""

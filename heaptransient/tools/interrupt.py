@@ -29,6 +29,7 @@ import socket
 import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from types import FrameType
 
 requested = False
 """Whether a stop was requested (by a signal inside :func:`graceful`, or set by a caller)."""
@@ -92,9 +93,12 @@ class _Watch:
         self._thread.start()
 
     def _run(self) -> None:
+        reader = self._reader  # set before the thread starts; stop() may clear the attribute, not this socket
+        if reader is None:
+            return
         while True:
             try:
-                data = self._reader.recv(64)
+                data = reader.recv(64)
             except OSError:
                 return
             if not data:
@@ -116,7 +120,8 @@ class _Watch:
             self._previous_fd = None
         if self._thread is not None:
             try:
-                self._writer.send(b"\0")
+                if self._writer is not None:
+                    self._writer.send(b"\0")
             except OSError:
                 pass
             self._thread.join(timeout=1.0)
@@ -163,7 +168,7 @@ def graceful(on_request: Callable[[int], None] | None = None) -> Iterator[None]:
         return
     watch = _Watch(on_request)
 
-    def handler(signum, frame):
+    def handler(signum: int, frame: FrameType | None) -> None:
         global requested
         watch.handled += 1
         watch.acknowledge(signum)

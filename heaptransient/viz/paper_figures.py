@@ -1,0 +1,232 @@
+r"""The paper's figures drawn from figure rows (:mod:`heaptransient.figures` runs the sweep and makes the rows).
+
+A figure row is one steady run's flat summary (:func:`heaptransient.sweep.flat_summary`:
+``width``, ``q``, ``h``, ``v_surf``, ``tan_theta``, ``regime``, ``bottom``, ``h_cf`` …)
+plus its final profile ``z``, ``u``, the closed-form profile ``u_cf`` and the
+fig. 7 samples ``i_samples``, ``mu_samples``. Each ``figN(rows, path, …)`` draws
+one PNG at ``path`` over the closed-form curves of :mod:`heaptransient.theory`
+(the equations are in each function's docstring) and returns ``path``. Nothing
+here runs a simulation; matplotlib is imported at the first drawing (Agg backend).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from heaptransient.theory.rheology import friction
+from heaptransient.theory.steady import f1, f2, f3, max_flux, velocity_profile
+from heaptransient.viz.plotting import _pyplot
+
+MARKERS = {19.0: "o", 57.0: "s", 142.0: "D", 283.0: "v", 570.0: "^"}  # the paper's symbols of the five widths
+DPI = 100
+
+
+def _save(fig, path):
+    plt = _pyplot()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def _finish(fig, ax, path, xlabel, ylabel, title, **legend):
+    """Label ``ax``, title it (10 pt), add its legend (7 pt, placed by ``legend``), lay out, save at ``path``, close."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, **legend)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def _even_in_depth(z, zmax, n=22):
+    """Indices of the cells nearest to n depths evenly spaced over [0, zmax] (the grid clusters at the surface)."""
+    return np.unique([int(np.argmin(np.abs(z - x))) for x in np.linspace(z[0], zmax, n)])
+
+
+def _by_width(rows):
+    out = {}
+    for r in rows:
+        out.setdefault(r["width"], []).append(r)
+    return out
+
+
+def fig7(rows, path, material):
+    r"""Fig. 7, the friction law: :math:`\mu(I) = \mu_s + (\mu_2 - \mu_s)/(I_0/I + 1)` with the (I, |τ|/P) samples of the rows."""
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(5.2, 3.8))
+    i = np.geomspace(1e-3, 5, 300)
+    ax.plot(i, friction(i, m.mu_s, m.mu_2, m.i0), "k-", lw=1.5, label="μ(I) law")
+    ax.axhline(m.mu_s, color="k", ls=":", lw=0.8)
+    ax.axhline(m.mu_2, color="k", ls=":", lw=0.8)
+    ax.text(0.5, m.mu_s - 0.014, "μs", fontsize=8)
+    ax.text(3.5e-3, m.mu_2 - 0.018, "μ2", fontsize=8)
+    for w, group in _by_width(rows).items():
+        ii = np.concatenate([r["i_samples"] for r in group])
+        mu = np.concatenate([r["mu_samples"] for r in group])
+        ax.plot(ii, mu, MARKERS.get(w, "o"), mfc="none", ms=4, label=f"W* = {w:g}")
+    ax.set_xscale("log")
+    ax.set_ylim(m.mu_s - 0.025, m.mu_2 + 0.015)
+    title = "fig. 7: friction law, from steady runs"
+    return _finish(fig, ax, path, "I", "μ = |τ|/P", title, loc="lower right", bbox_to_anchor=(1.0, 0.06))
+
+
+def fig9(rows, path, widths, flux):
+    """Fig. 9, the profiles V*(z*) at Q* = ``flux``: closed form (eq. formulv3) and simulation, one colour per width.
+
+    ``widths`` orders the colours; the line styles are the paper's (19 dashed, 57 dotted, 283 solid).
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(4.6, 4.0))
+    styles = {19.0: "--", 57.0: ":", 283.0: "-"}  # the paper's dashed, dotted, solid
+    hmax = 0.0
+    for r in sorted(rows, key=lambda r: r["width"]):
+        w = r["width"]
+        colour = f"C{widths.index(w)}"
+        ax.plot(r["u_cf"], r["z"], styles[w], color=colour, lw=1.5, label=f"W* = {w:g}, closed form")
+        k = _even_in_depth(r["z"], 1.1 * r["h_cf"])
+        ax.plot(r["u"][k], r["z"][k], MARKERS[w], mfc="none", ms=4, color=colour, label="simulation")
+        hmax = max(hmax, r["h_cf"])
+    ax.set_ylim(1.15 * hmax, 0)
+    ax.set_xlim(left=0)
+    return _finish(fig, ax, path, "$V^*$", "$z^*$", f"fig. 9: profiles at Q* = {flux:g}", loc="lower right")
+
+
+def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc=(0.1, 0.55, 0.35, 0.35)):
+    r"""One of figs. 10–12: ``value(row)`` against :math:`X = Q^*/W^{*5/2}` over ``curve(X)`` up to :math:`X_{max}` (eq. Qmax).
+
+    Log axes, with a lin-lin inset at ``inset_loc`` (axes fractions).
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(5.2, 4.0))
+    x_max = max_flux(1.0, material)
+    x = np.geomspace(5e-8, x_max, 200)
+    y = np.array([curve(xx) for xx in x])
+    inset = ax.inset_axes(list(inset_loc))
+    for axis in (ax, inset):
+        axis.plot(x, y, "k-", lw=1.3, label="closed form (eq. scaling)")
+    for w, group in _by_width(rows).items():
+        xs = np.array([r["q"] / w**2.5 for r in group])
+        ys = np.array([value(r) for r in group])
+        for axis, ms in ((ax, 5), (inset, 3)):
+            axis.plot(xs, ys, MARKERS.get(w, "o"), mfc="none", ms=ms, label=f"W* = {w:g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    if "tan" in ylabel:  # less than a decade: plain numbers on the log axis
+        from matplotlib.ticker import FormatStrFormatter, MultipleLocator
+
+        ax.yaxis.set_major_locator(MultipleLocator(0.05))
+        ax.yaxis.set_major_formatter(FormatStrFormatter("%.2f"))
+        ax.yaxis.set_minor_formatter(FormatStrFormatter(""))
+    xs_all = np.array([r["q"] / r["width"] ** 2.5 for r in rows])
+    ys_all = np.array([value(r) for r in rows])
+    inset.set_xlim(0, 1.1 * xs_all.max())
+    inset.set_ylim(0.95 * ys_all.min() if "tan" in ylabel else 0, 1.1 * ys_all.max())
+    inset.tick_params(labelsize=6)
+    inset.set_title("lin-lin", fontsize=6, pad=2)
+    return _finish(fig, ax, path, "$Q^*/W^{*5/2}$", ylabel, title, loc="lower right")
+
+
+def fig10(rows, path, material):
+    r"""Fig. 10: :math:`\tan\theta` against X over :math:`f_1(X)` (eq. scaling)."""
+    tan, curve = (lambda r: r["tan_theta"]), (lambda x: f1(x, material))
+    return _scaling_figure(rows, path, material, "tan θ", "fig. 10: slope against scaled flux", tan, curve)
+
+
+def fig11(rows, path, material):
+    r"""Fig. 11: :math:`V^*_{surf}/W^{*3/2}` against X over :math:`f_2(0, X)` (eq. scaling)."""
+    v, curve = (lambda r: r["v_surf"] / r["width"] ** 1.5), (lambda x: float(f2(0.0, x, material)))
+    return _scaling_figure(rows, path, material, "$V^*_{surf}/W^{*3/2}$", "fig. 11: surface velocity", v, curve)
+
+
+def fig12(rows, path, material):
+    r"""Fig. 12: :math:`h^*/W^*` against X over :math:`f_3(X)` (eq. scaling)."""
+    h, curve = (lambda r: r["h"] / r["width"]), (lambda x: f3(x, material))
+    return _scaling_figure(rows, path, material, "$h^*/W^*$", "fig. 12: flowing thickness", h, curve)
+
+
+def fig13(rows, path, material):
+    r"""Fig. 13: :math:`h^*/W^*` against :math:`\tan\theta` over the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta)."""
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(5.0, 3.8))
+    tan = np.linspace(m.mu_s, max(r["tan_theta"] for r in rows) * 1.02, 50)
+    ax.plot(tan, (tan - m.mu_s) / m.mu_w, "k-", lw=1.3, label="(tan θ − μs)/μw (eq. htheta)")
+    for w, group in _by_width(rows).items():
+        ax.plot(
+            [r["tan_theta"] for r in group],
+            [r["h"] / w for r in group],
+            MARKERS.get(w, "o"),
+            mfc="none",
+            ms=5,
+            label=f"W* = {w:g}",
+        )
+    ax.set_xlim(m.mu_s - 0.005, None)
+    ax.set_ylim(bottom=0)
+    return _finish(fig, ax, path, "tan θ", "h* / W*", "fig. 13: thickness against slope", loc="upper left")
+
+
+def fig14(rows, path, material, angle, width):
+    """Fig. 14 at θ = ``angle``, W* = ``width``: the three rows (no bottom, z_b > h, z_b < h) side by side.
+
+    Each panel: the simulated and the closed-form profile; with a bottom, the semi-infinite
+    pile's profile too (a plane flow is V(z) − V(z_b) of it, §6.2).
+    """
+    plt = _pyplot()
+    m = material
+    tan = math.tan(math.radians(angle))
+    fig, axes = plt.subplots(1, 3, figsize=(8.0, 3.6), sharey=True)
+    titles = ("(a) no bottom", "(b) z_b > h", "(c) z_b < h")
+    depth = 1.3 * max(r["z"][-1] for r in rows)
+    for ax, r, title in zip(axes, rows, titles):
+        z_fine = np.linspace(0, depth, 300)
+        pile = velocity_profile(z_fine, tan, width, m)
+        if r["bottom"] is not None:
+            ax.plot(pile, z_fine, "k--", lw=1, label="semi-infinite pile")
+            ax.axhspan(r["bottom"], depth, color="0.85", hatch="//", ec="0.5", lw=0)
+            ax.axhline(r["bottom"], color="k", lw=1.5)
+        ax.plot(r["u_cf"], r["z"], "-", color="C0", lw=1.5, label="closed form")
+        k = _even_in_depth(r["z"], r["z"][-1])
+        ax.plot(r["u"][k], r["z"][k], "o", color="C1", mfc="none", ms=4, label="simulation")
+        ax.set_title(f"{title}  ({r['regime']})", fontsize=9)
+        ax.set_xlabel("V*")
+        ax.set_xlim(left=0)
+    axes[0].set_ylim(depth, 0)
+    axes[0].set_ylabel("z*")
+    axes[0].legend(fontsize=7, loc="lower right")
+    axes[2].legend(fontsize=7, loc="lower right")
+    fig.suptitle(f"fig. 14: plane versus pile, θ = {angle:g}°, W* = {width:g}", fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def fig16(rows, path, material, l0_over_d):
+    r"""Fig. 16: the heap lines :math:`h/d = W^*(\tan\theta - \mu_s)/\mu_w` with the rows, and the plane's threshold.
+
+    The threshold of a flow on an inclined plane (Forterre & Pouliquen 2003):
+    :math:`h_{stop}/d = (L_0/d)(\mu_2 - \tan\theta)/(\tan\theta - \mu_s)`, :math:`L_0/d` = ``l0_over_d``.
+    """
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(6.8, 4.0))
+    tan = np.linspace(m.mu_s + 1e-4, m.mu_2 - 1e-4, 400)
+    h_stop = l0_over_d * (m.mu_2 - tan) / (tan - m.mu_s)
+    ax.plot(tan, h_stop, "k--", lw=1.3, label=f"$h_{{stop}}/d$, $L_0/d$ = {l0_over_d:g}\n(inclined plane)")
+    for i, (w, group) in enumerate(_by_width(rows).items()):
+        ax.plot(tan, w * (tan - m.mu_s) / m.mu_w, "-", color=f"C{i}", lw=1)
+        ax.plot(
+            [r["tan_theta"] for r in group],
+            [r["h"] for r in group],
+            MARKERS.get(w, "o"),
+            color=f"C{i}",
+            mfc="none",
+            ms=5,
+            label=f"heap, W* = {w:g}",
+        )
+    ax.set_yscale("log")
+    ax.set_xlim(m.mu_s - 0.005, 0.56)
+    ax.set_ylim(0.5, 2000)
+    title = "fig. 16: heap lines and the plane's h_stop"
+    return _finish(fig, ax, path, "tan θ", "h / d", title, loc="upper left", bbox_to_anchor=(1.01, 1.0))
