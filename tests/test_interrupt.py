@@ -281,8 +281,11 @@ def test_sigterm_is_acknowledged_within_a_second_and_the_run_resumes(tmp_path):
     assert ack < 1.0
     assert code == 130 and "Traceback" not in "\n".join(err)
     assert err[-1].startswith("heaptransient: interrupted at t* = ")
+    t_reached = json.loads((out_dir / "summary.json").read_text())["t_reached"]
     resumed = _check_stopped_and_resume(out_dir, resume_timeout=300)
-    assert resumed["status"] != "interrupted" and resumed["t_end"] == pytest.approx(5e-5)
+    # it goes on past the boundary it stopped at, to an end of its own (from rest the 2·10^5-cell
+    # column is still slower than the creep velocity here: it may end "arrested" before t_end)
+    assert resumed["status"] != "interrupted" and t_reached < resumed["t_end"] <= 5e-5 * (1 + 1e-12)
 
 
 @pytest.mark.slow

@@ -208,3 +208,30 @@ def test_fed_resume_across_the_phases_ends_as_the_uninterrupted_run(tmp_path, pl
     np.testing.assert_allclose(np.array(storage.data), np.array(ref_storage.data), rtol=1e-10, atol=1e-14)
     storage.close()
     ref_storage.close()
+
+
+# stored every 1e-5, closer than half the first step py-pde is given (it fires a tracker within
+# dt/2 of its time): a resume from a stored time once stored the next state at the resume time
+DENSE_STORAGE = {
+    "fixed": dict(cells=40, t_end=8e-5, t_store=1e-5),
+    "fed": dict(feed=31.5, length=1000, initial_angle=24.5, cells=40, t_end=8e-5, t_store=1e-5),
+}
+
+
+@pytest.mark.parametrize("kind", list(DENSE_STORAGE))
+def test_a_resume_from_a_stored_time_stores_every_later_time_once(tmp_path, kind):
+    from heaptransient.output.writer import DiagnosticsTable
+
+    scene = Scene().with_overrides(**DENSE_STORAGE[kind])
+    reference, ref_dir = run_to_directory(scene, tmp_path / "whole", plots=False)
+    with stop_after(DiagnosticsTable, "write", 3), pytest.raises(RunInterrupted):  # right after t = 2e-5
+        run_to_directory(scene, tmp_path / "cut", plots=False)
+    resumed, _ = resume_run(tmp_path / "cut", plots=False)
+    rows, ref_rows = (
+        read_diagnostics(tmp_path / "cut" / "diagnostics.csv"),
+        read_diagnostics(ref_dir / "diagnostics.csv"),
+    )
+    np.testing.assert_array_equal(rows["t"], scene.run.store_times())  # each stored time once, none skipped
+    np.testing.assert_array_equal(rows["t"], ref_rows["t"])
+    np.testing.assert_array_equal(rows["v_surf"], ref_rows["v_surf"])
+    np.testing.assert_array_equal(resumed.times, reference.times)

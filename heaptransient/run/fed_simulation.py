@@ -355,10 +355,13 @@ def simulate_fed(
                 "kind": "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap"),
                 "t_start": t,
             }
+        # py-pde fires a tracker within half of this dt of its time: from a resumed t that must be
+        # less than the gap to the next stored time (the resumed solver's step comes from solver_state)
+        dt_pde = dt if solver_state is None or not len(later) else min(dt, 1e-3 * (later[0] - t))
         final, info = eq.solve(
             state,
             t_range=(t, run.t_end),
-            dt=dt,
+            dt=dt_pde,
             solver="heap-fed",
             tracker=tracker_list,
             ret_info=True,

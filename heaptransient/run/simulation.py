@@ -189,10 +189,15 @@ def simulate(
         options = {"solver": "heap-exact"}
     else:
         options = {"solver": "heap-implicit", "method": num.method}
+    # py-pde fires a tracker within half of this dt of its time: from a resumed t_start that is
+    # not a stored time it must be smaller than the gap to the next one, or the next stored time
+    # fires at t_start (a duplicate row, a missing state). The resumed solver takes its step size
+    # from solver_state, so only a run from t = 0 starts with this dt as its first step.
+    dt = 1e-4 if t_start <= 0 or not len(times) else min(1e-4, 1e-3 * (times[0] - t_start))
     final, info = eq.solve(
         state,
         t_range=(t_start, run.t_end),
-        dt=1e-4,
+        dt=dt,
         tracker=tracker_list,
         ret_info=True,
         rtol=num.rtol,
