@@ -397,3 +397,55 @@ def test_cli_accepts_the_incline_names_and_plain_runs_have_no_mass_error(tmp_pat
     assert fed["feed"]["incline"] == 25.0 and fed["phases"][0]["kind"] == "plane" and "mass_error" in fed
     assert cli_main(["run", "cells=40", "t_end=5", "--out", str(tmp_path / "b"), "--json", "--no-plots"]) == 0
     assert "mass_error" not in json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+
+
+FED_STEP = dict(width=57, feed=20, feed_to=31.5, feed_time=100, length=600, initial="steady", t_end=3000, t_store=10)
+
+
+@pytest.mark.parametrize(
+    "overrides, status",
+    [(FED_STEP, "steady"), (dict(width=57, feed=40, incline=25, length=400, bottom=20, initial="steady"), "nucleated")],
+)
+def test_a_fed_status_carries_only_its_own_times(overrides, status):
+    result = simulate(Scene().with_overrides(**overrides))
+    summary = result.summary()
+    assert result.status == status
+    own = {"steady": {"t_steady"}, "nucleated": set()}[status]
+    for key in ("t_steady", "t_arrest", "t_accel"):
+        assert (summary[key] is not None) == (key in own), (key, summary[key])
+    assert (summary["nucleation"] is not None) == (status == "nucleated")
+
+
+def test_a_fed_steady_time_is_interpolated_inside_the_step_that_crosses_the_tolerance():
+    result = simulate(Scene().with_overrides(**FED_STEP))
+    t, r = np.array(result.solver_info["history_t"]), np.array(result.solver_info["history_residual"])
+    first = int(np.nonzero((r < result.scene.run.steady_tol) & (t >= result.pde.schedule.last_change))[0][0])
+    assert t[first - 1] < result.t_steady < t[first]  # before: t[first], the first step below it
+    # log(residual) linear in t between the two steps: the crossing of the tolerance
+    frac = (result.t_steady - t[first - 1]) / (t[first] - t[first - 1])
+    log_r = (1 - frac) * math.log(r[first - 1]) + frac * math.log(r[first])
+    assert log_r == pytest.approx(math.log(result.scene.run.steady_tol), rel=1e-12)
+
+
+def test_the_arrest_of_a_fed_run_is_located_inside_the_step_once_the_feed_has_stopped():
+    from heaptransient.run.events import EVENT_TIME_TOL
+    from heaptransient.run.fed_simulation import PhaseMonitor, prepare
+
+    scene = Scene().with_overrides(width=19, feed=10, feed_to=0, feed_time=100, length=100, cells=40)
+    _, eq, _ = prepare(scene)
+    events = {}
+    monitor = PhaseMonitor(eq, events)
+    n = eq.cells
+    y = eq.pack(np.zeros(n))
+    creep = scene.numerics.creep_velocity(eq.geometry.scale(y[n])[0] * eq.grid.depth)
+    fast, slow = y.copy(), y.copy()
+    fast[:n], slow[:n] = 2 * creep, 0.5 * creep
+    assert monitor(fast, 50.0, slow, 50.0 + 1e-6) is None and "t_arrest" not in events  # the feed is still on
+    t0 = 200.0
+    assert monitor(fast, t0 - 1.0, fast, t0) is None
+    assert monitor(fast, t0, slow, t0 + 1.0) == "refine"
+    dt = 0.5 * EVENT_TIME_TOL * t0
+    assert monitor(fast, t0, slow, t0 + dt) is None
+    assert events["t_arrest"] == pytest.approx(t0 + 0.5 * dt, rel=1e-14)  # log max|u| passes log creep half way
+    assert monitor(slow, t0 + dt, slow, t0 + 1.0) is None and events["t_arrest"] == pytest.approx(t0 + 0.5 * dt)
+    assert monitor(slow, t0 + 1.0, fast, t0 + 2.0) is None and "t_arrest" not in events  # flowing again

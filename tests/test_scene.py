@@ -103,7 +103,7 @@ INVALID = [
     (Numerics, "depth_factor", 0.5, "0.5", "must be > 1"),
     (Numerics, "depth", 0.0, "0.0", "must be > 0"),
     (Numerics, "depth", -40, "-40.0", "must be > 0"),
-    (Numerics, "grid", "log", "'log'", "choose one of 'quadratic', 'uniform'"),
+    (Numerics, "grid", "log", "'log'", "choose one of 'graded', 'quadratic', 'uniform'"),
     # Run
     (Run, "t_end", 0.0, "0.0", "must be > 0"),
     (Run, "t_end", -1, "-1.0", "must be > 0"),

@@ -83,6 +83,7 @@ def test_arrest_below_theta_s_is_reported_with_its_time():
     assert result.closed_form.regime == "arrested"
     assert result.status == "arrested"
     assert 0 < result.t_arrest < 2000
+    assert result.t_steady is None and result.t_accel is None  # only the times of its status
     assert np.max(np.abs(result.u[-1])) < 1e-4 * np.max(np.abs(result.u[0]))
     # kinetic energy decays monotonically once gravity cannot balance friction
     ke = result.diagnostics["kinetic_energy"]

@@ -106,7 +106,7 @@ def build_pde(scene, schedule=None):
         geometry = HeapGeometry(feed.length, feed.column_position)
         return FedColumnPDE(scene, geometry, grid, schedule, u0, tan0, 0.0, target)
     h0 = initial_depth(scene, schedule)
-    grid = DepthGrid(1.0, num.cells, num.grid)
+    grid = DepthGrid(1.0, num.cells, num.grid, rigid_bottom=True)  # the incline under the plane flow
     u0 = np.zeros(num.cells)
     if run.initial_angle is not None or run.initial != "rest":
         tan_init = _tan(run.initial_angle) if run.initial_angle is not None else _tan(feed.incline)

@@ -7,8 +7,22 @@ py-pde grids are uniform, so the field lives on a :class:`pde.CartesianGrid` in
     :math:`m(\xi) = \xi^2`. Cells shrink linearly towards the free surface, where
     the steady shear rate goes like :math:`\sqrt z`: the profile
     :math:`u \approx u_0 - c z^{3/2} = u_0 - c' \xi^3` is smooth in ξ.
+``"two-ended"``
+    :math:`m(\xi) = \xi^2 + \tfrac32\,\xi^3(1-\xi)`: the same as ``"quadratic"`` at the
+    surface (:math:`m = \xi^2 + O(\xi^3)`), and graded at the grid bottom too,
+    :math:`m'(1) = \tfrac12` (bottom cells a quarter of the quadratic grid's, half a
+    uniform cell; :math:`m' > 0` on (0, 1]). For a rigid bottom: a layer set moving
+    from rest forms a basal boundary layer of thickness :math:`\sim\sqrt{\nu t}`
+    (≈ 1 d at t* = 0.1 on a 20 d layer), thinner than the quadratic grid's bottom
+    cells (0.2 d at 200 cells); the steady profile is smooth there, so the grading
+    costs no steady accuracy (it gains some: the largest cell is 1.56 D/N instead of 2 D/N).
 ``"uniform"``
     :math:`m(\xi) = \xi`.
+
+The scene's choice ``"graded"`` (the default) grades every boundary that carries a
+boundary layer: the surface always, the grid bottom when it is a rigid bottom
+(``"two-ended"``); a pile's grid bottom lies in the static bed, where nothing
+happens, so there it is ``"quadratic"`` (:func:`resolve_mapping`).
 
 Cell i spans the faces :math:`z_i, z_{i+1}` (surface :math:`z_0 = 0`, grid bottom
 :math:`z_N = D`) and holds the velocity of its centre :math:`\zeta_i = D\,m(\xi_{i+1/2})`.
@@ -23,19 +37,40 @@ import numpy as np
 
 MAPPINGS = {
     "quadratic": lambda xi: xi * xi,
+    "two-ended": lambda xi: xi * xi + 1.5 * xi**3 * (1.0 - xi),
     "uniform": lambda xi: xi,
 }
+"""The mappings m(ξ) by name; ``"graded"`` is resolved to one of them by :func:`resolve_mapping`."""
+
+GRID_CHOICES = ("graded", "quadratic", "uniform")
+"""What ``numerics.grid`` may be."""
+
+
+def resolve_mapping(choice: str, rigid_bottom: bool) -> str:
+    """The mapping of :data:`MAPPINGS` that the grid choice ``choice`` means for a grid whose bottom is rigid or not."""
+    if choice == "graded":
+        return "two-ended" if rigid_bottom else "quadratic"
+    if choice not in MAPPINGS:
+        raise ValueError(f"grid mapping {choice!r} is not known; choose one of {', '.join(GRID_CHOICES)}")
+    return choice
 
 
 @dataclass(frozen=True, eq=False)
 class DepthGrid:
-    """Face and centre depths of a finite-volume grid of ``cells`` cells reaching ``depth``."""
+    """Face and centre depths of a finite-volume grid of ``cells`` cells reaching ``depth``.
+
+    ``mapping`` is a name of :data:`MAPPINGS` or ``"graded"``, which becomes
+    ``"two-ended"`` when ``rigid_bottom`` (the grid bottom is a rigid bottom, not a
+    static bed) and ``"quadratic"`` otherwise; :attr:`mapping` holds the resolved name.
+    """
 
     depth: float
     cells: int
     mapping: str = "quadratic"
+    rigid_bottom: bool = False
 
     def __post_init__(self):
+        object.__setattr__(self, "mapping", resolve_mapping(self.mapping, self.rigid_bottom))
         xi = np.linspace(0.0, 1.0, self.cells + 1)
         xi_c = 0.5 * (xi[1:] + xi[:-1])
         m = MAPPINGS[self.mapping]
@@ -68,10 +103,13 @@ class DepthGrid:
         return ScalarField(self.field_grid, np.array(values, dtype=float), label=label)
 
     def integrate(self, values):
-        r"""Midpoint-rule integral :math:`\sum_i v_i\,\Delta z_i` (second order)."""
-        return float(np.dot(values, self.widths))
+        r"""Midpoint-rule integral :math:`\sum_i v_i\,\Delta z_i` (second order); one per row of a (count, cells) array."""
+        out = np.dot(values, self.widths)
+        return float(out) if np.ndim(out) == 0 else out
 
     def surface_value(self, u):
-        """Value at z = 0, extrapolated linearly in z from the two shallowest centres."""
+        """Value at z = 0, extrapolated linearly in z from the two shallowest centres; one per row of a (count, cells) array."""
         z0, z1 = self.centres[0], self.centres[1]
-        return float(u[0] + (u[0] - u[1]) * z0 / (z1 - z0))
+        u = np.asarray(u)
+        out = u[..., 0] + (u[..., 0] - u[..., 1]) * z0 / (z1 - z0)
+        return float(out) if np.ndim(out) == 0 else out

@@ -24,7 +24,7 @@ import numpy as np
 from pde import PDEBase, ScalarField
 
 from heaptransient.column.effects import Forcing, Gravity, MuIStress, WallFriction
-from heaptransient.column.grid import MAPPINGS, DepthGrid
+from heaptransient.column.grid import MAPPINGS, DepthGrid, resolve_mapping
 from heaptransient.errors import InputError
 
 
@@ -92,8 +92,9 @@ def _pile_depth(scene, h):
     error is a smooth function of N (clean second order) instead of oscillating.
     """
     num = scene.numerics
-    mapping = MAPPINGS[num.grid]
-    xi_front = round(_inverse_mapping(num.grid, 1.0 / num.depth_factor) * num.cells)
+    name = resolve_mapping(num.grid, rigid_bottom=False)  # a pile's grid bottom is in the static bed
+    mapping = MAPPINGS[name]
+    xi_front = round(_inverse_mapping(name, 1.0 / num.depth_factor) * num.cells)
     xi_front = min(max(xi_front, 1), num.cells - 1) / num.cells
     return h / mapping(xi_front)
 
@@ -132,7 +133,8 @@ class HeapFlowPDE(PDEBase):
         self.tan_theta = self.steady.tan_theta
         theta = math.atan(self.tan_theta)
         self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
-        self.grid = DepthGrid(grid_depth(scene, self.steady), num.cells, num.grid)
+        depth = grid_depth(scene, self.steady)
+        self.grid = DepthGrid(depth, num.cells, num.grid, rigid_bottom=depth == scene.bottom.depth)
         self.mass = m.phi * self.grid.widths
         effects = []
         if drive:

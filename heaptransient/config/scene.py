@@ -231,7 +231,10 @@ class Numerics:
         on a pile, the grid depth D itself (overrides ``depth_factor``); needed when
         the scene has no flowing layer to size the grid from (below θs, from rest).
     grid
-        ``"quadratic"`` (z = D ξ², cells cluster at the surface where γ̇ ~ √z) or ``"uniform"``.
+        ``"graded"`` (default: cells cluster at the surface, where γ̇ ~ √z, and at a rigid
+        grid bottom, where a layer set moving forms a boundary layer; see
+        :mod:`heaptransient.column.grid`), ``"quadratic"`` (z = D ξ², graded at the surface
+        only) or ``"uniform"``.
     """
 
     cells: int = 200
@@ -243,7 +246,7 @@ class Numerics:
     atol: float = 1e-6
     depth_factor: float = 1.25
     depth: float | None = None
-    grid: str = "quadratic"
+    grid: str = "graded"
 
     def __post_init__(self) -> None:
         if isinstance(self.cells, (bool, np.bool_)) or not isinstance(self.cells, numbers.Integral) or self.cells < 4:
@@ -257,7 +260,7 @@ class Numerics:
         _freeze(self, "atol", _number("numerics.atol", self.atol, lo=0, hi=1))
         _freeze(self, "depth_factor", _number("numerics.depth_factor", self.depth_factor, lo=1))
         _freeze(self, "depth", _number("numerics.depth", self.depth, lo=0, optional=True))
-        _choice("numerics.grid", self.grid, ("quadratic", "uniform"))
+        _choice("numerics.grid", self.grid, ("graded", "quadratic", "uniform"))
 
     @property
     def wall_velocity_scale(self) -> float:

@@ -23,6 +23,9 @@ import math
 import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
+from heaptransient.column.effects import Gravity, WallFriction
+from heaptransient.theory.rheology import stress
+
 STATUSES = ("steady", "arrested", "accelerating", "unfinished", "interrupted")
 
 FIELDS = ("v_surf", "q", "h", "kinetic_energy", "dissipation", "gravity_power", "residual")
@@ -79,63 +82,161 @@ def yield_depth(eq, u):
         mu_s = eq.scene.material.mu_s
         return float(faces[k] + (r1 - mu_s) / (r0 - r1) * (faces[k] - faces[k - 1]))
     _, tau, _ = eq.stress.face_stress(u)
-    ratio = np.abs(tau) / eq.stress.pressure
-    above = np.nonzero(ratio >= eq.scene.material.mu_s)[0]
-    if above.size == 0:
-        return 0.0
-    j = above[-1]
-    faces = eq.grid.faces[1:]
-    if j == faces.size - 1:
-        return float(faces[-1])
-    r0, r1 = ratio[j], ratio[j + 1]
-    frac = (r0 - eq.scene.material.mu_s) / (r0 - r1)
-    return float(faces[j] + frac * (faces[j + 1] - faces[j]))
+    return float(_yield_depth_rows(eq, tau[None, :])[0])
 
 
 def diagnose(eq, u, t=0.0):
     """All scalar diagnostics of profile ``u`` (a dict keyed by :data:`FIELDS`)."""
-    grid = eq.grid
-    q = grid.integrate(u)
-    wall = sum(-e.power(u, t) for e in eq.effects if e.name == "wall friction")
+    rows = diagnose_rows(eq, np.asarray(u)[None, :], np.array([t]))
+    return {key: float(values[0]) for key, values in rows.items()}
+
+
+def _row_forces(eq, profiles, times):
+    """F of every row of ``profiles`` (count, cells), with the stress's (γ̇, τ) on the faces and the wall's part of F.
+
+    The effects are added in the model's order with the same operations as
+    :meth:`~heaptransient.column.model.HeapFlowPDE.rate`, on all rows at once (the
+    same values); a time-dependent effect (a forcing) is added row by row at its time.
+    """
+    force = np.zeros_like(profiles)
+    wall = np.zeros_like(profiles)
+    gamma = tau = None
+    for effect in eq.effects:
+        if effect is eq.stress:
+            padded = np.zeros((profiles.shape[0], profiles.shape[1] + 1))
+            padded[:, :-1] = profiles  # no-slip bottom: 0 on the last face
+            gamma = np.diff(padded, axis=1) / effect.spacing
+            tau, _ = stress(gamma, effect.pressure, *effect.params)
+            force += tau
+            force[:, 1:] -= tau[:, :-1]
+        elif isinstance(effect, WallFriction):
+            part = np.zeros_like(profiles)
+            effect.add(profiles, None, part)  # elementwise in u, independent of t
+            force += part
+            wall += part
+        elif isinstance(effect, Gravity):
+            effect.add(profiles, None, force)  # a constant force per cell
+        else:  # any further effect (a forcing): one row at a time, at its own time
+            for i, t in enumerate(times):
+                effect.add(profiles[i], t, force[i])
+    return force, wall, gamma, tau
+
+
+def _yield_depth_rows(eq, tau):
+    """:func:`yield_depth` of every row from its face stresses (regularised modes)."""
+    mu_s = eq.scene.material.mu_s
+    ratio = np.abs(tau) / eq.stress.pressure
+    above = ratio >= mu_s
+    faces = eq.grid.faces[1:]
+    n = faces.size
+    last = n - 1 - np.argmax(above[:, ::-1], axis=1)  # deepest face at or above μs
+    out = np.zeros(tau.shape[0])
+    rows = np.nonzero(above.any(axis=1))[0]
+    at_bottom = rows[last[rows] == n - 1]
+    out[at_bottom] = faces[-1]
+    inner = rows[last[rows] < n - 1]
+    j = last[inner]
+    r0, r1 = ratio[inner, j], ratio[inner, j + 1]
+    out[inner] = faces[j] + (r0 - mu_s) / (r0 - r1) * (faces[j + 1] - faces[j])
+    return out
+
+
+def diagnose_rows(eq, profiles, times, residuals=None):
+    """:func:`diagnose` of every row of ``profiles`` (count, cells) at ``times``, as arrays keyed by :data:`FIELDS`.
+
+    ``residuals`` are the steady residuals of the rows when already known (the
+    exact mode's are those of its steps: :meth:`HeapFlowPDE.residual`).
+    """
+    profiles = np.asarray(profiles, dtype=float)
+    times = np.asarray(times, dtype=float)
+    grid, m = eq.grid, eq.scene.material
+    force, wall, gamma, tau = _row_forces(eq, profiles, times)
+    q = grid.integrate(profiles)
+    if eq.exact:
+        h = np.array([yield_depth(eq, u) for u in profiles])
+    else:
+        h = _yield_depth_rows(eq, tau)
+    if residuals is None and eq.exact:
+        residuals = [eq.residual(u, t) for u, t in zip(profiles, times)]
+    elif residuals is None:
+        residuals = np.sqrt((force * force) @ (1.0 / grid.widths) / grid.depth) / eq._force_scale
     return {
-        "v_surf": grid.surface_value(u),
+        "v_surf": grid.surface_value(profiles),
         "q": q,
-        "h": yield_depth(eq, u),
-        "kinetic_energy": 0.5 * eq.scene.material.phi * grid.integrate(u * u),
-        "dissipation": eq.stress.dissipation(u) + wall,
-        "gravity_power": eq.scene.material.phi * eq.sin_theta * q,
-        "residual": eq.residual(u, t),
+        "h": h,
+        "kinetic_energy": 0.5 * m.phi * grid.integrate(profiles * profiles),
+        "dissipation": (tau * gamma) @ eq.stress.spacing - np.sum(profiles * wall, axis=1),
+        "gravity_power": m.phi * eq.sin_theta * q,
+        "residual": np.asarray(residuals, dtype=float),
     }
 
 
 class DiagnosticsTracker(TrackerBase):
-    """Collects :func:`diagnose` at every interrupt (simulation time) into ``self.data``."""
+    """Collects the diagnostics (:func:`diagnose_rows`) of the state at every interrupt (simulation time).
 
-    def __init__(self, eq, interrupts):
+    The states are copied as they come and diagnosed in blocks of :attr:`block`
+    rows, all rows at once: a few microseconds per stored time instead of the
+    ≈ 0.1 ms of diagnosing each alone (the same values), while holding at most a
+    block of extra states.
+    """
+
+    def __init__(self, eq, interrupts, block_values=1 << 16):
         super().__init__(interrupts=interrupts)
         self.eq = eq
+        self.block = max(1, block_values // eq.grid.cells)
         self.times = []
         self.data = {name: [] for name in FIELDS}
+        self._rows, self._times, self._residuals = [], [], []
 
     def handle(self, field, t):
-        self.times.append(t)
-        for key, value in diagnose(self.eq, field.data, t).items():
-            self.data[key].append(value)
+        self._rows.append(np.array(field.data))
+        self._times.append(t)
+        if self.eq.exact:  # the exact mode's residual is that of the step just taken
+            self._residuals.append(self.eq.residual(field.data, t))
+        if len(self._rows) >= self.block:
+            self._flush()
+
+    def _flush(self):
+        if not self._rows:
+            return
+        values = diagnose_rows(self.eq, np.array(self._rows), self._times, self._residuals if self.eq.exact else None)
+        for key, column in values.items():
+            self.data[key].extend(column.tolist())
+        self.times.extend(self._times)
+        self._rows, self._times, self._residuals = [], [], []
 
     def arrays(self):
+        self._flush()
         return np.array(self.times), {k: np.array(v) for k, v in self.data.items()}
 
 
 class SteadyStop(TrackerBase):
-    """Stops the run once the steady residual is below ``tol`` (checked at its interrupts)."""
+    """Stops the run once the steady residual is below ``tol`` (checked at its interrupts).
+
+    The residual of a state the solver has just reached is the one it recorded for
+    that step (``info["history_residual"]``, from the force it computed there); only
+    other states (the initial one) are evaluated here.
+    """
 
     def __init__(self, eq, tol, interrupts):
         super().__init__(interrupts=interrupts)
         self.eq, self.tol = eq, tol
         self.t_steady = None
+        self._solver_info = {}
+
+    def initialize(self, field, info=None):
+        if info is not None:
+            self._solver_info = info.get("solver", {})  # the solver's info dict, filled as it steps
+        return super().initialize(field, info)
+
+    def residual(self, field, t):
+        hist_t = self._solver_info.get("history_t")
+        if hist_t and hist_t[-1] == t:
+            return self._solver_info["history_residual"][-1]
+        return self.eq.residual(field.data, t)
 
     def handle(self, field, t):
-        if self.eq.residual(field.data, t) < self.tol:
+        if self.residual(field, t) < self.tol:
             self.t_steady = t
             raise FinishedSimulation(f"steady at t = {t:g}")
 

@@ -25,7 +25,7 @@ class FedResult:
     thinner layer); ``diagnostics`` the series of
     :data:`heaptransient.run.fed_simulation.FIELDS`; ``phases`` the kinds and times of the
     phases (``heap``, ``plane``, ``pile``); ``events`` the times of nucleation, of
-    passing θ2 and of erosion.
+    passing θ2, of erosion and of arrest.
     """
 
     scene: object
@@ -48,7 +48,8 @@ class FedResult:
 
     @property
     def t_accel(self):
-        return self.events.get("t_accel")
+        """When the surface passed θ2 (``events["t_accel"]``) if the status is ``accelerating``; None otherwise."""
+        return self.events.get("t_accel") if self.status == "accelerating" else None
 
     @property
     def final(self):

@@ -42,6 +42,7 @@ import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
 from heaptransient.column.fed_setup import _tan, _yield_depth, build_pde, output_grid, pile_from_plane, prepare  # noqa: F401
+from heaptransient.run.events import log_crossing_time, log_interpolate, peak_speed, short_enough
 from heaptransient.run.fed_result import FedResult
 from heaptransient.theory.fed_steady import threshold_flux
 
@@ -148,19 +149,25 @@ EVENT_FEED_TOL = 1e-5
 
 
 class PhaseMonitor:
-    r"""Sees every step before it is accepted: θ crossing θ2, nucleation on the plane, erosion of the pile.
+    r"""Sees every step before it is accepted: θ crossing θ2, nucleation on the plane, erosion of the pile, arrest.
 
     Returns a stop reason (``"nucleated"``, ``"eroded"``), ``"refine"`` or None;
     events go to ``events``. A step in which the bottom turns static is refined
     until it is short enough to place the event in time: at most
     :data:`EVENT_TIME_TOL` of the time reached and, on a ramp, short enough that the
-    feed changes by at most :data:`EVENT_FEED_TOL` of itself.
+    feed changes by at most :data:`EVENT_FEED_TOL` of itself. Once the feed has
+    stopped for good, a step in which max|u| falls to the creep velocity of the
+    layer's depth is refined (:func:`heaptransient.run.events.short_enough`) and
+    ``events["t_arrest"]`` interpolated in it (log max|u|), as in a fixed-drive run;
+    it is removed again if the flow picks up.
     """
 
     def __init__(self, eq, events):
         self.eq, self.events = eq, events
         m = eq.scene.material
         self.mu_s, self.mu_2 = m.mu_s, m.mu_2
+        self.can_arrest = eq.schedule.final <= 0
+        self.peak = None  # max|u| of the last accepted state (arrest)
         self.plane = eq.geometry.kind == "incline"
         self.h_b = _yield_depth(math.tan(eq.geometry.theta_b), eq.scene.width, m) if self.plane else None
         self.flowed = False
@@ -177,7 +184,36 @@ class PhaseMonitor:
     def _tan(self, y):
         return math.tan(self.eq.geometry.angle(y[self.eq.cells])[0])
 
+    def _arrest(self, y0, t0, y1, t1):
+        """``"refine"``, or (max|u| at y1, the arrest time or None, whether that time is new) after this step."""
+        eq, n = self.eq, self.eq.cells
+        if not self.can_arrest or t1 < eq.schedule.last_change:
+            return None, self.events.get("t_arrest"), False
+        peak0 = peak_speed(y0[:n]) if self.peak is None else self.peak
+        peak1 = peak_speed(y1[:n])
+        creep = eq.scene.numerics.creep_velocity(eq.geometry.scale(y1[n])[0] * eq.grid.depth)
+        if peak1 > creep:
+            return peak1, None, True
+        if peak0 <= creep:
+            return peak1, self.events.get("t_arrest", float(t0)), True
+        if not short_enough(t0, t1):
+            return "refine"
+        return peak1, log_interpolate(t0, peak0, t1, peak1, creep), True
+
     def __call__(self, y0, t0, y1, t1):
+        arrest = self._arrest(y0, t0, y1, t1)
+        if arrest == "refine":
+            return "refine"
+        reason = self._phases(y0, t0, y1, t1)
+        if reason != "refine":
+            self.peak, t_arrest, changed = arrest
+            if changed and t_arrest is None:
+                self.events.pop("t_arrest", None)
+            elif changed:
+                self.events["t_arrest"] = t_arrest
+        return reason
+
+    def _phases(self, y0, t0, y1, t1):
         eq, ev, n = self.eq, self.events, self.eq.cells
         if self.plane:
             r0 = eq.bottom_ratio(y0) if self._ratio is None else self._ratio
@@ -297,7 +333,7 @@ def simulate_fed(
             "plane_y": loop["plane_y"],
             "dt": loop["dt"],
             "info": _add_solver_info({**loop["info"]}, current),
-            "monitor": {"flowed": monitor.flowed, "ratio": monitor._ratio},
+            "monitor": {"flowed": monitor.flowed, "ratio": monitor._ratio, "peak": monitor.peak},
             "solver_state": state if at_step else None,
         }
 
@@ -341,6 +377,7 @@ def simulate_fed(
         monitor = PhaseMonitor(eq, events)
         if monitor_state is not None:  # what the interrupted run's monitor had seen
             monitor.flowed, monitor._ratio = monitor_state["flowed"], monitor_state["ratio"]
+            monitor.peak = monitor_state.get("peak")  # absent in checkpoints written before arrests were located
             monitor_state = None
         eq.monitor = monitor
         later = times[times > t] if recorder.times else times[times >= t]
@@ -447,14 +484,17 @@ def _pile(plane, y, out_grid):
 
 
 def _decide_status(result, steady_stop):
+    """Set the status of ``result`` and the times of that status (the others stay None)."""
     d, m = result.diagnostics, result.scene.material
     if result.status == "steady":
-        result.t_steady = steady_stop.t_steady
-        hist_t = np.array(result.solver_info["history_t"])
-        hist_r = np.array(result.solver_info["history_residual"])
-        below = np.nonzero((hist_r < result.scene.run.steady_tol) & (hist_t >= result.pde.schedule.last_change))[0]
-        if below.size:
-            result.t_steady = float(hist_t[below[0]])
+        info = result.solver_info
+        crossing = log_crossing_time(
+            info["history_t"],
+            info["history_residual"],
+            result.scene.run.steady_tol,
+            after=result.pde.schedule.last_change,
+        )
+        result.t_steady = crossing if crossing is not None else steady_stop.t_steady
         return
     if result.status != "unfinished":
         return
@@ -462,22 +502,23 @@ def _decide_status(result, steady_stop):
     creep = num.creep_velocity(d["depth"][-1])
     if result.pde.schedule.final <= 0 and d["peak"][-1] <= creep:
         result.status = "arrested"
-        result.t_arrest = float(result.times[-1])
+        result.t_arrest = result.events.get("t_arrest", float(result.times[-1]))
         return
     from heaptransient.run.diagnostics import late_acceleration
 
     accel = late_acceleration(result.times, d["v_surf"])
-    if result.t_accel is not None and d["tan_theta"][-1] >= m.mu_2 * (1 - 1e-3) and accel is not None and accel > 0:
+    t_accel = result.events.get("t_accel")
+    if t_accel is not None and d["tan_theta"][-1] >= m.mu_2 * (1 - 1e-3) and accel is not None and accel > 0:
         result.status = "accelerating"
         result.surface_acceleration = accel
         tan = d["tan_theta"][-1]
         result.accel_depth = result.scene.width * max(tan - m.mu_2, 0.0) / m.mu_w if result.scene.width else None
         result.notes.append(
-            f"the surface passed θ2 = {m.theta_2_deg:.4g}° at t = {result.t_accel:.6g}: "
+            f"the surface passed θ2 = {m.theta_2_deg:.4g}° at t = {t_accel:.6g}: "
             "the feed exceeds what a steady flow can carry (Q_max), the surface layer accelerates"
         )
         return
-    if result.t_accel is not None:
-        result.notes.append(f"the surface passed θ2 at t = {result.t_accel:.6g} and came back below it")
+    if t_accel is not None:
+        result.notes.append(f"the surface passed θ2 at t = {t_accel:.6g} and came back below it")
     if "t_eroded" not in result.events:
         result.notes.append("not steady at t_end: increase run.t_end")

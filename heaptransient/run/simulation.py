@@ -6,18 +6,24 @@ trackers in simulation time store the states, collect the diagnostics and stop t
 run once it is steady. Afterwards the status is decided:
 
 ``steady``
-    the steady residual fell below ``run.steady_tol`` (``t_steady`` is the first
-    accepted step below it) with a flowing layer;
+    the steady residual fell below ``run.steady_tol`` with a flowing layer
+    (``t_steady``: the crossing, interpolated in log(residual) between the two
+    accepted steps around it);
 ``arrested``
     the flow decayed below the creep velocity of the regularised static bed
-    (``t_arrest``);
+    (``t_arrest``: the crossing of max|u|, located inside the step by
+    :class:`heaptransient.run.events.FixedRunMonitor`);
 ``accelerating``
     the scene has no steady state (θ > θ2, or a flux above Q_max) and the
     surface acceleration over the last fifth of the run stays above half the
-    asymptotic cos θ (tan θ − μ2) instead of decaying to zero (``t_accel``,
-    ``accel_depth``);
-``unfinished``
-    none of these by ``t_end`` (or a transient that disagrees with the prediction).
+    asymptotic cos θ (tan θ − μ2) instead of decaying to zero (``t_accel``: the
+    crossing of that level, located like the arrest; ``accel_depth``,
+    ``surface_acceleration``);
+``unfinished``, ``interrupted``
+    none of these by ``t_end`` (or a transient that disagrees with the prediction);
+    stopped by the user.
+
+A result carries only the times of its status; the others are None.
 """
 
 from __future__ import annotations
@@ -30,6 +36,7 @@ import numpy as np
 
 from heaptransient.column.model import HeapFlowPDE
 from heaptransient.run import diagnostics as diag
+from heaptransient.run import events
 from heaptransient.run.diagnostics import solver_summary  # also heaptransient.run.simulation.solver_summary, as before
 
 
@@ -181,14 +188,15 @@ def simulate(
 
     diagnostics_tracker = diag.DiagnosticsTracker(eq, interrupts())
     stop = diag.SteadyStop(eq, run.steady_tol, interrupts())
+    monitor = events.FixedRunMonitor(eq, state.data, t_start)
     tracker_list = [storage.tracker(interrupts()), diagnostics_tracker, *trackers, stop]
     start = time.perf_counter()
     if eq.exact:
         from heaptransient.solvers import exact as _  # noqa: F401,F811  (registers "heap-exact")
 
-        options = {"solver": "heap-exact"}
+        options = {"solver": "heap-exact", "monitor": monitor}
     else:
-        options = {"solver": "heap-implicit", "method": num.method}
+        options = {"solver": "heap-implicit", "method": num.method, "monitor": monitor}
     final, info = eq.solve(
         state,
         t_range=(t_start, run.t_end),
@@ -213,10 +221,12 @@ def simulate(
         times = np.concatenate([h_times, times])
         series = {k: np.concatenate([np.asarray(h_series[k]), v]) for k, v in series.items()}
     result = Result(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
-    _decide_status(result, stop)
+    _decide_status(result, stop, monitor, t_start)
     if info.get("controller", {}).get("stop_reason") == "User interrupted simulation":
         # py-pde's controller catches Ctrl-C, finalises the trackers and returns what it has
         result.status = "interrupted"
+        result.t_steady = result.t_arrest = result.t_accel = None
+        result.accel_depth = result.surface_acceleration = None
         t_stop = (getattr(eq, "solver_state", None) or {}).get("t", float(times[-1]) if len(times) else t_start)
         result.stopped_at = (float(t_stop), final)  # the solver left the state of that step boundary in final
         result.notes.append(f"interrupted by the user at t* = {t_stop:.6g}")
@@ -237,48 +247,36 @@ def _stored_profiles(storage, cells: int, t_start: float, history_u=None) -> np.
     head = np.empty((0, cells)) if history_u is None else np.asarray(history_u).reshape(-1, cells)
     out = np.empty((head.shape[0] + rows.size, cells))
     out[: head.shape[0]] = head
+    data = getattr(storage, "data", None)  # the stored arrays (a list, or an HDF5 dataset): no field per state
     for j, i in enumerate(rows, start=head.shape[0]):
-        out[j] = storage[int(i)].data
+        out[j] = storage[int(i)].data if data is None else data[int(i)]
     return out
 
 
-def _crossing_time(times, values, level):
-    """First time ``values`` falls below ``level``, interpolating log(value) between steps."""
-    below = np.nonzero(values < level)[0]
-    if below.size == 0:
-        return None
-    i = below[0]
-    if i == 0 or values[i] <= 0 or values[i - 1] <= 0:
-        return float(times[i])
-    la, lb = math.log(values[i - 1]), math.log(values[i])
-    frac = (la - math.log(level)) / (la - lb)
-    return float(times[i - 1] + frac * (times[i] - times[i - 1]))
-
-
-def _decide_status(result, stop):
+def _decide_status(result, stop, monitor, t_start=0.0):
+    """Set the status of ``result`` and the times of that status (and only those)."""
     eq = result.pde
     times, d = result.times, result.diagnostics
-    creep = diag.creep_velocity(eq)
-    # max |u| of each stored state without np.abs(u), a copy of every state (the same values)
-    peak = np.maximum(np.max(result.u, axis=1), -np.min(result.u, axis=1))
     info = result.solver_info
-    if stop.t_steady is not None:
-        hist_t = np.array(info.get("history_t", []))
-        hist_r = np.array(info.get("history_residual", []))
-        result.t_steady = _crossing_time(hist_t, hist_r, result.scene.run.steady_tol) or stop.t_steady
-    if peak[-1] <= creep:
+    if events.peak_speed(result.u[-1]) <= monitor.creep:
         result.status = "arrested"
-        result.t_arrest = diag.first_time(times, peak <= creep)
+        result.t_arrest = monitor.t_arrest
+        if t_start > 0 and monitor.t_arrest == t_start:
+            result.t_arrest = _stored_arrest_time(result, monitor.creep)  # arrested before a resume
         cf = eq.steady
         if cf.regime in ("pile", "plane"):
             result.notes.append(
                 f"the closed form flows (V_surf = {cf.v_surf:.3g}) slower than the creep of the "
-                f"regularised bed ({creep:.3g}): the regularisation hides this flow; use "
+                f"regularised bed ({monitor.creep:.3g}): the regularisation hides this flow; use "
                 "regularisation='exact' (or a much smaller eps)"
             )
         return
-    if result.t_steady is not None:
+    if stop.t_steady is not None:
         result.status = "steady"
+        crossing = events.log_crossing_time(
+            info.get("history_t", []), info.get("history_residual", []), result.scene.run.steady_tol
+        )
+        result.t_steady = crossing if crossing is not None else stop.t_steady
         return
     predicted = eq.steady.regime == "accelerating"
     accel = diag.late_acceleration(times, d["v_surf"])
@@ -286,8 +284,7 @@ def _decide_status(result, stop):
     if predicted and accel is not None and a_pred > 0 and accel >= 0.5 * a_pred:
         result.status = "accelerating"
         result.surface_acceleration = accel
-        rates = np.gradient(d["v_surf"], times)
-        result.t_accel = diag.first_time(times, rates >= 0.5 * a_pred)
+        result.t_accel = monitor.t_accel
         result.accel_depth = eq.steady.accel_depth
         result.notes.append(
             f"no steady state: the surface accelerates at {accel:.4g} (bounded below by "
@@ -301,3 +298,13 @@ def _decide_status(result, stop):
         result.notes.append("still speeding up at t_end: increase run.t_end")
     if not math.isfinite(d["residual"][-1]):
         result.notes.append("non-finite residual")
+
+
+def _stored_arrest_time(result, creep):
+    """The arrest crossing between the stored states around it (a resumed run that started arrested)."""
+    peak = np.maximum(np.max(result.u, axis=1), -np.min(result.u, axis=1))
+    first = diag.first_time(result.times, peak <= creep)
+    i = int(np.searchsorted(result.times, first))
+    if i == 0 or creep <= 0:
+        return first
+    return events.log_interpolate(result.times[i - 1], peak[i - 1], result.times[i], peak[i], creep)

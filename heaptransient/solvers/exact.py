@@ -12,6 +12,7 @@ kinetic energy, for any step.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -45,6 +46,7 @@ class ExactHeapSolver(SolverBase):
         dt_max: float = math.inf,
         method: str = "euler",
         resume_state: dict[str, Any] | None = None,
+        monitor: Callable[[np.ndarray, float, np.ndarray, float], str | None] | None = None,
     ) -> None:
         super().__init__(pde, backend="numpy")
         if not hasattr(pde, "rate_and_jacobian"):
@@ -56,6 +58,8 @@ class ExactHeapSolver(SolverBase):
         num = pde.scene.numerics
         self.tol_gamma, self.tol_u = 10.0 * num.eps, 10.0 * num.wall_velocity_scale
         self.resume_state = resume_state
+        # monitor(u0, t0, u1, t1) sees each step before it is accepted; "refine" retries it shorter
+        self.monitor = monitor
 
     def _predict(self, u0: np.ndarray, t: float, dt: float, sc: np.ndarray) -> np.ndarray:
         self.predictor.info.update(self.info)
@@ -77,6 +81,7 @@ class ExactHeapSolver(SolverBase):
             rhs_evaluations=0,
             jacobian_evaluations=0,
             active_set_passes=0,
+            event_refinements=0,
             dt_adaptive=self.adaptive,
             method="exact-euler",
             order=1,
@@ -128,8 +133,13 @@ class ExactHeapSolver(SolverBase):
                     if err > 1.0:
                         dt_next = shrink_after_rejection(self, dt, t, err, -0.5)
                         continue
+                t1 = t_end if last else t + dt
+                if self.monitor is not None and self.monitor(u, t, u1, t1) == "refine":
+                    info["event_refinements"] += 1  # an event inside the step: locate it with shorter steps
+                    dt_next = 0.25 * dt
+                    continue
                 u = u1
-                t = t_end if last else t + dt
+                t = t1
                 memory.update(du=du, dt=dt)
                 info["steps"] += 1
                 residual = pde.force_residual(pde.mass * du / dt)

@@ -148,6 +148,7 @@ class ImplicitHeapSolver(SolverBase):
         newton_tol: float = 1e-3,
         newton_max_iter: int = 25,
         resume_state: dict[str, Any] | None = None,
+        monitor: Callable[[np.ndarray, float, np.ndarray, float], str | None] | None = None,
     ) -> None:
         super().__init__(pde, backend="numpy")
         try:
@@ -165,6 +166,8 @@ class ImplicitHeapSolver(SolverBase):
         self.dt_min, self.dt_max = dt_min, dt_max
         self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
         self.resume_state = resume_state  # solver_state of an interrupted run, to continue it exactly
+        # monitor(u0, t0, u1, t1) sees each step before it is accepted; "refine" retries it shorter
+        self.monitor = monitor
         self._counts = np.zeros(3, dtype=np.int64)
 
     # -------------------------------------------------------------- Newton
@@ -251,6 +254,7 @@ class ImplicitHeapSolver(SolverBase):
             newton_iterations=0,
             rhs_evaluations=0,
             jacobian_evaluations=0,
+            event_refinements=0,
             dt_adaptive=self.adaptive,
             method=self.method,
             order=self.order,
@@ -298,8 +302,13 @@ class ImplicitHeapSolver(SolverBase):
                 if self.adaptive and err > 1.0:
                     dt_next = shrink_after_rejection(self, dt, t, err, exponent)
                     continue
+                t1 = t_end if last else t + dt
+                if self.monitor is not None and self.monitor(u, t, u1, t1) == "refine":
+                    info["event_refinements"] += 1  # an event inside the step: locate it with shorter steps
+                    dt_next = 0.25 * dt
+                    continue
                 u, f = u1, f1
-                t = t_end if last else t + dt
+                t = t1
                 info["steps"] += 1
                 info["history_t"].append(t)
                 info["history_residual"].append(pde.force_residual(f))
