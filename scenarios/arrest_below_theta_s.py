@@ -8,7 +8,7 @@ the kinetic energy decays monotonically until the flow stops. The pile has no
 flowing layer to size its grid from, so the grid depth is given
 (``grid_depth=40``, below the 26 d deep initial layer).
 
-Expected: status ``arrested`` at t* ≈ 36; the final velocity below 1e-4 of the
+Expected: status ``arrested`` at t* ≈ 35.26 (the crossing of peak|u| below the creep velocity, located inside the step); the final velocity below 1e-4 of the
 initial one; the closed-form regime ``arrested``.
 
 Run time: about 3 s of solving (the creeping static bed takes many small steps).
