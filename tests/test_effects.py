@@ -82,13 +82,13 @@ def test_gravity_is_the_weight_of_the_column():
 
 def test_scene_without_walls_has_no_wall_effect_and_never_evaluates_one(monkeypatch):
     calls = {"n": 0}
-    original = effects.WallFriction.add
+    original = effects.WallFriction.contribute
 
     def counting(self, *args, **kwargs):
         calls["n"] += 1
         return original(self, *args, **kwargs)
 
-    monkeypatch.setattr(effects.WallFriction, "add", counting)
+    monkeypatch.setattr(effects.WallFriction, "contribute", counting)
     from heaptransient import simulate
 
     walled = simulate(Scene().with_overrides(cells=30, width=19, flux=1))

@@ -30,20 +30,20 @@ ROOT = Path(__file__).resolve().parent.parent
 PACKAGE = Path(heaptransient.__file__).resolve().parent
 SCENARIO_FILES = sorted(p.name for p in (ROOT / "scenarios").glob("*.py") if not p.stem.startswith("_"))
 
-# Compiles one small kernel and the stock right-hand side (which pulls in
-# assemble and face_stress), then reports where every kernel's cache lives.
+# Compiles one small kernel and the stock right-hand side (which pulls in the column's
+# assembler and the compiled effects), then reports where every kernel's cache lives.
 PROBE = r"""
 import json, numba, numpy as np
-from heaptransient.column import kernels
-from heaptransient.column import stock_rhs
+from heaptransient import Scene
+from heaptransient.column import assembler, stock_rhs
+from heaptransient.column.effects import stress
+from heaptransient.solvers import newton
 from heaptransient.tools import compiled
-kernels.falsi_point(0.0, -1.0, 1.0, 1.0)
-n = 4
-out = np.empty(n)
-stock_rhs.heap_rate(np.linspace(1.0, 0.0, n), np.ones(n), np.ones(n), np.ones(n), np.zeros(n), np.ones(n),
-                    0.38, 0.64, 0.28, 1e-3, 0, 0.0, out)
-dispatchers = [getattr(kernels, name) for name in dir(kernels) if hasattr(getattr(kernels, name), "stats")]
-dispatchers.append(stock_rhs.heap_rate)
+newton.falsi_point(0.0, -1.0, 1.0, 1.0)
+eq = stock_rhs.StockHeapFlowPDE(Scene().with_overrides(cells=4))
+eq.compiled_rate(np.linspace(1.0, 0.0, 4))
+dispatchers = [getattr(newton, name) for name in dir(newton) if hasattr(getattr(newton, name), "stats")]
+dispatchers += [stock_rhs.heap_rate, assembler.assemble_column, stress.face_stress]
 print(json.dumps({
     "cache_dir": None if compiled.CACHE_DIR is None else str(compiled.CACHE_DIR),
     "paths": {d.__name__: d.stats.cache_path for d in dispatchers},
@@ -78,7 +78,7 @@ def test_kernels_cache_where_the_env_var_says_and_nothing_in_the_package(tmp_pat
     for name, path in info["paths"].items():
         assert path is not None and Path(path).parent == cache, (name, path)
     written = {p.name for p in cache.rglob("*.nbi")}
-    for stem in ("kernels.falsi_point", "kernels.assemble", "kernels.face_stress", "stock_rhs.heap_rate"):
+    for stem in ("newton.falsi_point", "assembler.assemble_column", "stress.face_stress", "stock_rhs.heap_rate"):
         assert any(name.startswith(stem + "-") for name in written), (stem, written)
     assert any(cache.rglob("*.nbc"))
     # numba's global setting is back to the process's own (none here) for other users of numba
@@ -125,11 +125,11 @@ print(json.dumps({{"cache_dir": str(compiled.CACHE_DIR), "value": f(1), "path": 
 
 
 def test_kernel_cache_in_this_process_is_outside_the_package():
-    from heaptransient.column import kernels
+    from heaptransient.solvers import newton
     from heaptransient.tools.compiled import CACHE_DIR
 
     assert CACHE_DIR is None or PACKAGE not in (CACHE_DIR.resolve(), *CACHE_DIR.resolve().parents)
-    path = kernels.newton.stats.cache_path
+    path = newton.newton.stats.cache_path
     assert path is None or Path(path).parent == CACHE_DIR
 
 

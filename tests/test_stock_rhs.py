@@ -66,12 +66,6 @@ def test_stock_solver_runs_on_the_compiled_rhs():
     assert np.max(np.abs(final.data - out.data)) < 1e-3 * eq.velocity_scale
 
 
-def test_unknown_effects_have_no_compiled_form():
-    class Extra(StockHeapFlowPDE):
-        def __init__(self, scene):
-            HeapFlowPDE.__init__(self, scene, extra_effects=[Forcing(lambda t: 0.0)])
-            self.rhs_calls = np.zeros(1, dtype=np.int64)
-            self._kernel_args = self._kernel_arguments()
-
+def test_an_explicitly_time_dependent_effect_has_no_stock_form():
     with pytest.raises(NotImplementedError, match="forcing"):
-        Extra(Scene().with_overrides(cells=10))
+        StockHeapFlowPDE(Scene().with_overrides(cells=10), extra_effects=[Forcing(lambda t: 0.0)])

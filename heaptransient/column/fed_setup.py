@@ -1,6 +1,6 @@
 r"""Building the phases of a fed run: initial state, grids, and the switch from plane to pile.
 
-:func:`build_pde` makes the first phase of a fed scene (:class:`~heaptransient.column.fed_model.FedColumnPDE`):
+:func:`build_pde` makes the first phase of a fed scene (:class:`~heaptransient.column.model.FedColumnPDE`):
 
 - a heap starts at ``run.initial_angle`` (default: the angle at which the pile
   carries :math:`Q_{in}(0)`, :math:`\theta_2` above :math:`Q_{max}`), with the closed-form
@@ -20,8 +20,9 @@ import math
 
 import numpy as np
 
-from heaptransient.column.fed_model import FedColumnPDE, HeapGeometry, InclineGeometry
 from heaptransient.column.grid import DepthGrid
+from heaptransient.column.model import FedColumnPDE
+from heaptransient.column.surface import HeapGeometry, InclineGeometry
 from heaptransient.theory import steady as st
 from heaptransient.theory.fed_steady import fed_steady_state, plane_depth, threshold_flux
 from heaptransient.theory.feed import FeedSchedule

@@ -1,31 +1,57 @@
-r"""The py-pde PDE of a heap flow: the momentum balance assembled from effects.
+r"""The py-pde PDE of a column: the momentum balance assembled from effects, under a fixed or moving surface.
 
 .. math::
 
-    \phi\,\partial_t u = \phi\sin\theta + \partial_z\tau - \frac{2\mu_w P}{W}\,\mathrm{sgn}(u),
+    \phi\,\partial_t u = \phi\sin\theta + \partial_z\tau - \frac{2\mu_w P}{W}\,\mathrm{sgn}(u)
+        \;[-\,\phi\,\dot s\,\partial_\zeta(\beta u)],
     \qquad \tau = \mu(I)\,P\,\frac{\partial_z u}{|\partial_z u|},\quad P = \phi\cos\theta\,z,\quad I = \frac{|\partial_z u|}{\sqrt P},
 
 for u(z, t) in 0 ≤ z ≤ D with τ = 0 at the free surface and u = 0 at the grid
 bottom D (a rigid rough bottom z_b, or, for a pile, a depth below the yield depth
-where the bed is static). The semi-discrete form
-:math:`M\dot u = F(u, t) = \sum_e F^e(u, t)` with the lumped mass
-:math:`M_i = \phi\,\Delta z_i` is built by :mod:`heaptransient.column.effects`.
+where the bed is static). One class, :class:`ColumnPDE`, for every column: the
+surface is a strategy (:mod:`heaptransient.column.surface`) and the terms are the
+effects a scene switches on (:mod:`heaptransient.column.effects`; an effect that is
+off is not in :attr:`ColumnPDE.effects`, nor in the compiled assembler,
+:mod:`heaptransient.column.assembler`). On the grid in ζ (:math:`z = \ell\zeta`) the
+state is :math:`y = v = \ell u` for a fixed surface (ℓ = 1) and :math:`y = (v, s, A)`
+for a moving one (the surface variable and the outflux :math:`A = \int q\,dt`), with
+:math:`M\dot y = F(y, t)`, :math:`M = \mathrm{diag}(\phi\Delta\zeta, 1, 1)`.
 
-:class:`HeapFlowPDE` is a :class:`pde.PDEBase`: ``evolution_rate`` serves py-pde's
-stock solvers (numpy backend), while :class:`heaptransient.solvers.implicit.ImplicitHeapSolver`
-uses :meth:`HeapFlowPDE.rate_and_jacobian` directly.
+:class:`HeapFlowPDE` builds the fixed-drive column of a scene; :class:`FedColumnPDE`
+the fed one (:mod:`heaptransient.column.fed_setup` makes its phases). Both are
+:class:`ColumnPDE`; the solvers of :mod:`heaptransient.solvers` step them through the
+protocol :class:`heaptransient.solvers.protocol.Column` (``"heap-implicit"``,
+``"heap-exact"``, ``"heap-fed"``); ``evolution_rate`` of a fixed column serves py-pde's
+stock solvers.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from pde import PDEBase, ScalarField
 
-from heaptransient.column.effects import Forcing, Gravity, MuIStress, WallFriction
+from heaptransient.column import freshness
+from heaptransient.column.assembler import column_params
+from heaptransient.column.effects import Advection, Bands, Effect, Gravity, MuIStress, SurfaceState, WallFriction
 from heaptransient.column.grid import MAPPINGS, DepthGrid
+from heaptransient.column.surface import FixedSurface, HeapGeometry, InclineGeometry
 from heaptransient.errors import InputError
+from heaptransient.solvers.linear import BorderedJacobian
+from heaptransient.solvers.protocol import Border, YieldProblem
+
+_compiled_sources_checked = False
+
+
+def _check_compiled_sources() -> None:
+    """Once per process: recompile the cached column code if one of its sources changed (:mod:`.freshness`)."""
+    global _compiled_sources_checked
+    if not _compiled_sources_checked:
+        _compiled_sources_checked = True
+        sources = freshness.column_sources()
+        freshness.refresh("column", sources, freshness.cached_functions(sources))
 
 
 class ShallowGridError(InputError):
@@ -109,148 +135,292 @@ def _initial_steady(scene):
     return steady_state(scene.material, scene.width, tan_theta=tan0, bottom=scene.bottom.depth)
 
 
-class HeapFlowPDE(PDEBase):
-    """Depth-resolved momentum balance of a heap flow between smooth side walls.
+class ColumnPDE(PDEBase):
+    """One depth column under a fixed or moving free surface (module docstring).
 
     Parameters
     ----------
     scene : heaptransient.Scene
-    drive : bool
-        include gravity (``False`` gives the free spin-down used in energy tests).
-    extra_effects : sequence of :class:`heaptransient.column.effects.Effect`
-        further terms (e.g. a manufactured forcing).
+    grid : :class:`~heaptransient.column.grid.DepthGrid` in ζ (in z when ℓ = 1)
+    geometry : :class:`~heaptransient.column.surface.FixedSurface`, :class:`HeapGeometry` or :class:`InclineGeometry`
+    effects : the effects that are on (:class:`heaptransient.column.effects.Effect`)
+    u0 : initial velocities; ``surface0`` = (s, A) of a moving surface
+    schedule : the feed :class:`heaptransient.theory.feed.FeedSchedule` of a moving surface
+    velocity_scale, state_scale : reference sizes of u and s for the error control
+    exact : the exact-yield mode (the regularised stress then only seeds each step)
     """
 
     explicit_time_dependence = False
     check_implementation = False
+    monitor: Any = None
+    """None, or ``monitor(y0, t0, y1, t1)`` seen by the solver before each step is accepted."""
+    solver_state: dict[str, Any] | None = None
+    """Written by the solver at every step boundary it hands back (the resume state of checkpoints)."""
+    solver_info: dict[str, Any] | None = None
+    """The running solver's counters (read by checkpoints between steps)."""
 
-    def __init__(self, scene, *, drive=True, extra_effects=()):
+    def __init__(
+        self,
+        scene: Any,
+        grid: DepthGrid,
+        geometry: Any,
+        effects: list[Effect] | tuple[Effect, ...],
+        *,
+        u0: np.ndarray | None = None,
+        surface0: tuple[float, float] | None = None,
+        schedule: Any = None,
+        velocity_scale: float = 1.0,
+        state_scale: float = 1.0,
+        exact: bool = False,
+    ) -> None:
         super().__init__()
-        self.scene = scene
-        self.steady = scene.steady()
-        m, num = scene.material, scene.numerics
-        self.tan_theta = self.steady.tan_theta
-        theta = math.atan(self.tan_theta)
-        self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
-        self.grid = DepthGrid(grid_depth(scene, self.steady), num.cells, num.grid)
-        self.mass = m.phi * self.grid.widths
-        effects = []
-        if drive:
-            effects.append(Gravity(self.grid, m.phi, self.sin_theta))
-        self.exact = num.regularisation == "exact"
-        # the exact mode keeps a regularised stress: it seeds the active sets of each step
-        kind = "sqrt" if self.exact else num.regularisation
-        self.stress = MuIStress(self.grid, m.phi, self.cos_theta, m, num.eps, kind)
-        self.step_residual = math.inf  # set by the exact solver after each step
-        effects.append(self.stress)
-        if scene.width is not None:
-            effects.append(WallFriction(self.grid, m.phi, self.cos_theta, m.mu_w, scene.width, num.wall_velocity_scale))
-        effects.extend(extra_effects)
+        _check_compiled_sources()
+        self.scene, self.grid, self.geometry, self.schedule = scene, grid, geometry, schedule
+        self.cells = grid.cells
+        self.phi = scene.material.phi
+        self.exact = exact
+        self.velocity_scale, self.state_scale = velocity_scale, state_scale
+        self.moving = geometry.extra > 0
         self.effects = tuple(effects)
-        self.explicit_time_dependence = any(isinstance(e, Forcing) for e in self.effects)
-        self._body = None  # the u-independent force (cached when it does not depend on t)
-        self._force_scale = m.phi * self.sin_theta
-        v_ref = self.steady.v_surf if (self.steady.v_surf or 0) > 0 and math.isfinite(self.steady.v_surf) else 1.0
-        if not self.exact:
-            v_ref = max(v_ref, num.creep_velocity(self.grid.depth))  # no tolerance can ask for less
-        self.velocity_scale = v_ref
+        self.stress = next(e for e in self.effects if isinstance(e, MuIStress))
+        self.extra = np.array([float(surface0[0]), float(surface0[1])]) if self.moving else np.empty(0)
+        reference = geometry.state(self.extra[0]) if self.moving else geometry.state()
+        for effect in self.effects:
+            effect.reference = reference
+            effect.cells = grid.cells
+        self.explicit_time_dependence = self.moving or any(e.explicit_time for e in self.effects)
+        widths = grid.widths
+        self.mass = np.concatenate([self.phi * widths, [1.0, 1.0]]) if self.moving else self.phi * widths
+        self.flux_weights = widths
+        self.border = Border(geometry.kappa, np.ascontiguousarray(widths, dtype=float)) if self.moving else None
+        # the compiled assembler adds the body forces first, then the u-dependent effects (as the kernel always did)
+        self._compiled_order = tuple(e for e in self.effects if not e.depends_on_u) + tuple(
+            e for e in self.effects if e.depends_on_u
+        )
+        if next(e for e in self._compiled_order if e.depends_on_u) is not self.stress:
+            raise ValueError("the μ(I) stress must be the first effect that depends on u (it sets the Jacobian bands)")
+        self._surface_params = geometry.params(widths)
+        self._time_dependent = any(e.explicit_time for e in self.effects)
+        self._compiled: Any = None
+        self._body: np.ndarray | None = None
+        self._u0 = None if u0 is None else np.asarray(u0, dtype=float).copy()
+        self._exact_record: tuple[np.ndarray, float] | None = None
 
     # ------------------------------------------------------------ py-pde API
     @property
-    def field_grid(self):
-        """The py-pde grid of the state (ξ ∈ [0, 1])."""
+    def field_grid(self) -> Any:
+        """The py-pde grid of the velocities (ξ ∈ [0, 1])."""
         return self.grid.field_grid
 
-    def make_state(self, u=None, label="u"):
-        """A :class:`pde.ScalarField` holding the cell velocities ``u`` (default: the scene's initial profile)."""
+    def make_state(self, u: np.ndarray | None = None, label: str = "u") -> ScalarField:
+        """A :class:`pde.ScalarField` of cell velocities ``u`` (default: the initial profile)."""
         return self.grid.field(self.initial_velocity() if u is None else u, label)
 
-    def evolution_rate(self, state, t=0.0):
-        """du/dt = M⁻¹ F(u) as a field (for py-pde's stock solvers)."""
+    def initial_velocity(self) -> np.ndarray:
+        """The initial cell velocities."""
+        assert self._u0 is not None
+        return self._u0
+
+    def evolution_rate(self, state: ScalarField, t: float = 0.0) -> ScalarField:
+        """du/dt = M⁻¹ F(u) as a field (for py-pde's stock solvers; a fixed surface only)."""
+        if self.moving:
+            raise NotImplementedError(
+                "a column with a moving surface carries its surface state outside the field; solve it with "
+                "solver='heap-fed' (heaptransient.solvers.fed), not with py-pde's stock solvers"
+            )
         return ScalarField(state.grid, self.rate(state.data, t) / self.mass, label="du/dt")
 
-    # ------------------------------------------------------- numerical core
-    def rate(self, u, t=0.0):
-        """F(u, t): the force per unit area on every cell."""
-        out = np.zeros_like(u)
-        for effect in self.effects:
-            effect.add(u, t, out)
-        return out
+    # ----------------------------------------------------------- the state
+    @property
+    def surface(self) -> float:
+        """The surface variable s (σ on a heap, H on an incline) of a moving surface."""
+        return float(self.extra[0])
 
-    def rate_and_jacobian(self, u, t=0.0):
-        """F(u, t) and ∂F/∂u in LAPACK band layout (3, N)."""
-        out = np.zeros_like(u)
-        jac = np.zeros((3, u.size))
-        for effect in self.effects:
-            effect.add(u, t, out, jac)
-        return out, jac
+    def pack(self, u: np.ndarray, extra: np.ndarray | None = None) -> np.ndarray:
+        """State vector y = (ℓ u, s, A) (y = u for a fixed surface)."""
+        if not self.moving:
+            return np.array(u, dtype=float)
+        extra = self.extra if extra is None else extra
+        scale, _ = self.geometry.scale(extra[0])
+        return np.concatenate([scale * np.asarray(u, dtype=float), extra])
 
-    def body_force(self, t=0.0):
-        """The u-independent part of F (gravity, forcing) at time t: what the compiled Newton adds to the stress."""
-        if self._body is None or self.explicit_time_dependence:
-            body = np.zeros(self.grid.cells)
+    def unpack(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u, [s, A]) of a state vector."""
+        n = self.cells
+        if not self.moving:
+            return np.array(y[:n]), np.empty(0)
+        scale, _ = self.geometry.scale(y[n])
+        return y[:n] / scale, y[n:].copy()
+
+    def unpack_into(self, y: np.ndarray, u: np.ndarray) -> None:
+        """u[...] = the velocities of y; the surface unknowns of y become :attr:`extra`."""
+        values, extra = self.unpack(y)
+        u[...] = values
+        self.extra[...] = extra
+
+    def geometry_at(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> SurfaceState:
+        """The :class:`~heaptransient.column.effects.SurfaceState` of y (ṡ from the feed at t)."""
+        if not self.moving:
+            return self.stress.reference
+        return self.geometry.state(float(y[self.cells]), self.surface_rate(y, t, piece))
+
+    def flux(self, y: np.ndarray) -> float:
+        r""":math:`q = \int u\,dz = \sum_i \Delta\zeta_i v_i`."""
+        return float(np.dot(self.flux_weights, y[: self.cells]))
+
+    def surface_rate(self, y: np.ndarray, t: float, piece: int | None = None) -> float:
+        r""":math:`\dot s = \kappa\,(Q_{in}(t) - q)`."""
+        return self.geometry.kappa * (self.schedule.value(t, piece) - self.flux(y))
+
+    # ------------------------------------------------------- numpy forms
+    def rate(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> np.ndarray:
+        """F(y, t): the force per unit area on every cell (then ṡ and q for a moving surface)."""
+        return self._assemble(y, t, piece, False)[0]
+
+    def rate_and_jacobian(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> tuple[np.ndarray, Any]:
+        """F and its Jacobian: the (3, N) bands (fixed surface) or a :class:`~heaptransient.solvers.linear.BorderedJacobian`."""
+        return self._assemble(y, t, piece, True)
+
+    def _assemble(self, y: np.ndarray, t: float, piece: int | None, jacobian: bool) -> tuple[np.ndarray, Any]:
+        n = self.cells
+        geo = self.geometry_at(y, t, piece)
+        out = np.zeros(n + self.geometry.extra)
+        rate = out[:n]
+        v = y[:n]
+        bands = None
+        if jacobian:
+            bands = Bands(np.zeros((3, n)), np.zeros(n), np.zeros(n)) if self.moving else Bands(np.zeros((3, n)))
+        for effect in self.effects:
+            effect.contribute(v, geo, t, rate, bands)
+        if not self.moving:
+            return out, None if bands is None else bands.tri
+        out[n] = geo.s_dot
+        out[n + 1] = self.flux(y)
+        if bands is None:
+            return out, None
+        return out, BorderedJacobian(bands.tri, bands.adv, bands.col, self.geometry.kappa, self.flux_weights)
+
+    def body_force(self, t: float = 0.0) -> np.ndarray:
+        """The u-independent part of F (gravity, forcing) at time t, on the fixed surface."""
+        if self._body is None or self._time_dependent:
+            body = np.zeros(self.cells)
+            reference = self.stress.reference
             for effect in self.effects:
                 if not effect.depends_on_u:
-                    effect.add(None, t, body)
-            if self.explicit_time_dependence:
+                    effect.contribute(body, reference, t, body)
+            if self._time_dependent:
                 return body
             self._body = body
         return self._body
 
-    @property
-    def kernel_arguments(self):
-        """(spacing, pressure, wall, μs, μ2, I0, γ̇ε, kind code, uε) of :func:`heaptransient.column.kernels.assemble`.
+    # ------------------------------------------------- the solver protocol
+    def compiled(self, t: float = 0.0) -> Any:
+        """The compiled column at time t (:func:`~heaptransient.column.assembler.column_params`)."""
+        if self._compiled is None or self._time_dependent:
+            system = column_params(tuple(e.compiled(t) for e in self._compiled_order), self._surface_params)
+            if self._time_dependent:
+                return system
+            self._compiled = system
+        return self._compiled
 
-        uε = 0 means no side walls (the kernel then skips the wall term). Raises
-        TypeError for an effect that depends on u and has no compiled form.
-        """
-        from heaptransient.column.kernels import KINDS
+    def feed(self, t: float, piece: int | None = None) -> float:
+        """Q_in(t) (0 for a fixed surface)."""
+        return float(self.schedule.value(t, piece)) if self.moving else 0.0
 
-        wall, eps_u = np.zeros(self.grid.cells), 0.0
-        for effect in self.effects:
-            if isinstance(effect, WallFriction):
-                wall, eps_u = effect.coefficient, effect.eps_u
-            elif effect.depends_on_u and effect is not self.stress:
-                raise TypeError(f"effect {effect.name!r} depends on u and has no compiled form")
-        mu_s, mu_2, i0, eps, kind = self.stress.params
-        return (
-            self.stress.spacing,
+    def next_breakpoint(self, t: float) -> float:
+        """The feed's next knot after t (inf for a fixed surface)."""
+        return self.schedule.next_breakpoint(t) if self.moving else math.inf
+
+    def piece_of_step(self, t0: float, t1: float) -> int | None:
+        """The feed's piece of the step [t0, t1] (None for a fixed surface)."""
+        return self.schedule.piece_of_step(t0, t1) if self.moving else None
+
+    def error_scale(self, y0: np.ndarray, y1: np.ndarray | None, atol: float, rtol: float) -> np.ndarray:
+        """atol·ℓ·v_ref + rtol·|v| on cells, atol·s_ref + rtol·|s| on s, inf on A (not error-controlled)."""
+        mag = np.abs(y0) if y1 is None else np.maximum(np.abs(y0), np.abs(y1))
+        if not self.moving:
+            return atol * self.velocity_scale + rtol * mag
+        n = self.cells
+        ell, _ = self.geometry.scale(y0[n])
+        sc = np.empty_like(y0)
+        sc[:n] = atol * ell * self.velocity_scale + rtol * mag[:n]
+        sc[n] = atol * self.state_scale + rtol * mag[n]
+        sc[n + 1] = math.inf  # the outflux follows q
+        return sc
+
+    def step_residual(self, y: np.ndarray, t: float, piece: int | None, rate: np.ndarray) -> float:
+        """Residual of the accepted state y whose force is ``rate`` (exact mode: remembered for :meth:`residual`)."""
+        value = self.residual(y, t, piece, rate=rate) if self.moving else self.force_residual(rate)
+        if self.exact:
+            self._exact_record = (np.array(y), value)
+        return value
+
+    def yield_problem(self) -> YieldProblem:
+        """The column as an incremental energy for the exact-yield step (fixed surface)."""
+        m = self.scene.material
+        walls = [e for e in self.effects if isinstance(e, WallFriction)]
+        return YieldProblem(
+            self.mass,
             self.stress.pressure,
-            wall,
-            float(mu_s),
-            float(mu_2),
-            float(i0),
-            float(eps),
-            KINDS[kind],
-            float(eps_u),
+            self.stress.spacing,
+            m.mu_s,
+            m.mu_2 - m.mu_s,
+            m.i0,
+            walls[0].coefficient if walls else np.zeros_like(self.mass),
         )
 
-    def residual(self, u, t=0.0):
-        r"""Relative residual of the steady equation (:meth:`force_residual` of F(u)).
+    def yield_tolerances(self) -> tuple[float, float]:
+        """Shear rate and velocity below which the predictor's faces and cells seed as rigid and at rest."""
+        num = self.scene.numerics
+        return 10.0 * num.eps, 10.0 * num.wall_velocity_scale
 
-        In the exact mode F is multivalued; the residual is then :math:`\max_i\phi|\dot u_i|/(\phi\sin\theta)`
-        of the last exact step, which the solver records.
+    # ------------------------------------------------------------ residuals
+    def residual(
+        self, y: np.ndarray, t: float = 0.0, piece: int | None = None, rate: np.ndarray | None = None
+    ) -> float:
+        r"""Steady residual of state y: the force imbalance (:meth:`force_residual`), and for a moving surface
+        the larger of it and the feed imbalance :math:`|Q_{in} - q|/Q_{in}`.
+
+        In the exact mode F is multivalued: the residual of a state is that of the
+        force :math:`M\Delta u/h` of the exact step that ended at it (:meth:`step_residual`
+        records it), and infinite for a state no exact step ended at (the initial one:
+        a column at rest just above θs has a tiny imbalance but is not steady).
         """
         if self.exact:
-            return self.step_residual
-        return self.force_residual(self.rate(u, t))
+            return self._exact_residual(y, t)
+        f = self.rate(y, t, piece) if rate is None else rate
+        if not self.moving:
+            return self.force_residual(f)
+        n = self.cells
+        geo = self.geometry_at(y, t, piece)
+        momentum = self.force_residual(f[:n], geo)
+        q_in = self.schedule.value(t, piece)
+        balance = abs(q_in - f[n + 1]) / max(q_in, 1e-300)
+        return max(momentum, balance)
 
-    def force_residual(self, rate):
+    def force_residual(self, rate: np.ndarray, geo: SurfaceState | None = None) -> float:
         r"""Force imbalance relative to the weight: :math:`\sqrt{\sum_i F_i^2/\Delta z_i \,/\, D}\,/\,(\phi\sin\theta)`.
 
-        The depth-weighted RMS of the force density F_i/Δz_i: the roundoff of F in the
-        tiny cells at the surface of a fine grid does not dominate it.
+        The depth-weighted RMS of the force density F_i/Δz_i (:math:`\Delta z_i = \ell\Delta\zeta_i`):
+        the roundoff of F in the tiny cells at the surface of a fine grid does not dominate it.
         """
-        density = np.dot(rate * rate, 1.0 / self.grid.widths) / self.grid.depth
-        return float(math.sqrt(density) / self._force_scale)
+        geo = self.stress.reference if geo is None else geo
+        ell = geo.ell
+        density = float(np.dot(rate * rate, 1.0 / (ell * self.grid.widths))) / (ell * self.grid.depth)
+        return float(math.sqrt(density) / (self.phi * geo.sin))
 
-    def explicit_dt_limit(self, u, t=0.0):
-        r"""Largest stable explicit-Euler step at ``u``: :math:`2/
-        ho(M^{-1}J)`.
+    def _exact_residual(self, u: np.ndarray, t: float) -> float:
+        record = self._exact_record
+        if record is not None and np.array_equal(record[0], u):
+            return record[1]
+        return math.inf  # no exact step ended at u: its residual is not known (and not small)
 
-                :math:`M^{-1}J` is similar to the symmetric tridiagonal
-                :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly: the whole of
-                it up to 10⁴ cells, beyond only its two ends (by bisection, to round-off).
+    def explicit_dt_limit(self, u: np.ndarray, t: float = 0.0) -> float:
+        r"""Largest stable explicit-Euler step at ``u``: :math:`2/\rho(M^{-1}J)` (fixed surface).
+
+        :math:`M^{-1}J` is similar to the symmetric tridiagonal
+        :math:`M^{-1/2} J M^{-1/2}`, whose spectrum is computed exactly: the whole of
+        it up to 10⁴ cells, beyond only its two ends (by bisection, to round-off).
         """
         from scipy.linalg import eigvalsh_tridiagonal
 
@@ -265,8 +435,97 @@ class HeapFlowPDE(PDEBase):
             eig = np.concatenate([eigvalsh_tridiagonal(diag, off, select="i", select_range=(k, k)) for k in (0, n - 1)])
         return 2.0 / float(np.max(np.abs(eig)))
 
-    # --------------------------------------------------------- initial data
-    def initial_velocity(self):
+    # ------------------------------------------------- moving-surface diagnostics
+    def face_ratio(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """|τ|/P on faces 1..N and the face depths z."""
+        geo = self.geometry_at(y) if not self.moving else self.geometry.state(float(y[self.cells]))
+        _, tau, _ = self.stress.face_stress(y[: self.cells], geo)
+        return np.abs(tau) / self.stress.face_pressure(geo), geo.ell * self.grid.faces[1:]
+
+    def bottom_ratio(self, y: np.ndarray) -> float:
+        """|τ|/P on the grid's bottom face: μs or less once the bottom is static."""
+        return float(self.face_ratio(y)[0][-1])
+
+    def yield_depth(self, y: np.ndarray) -> float:
+        """Deepest depth where |τ|/P reaches μs (interpolated between faces), in grain diameters."""
+        ratio, faces = self.face_ratio(y)
+        mu_s = self.scene.material.mu_s
+        above = np.nonzero(ratio >= mu_s)[0]
+        if above.size == 0:
+            return 0.0
+        j = above[-1]
+        if j == faces.size - 1:
+            return float(faces[-1])
+        frac = (ratio[j] - mu_s) / (ratio[j] - ratio[j + 1])
+        return float(faces[j] + frac * (faces[j + 1] - faces[j]))
+
+    def diagnose(self, y: np.ndarray, t: float) -> dict[str, float]:
+        """Scalar diagnostics of the state ``y`` of a moving surface (:data:`heaptransient.run.fed_simulation.FIELDS`)."""
+        u, (s, outflux) = self.unpack(y)
+        theta, _ = self.geometry.angle(s)
+        ell, _ = self.geometry.scale(s)
+        widths = ell * self.grid.widths
+        return {
+            "v_surf": self.grid.surface_value(u),
+            "q": self.flux(y),
+            "h": self.yield_depth(y),
+            "kinetic_energy": 0.5 * self.phi * float(np.dot(widths, u * u)),
+            "residual": self.residual(y, t),
+            "theta": math.degrees(theta),
+            "tan_theta": math.tan(theta),
+            "surface": self.geometry.surface_height(s),
+            "depth": ell * self.grid.depth,
+            "bottom_ratio": float(self.face_ratio(y)[0][-1]),
+            "feed": self.schedule.value(t),
+            "stored_mass": self.geometry.stored_mass(s),
+            "outflux": float(outflux),
+            "peak": float(np.max(np.abs(u))),
+        }
+
+    def depths(self, s: float | None = None) -> np.ndarray:
+        """Cell-centre depths z at surface state ``s`` (default: the current one)."""
+        ell, _ = self.geometry.scale(self.surface if s is None else s) if self.moving else (1.0, 0.0)
+        return ell * self.grid.centres
+
+    def grid_in_z(self, s: float | None = None) -> DepthGrid:
+        """The cell grid in z at surface state ``s``: a :class:`DepthGrid` scaled by ℓ."""
+        ell, _ = self.geometry.scale(self.surface if s is None else s) if self.moving else (1.0, 0.0)
+        return DepthGrid(ell * self.grid.depth, self.grid.cells, self.grid.mapping)
+
+
+class HeapFlowPDE(ColumnPDE):
+    """The fixed-drive column of a scene: a heap or plane at the scene's angle between smooth side walls.
+
+    Parameters
+    ----------
+    scene : heaptransient.Scene
+    drive : bool
+        include gravity (``False`` gives the free spin-down used in energy tests).
+    extra_effects : sequence of :class:`heaptransient.column.effects.Effect`
+        further terms (e.g. a manufactured forcing).
+    """
+
+    def __init__(self, scene: Any, *, drive: bool = True, extra_effects: Any = ()) -> None:
+        steady = scene.steady()
+        m, num = scene.material, scene.numerics
+        grid = DepthGrid(grid_depth(scene, steady), num.cells, num.grid)
+        exact = num.regularisation == "exact"
+        effects: list[Effect] = [Gravity(grid, m.phi)] if drive else []
+        # the exact mode keeps a regularised stress: it seeds the active sets of each step
+        effects.append(MuIStress(grid, m.phi, m, num.eps, "sqrt" if exact else num.regularisation))
+        if scene.width is not None:
+            effects.append(WallFriction(grid, m.phi, m.mu_w, scene.width, num.wall_velocity_scale))
+        effects.extend(extra_effects)
+        v_ref = steady.v_surf if (steady.v_surf or 0) > 0 and math.isfinite(steady.v_surf) else 1.0
+        if not exact:
+            v_ref = max(v_ref, num.creep_velocity(grid.depth))  # no tolerance can ask for less
+        super().__init__(scene, grid, FixedSurface(steady.tan_theta), effects, velocity_scale=v_ref, exact=exact)
+        self.steady = steady
+        self.tan_theta = steady.tan_theta
+        theta = math.atan(self.tan_theta)
+        self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
+
+    def initial_velocity(self) -> np.ndarray:
         """Cell velocities of the scene's initial condition (``run.initial``, ``run.initial_angle``)."""
         from heaptransient.theory.steady import velocity_profile
 
@@ -286,10 +545,53 @@ class HeapFlowPDE(PDEBase):
             )
         return factor * self.closed_form(z)
 
-    def closed_form(self, z=None):
+    def closed_form(self, z: np.ndarray | None = None) -> np.ndarray:
         """The paper's steady profile at depths ``z`` (default: the cell centres)."""
         from heaptransient.theory.steady import velocity_profile
 
         z = self.grid.centres if z is None else z
         s = self.scene
         return velocity_profile(z, self.tan_theta, s.width, s.material, s.bottom.depth)
+
+
+class FedColumnPDE(ColumnPDE):
+    """The column of a fed scene under a moving surface (``geometry`` a :class:`HeapGeometry` or :class:`InclineGeometry`).
+
+    ``u0, s0, outflux0`` are the initial velocities, surface variable and outflux;
+    ``target`` the closed-form steady state the run heads for (it sets the velocity scale).
+    """
+
+    def __init__(
+        self,
+        scene: Any,
+        geometry: Any,
+        grid: DepthGrid,
+        schedule: Any,
+        u0: np.ndarray,
+        s0: float,
+        outflux0: float = 0.0,
+        target: Any = None,
+    ) -> None:
+        m, num = scene.material, scene.numerics
+        effects: list[Effect] = [Gravity(grid, m.phi), MuIStress(grid, m.phi, m, num.eps, num.regularisation)]
+        if scene.width is not None:
+            effects.append(WallFriction(grid, m.phi, m.mu_w, scene.width, num.wall_velocity_scale))
+        effects.append(Advection(geometry.beta(grid.faces), m.phi))
+        v_ref = getattr(target, "v_surf", None)
+        super().__init__(
+            scene,
+            grid,
+            geometry,
+            effects,
+            u0=u0,
+            surface0=(s0, outflux0),
+            schedule=schedule,
+            velocity_scale=v_ref if v_ref is not None and math.isfinite(v_ref) and v_ref > 0 else 1.0,
+            state_scale=max(abs(float(s0)), 1e-2) if geometry.kind == "incline" else 1.0,
+        )
+        self.target = target
+
+
+__all__ = [
+    "ColumnPDE", "FedColumnPDE", "HeapFlowPDE", "HeapGeometry", "InclineGeometry", "ShallowGridError", "grid_depth",
+]  # fmt: skip

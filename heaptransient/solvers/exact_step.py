@@ -36,28 +36,36 @@ converge the step is reported as failed and retried smaller.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy.linalg.lapack import dgtsv
 
-from heaptransient.column.effects import WallFriction
+from heaptransient.solvers.schemes import STOPPED, Scheme
+from heaptransient.tools import interrupt
+
+if TYPE_CHECKING:
+    from heaptransient.solvers.protocol import YieldProblem
 
 
 class ExactStep:
-    """Exact backward-Euler steps for a :class:`~heaptransient.column.model.HeapFlowPDE`."""
+    """Exact backward-Euler steps of a column given as a :class:`~heaptransient.solvers.protocol.YieldProblem`.
 
-    def __init__(self, eq, max_passes=None):
-        m = eq.scene.material
-        self.eq = eq
-        self.mass = eq.mass
-        self.pressure = eq.stress.pressure  # faces 1..N
-        self.spacing = eq.stress.spacing
-        self.yield_stress = m.mu_s * self.pressure
-        self.dmu, self.i0 = m.mu_2 - m.mu_s, m.i0
+    ``body_force(t)`` is the u-independent force g(t) (gravity, forcing).
+    """
+
+    def __init__(
+        self, problem: YieldProblem, body_force: Callable[[float], np.ndarray], max_passes: int | None = None
+    ) -> None:
+        self.mass = problem.mass
+        self.pressure = problem.pressure  # faces 1..N
+        self.spacing = problem.spacing
+        self.yield_stress = problem.mu_s * self.pressure
+        self.dmu, self.i0 = problem.dmu, problem.i0
         self.scale = self.i0 * np.sqrt(self.pressure)  # I0 √P: shear rate at which I = I0
-        walls = [e for e in eq.effects if isinstance(e, WallFriction)]
-        self.wall = walls[0].coefficient if walls else np.zeros_like(self.mass)
-        self.sources = tuple(e for e in eq.effects if not e.depends_on_u)
+        self.wall = problem.wall
+        self.body_force = body_force
         self.n = self.mass.size
         # a pass moves a stationary front by at least a cell: a front that has to cross
         # the whole grid in one step needs as many passes as there are cells
@@ -65,33 +73,27 @@ class ExactStep:
         self.passes = 0
 
     # ------------------------------------------------------------ pieces
-    def body_force(self, t):
-        """The u-independent forces g(t) (gravity, forcing)."""
-        out = np.zeros(self.n)
-        for effect in self.sources:
-            effect.add(None, t, out)
-        return out
 
-    def _rate_stress(self, gamma, faces=slice(None)):
+    def _rate_stress(self, gamma: np.ndarray, faces: Any = slice(None)) -> tuple[np.ndarray, np.ndarray]:
         """ψ'(γ̇) and ψ''(γ̇) on the faces ``faces`` (indices into faces 1..N)."""
         a = np.abs(gamma)
         scale, pressure = self.scale[faces], self.pressure[faces]
         den = scale + a
         return self.dmu * pressure * a / den * np.sign(gamma), self.dmu * pressure * scale / den**2
 
-    def shear_rates(self, u):
+    def shear_rates(self, u: np.ndarray) -> np.ndarray:
         padded = np.append(u, 0.0)
         return np.diff(padded) / self.spacing
 
     # ------------------------------------------------------------- plugs
-    def _plugs(self, sheared):
+    def _plugs(self, sheared: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Start and end cells of the plugs: a plug ends at a sheared face or at the wall."""
         ends = np.nonzero(sheared[:-1])[0]  # face k+1 (index k) sheared -> plug ends at cell k
         starts = np.concatenate([[0], ends + 1])
         stops = np.concatenate([ends, [self.n - 1]])
         return starts, stops
 
-    def _solve_plugs(self, u0, h, g, sheared, sigma, moving, rho, guess):
+    def _solve_plugs(self, u0: Any, h: Any, g: Any, sheared: Any, sigma: Any, moving: Any, rho: Any, guess: Any) -> Any:
         """Velocities of the moving plugs (others 0) for fixed sets; None if Newton fails."""
         starts, stops = self._plugs(sheared)
         count = starts.size
@@ -108,7 +110,7 @@ class ExactStep:
             moving, np.bincount(cell_plug, weights=guess * self.mass) / np.bincount(cell_plug, weights=self.mass), 0.0
         )
 
-        def residual(U):
+        def residual(U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             nxt = np.append(U[1:], 0.0)  # plug below (the wall after the last)
             gamma = (nxt - U) / spacing
             dpsi, d2psi = self._rate_stress(gamma, below)
@@ -150,7 +152,9 @@ class ExactStep:
         return None
 
     # -------------------------------------------------------------- step
-    def step(self, u0, h, t, guess, tol_gamma, tol_u):
+    def step(
+        self, u0: np.ndarray, h: float, t: float, guess: np.ndarray, tol_gamma: float, tol_u: float
+    ) -> np.ndarray | None:
         """Exact BE step from ``u0`` over ``h`` at time ``t`` (sets seeded by ``guess``); None on failure."""
         g = self.body_force(t)
         gamma = self.shear_rates(guess)
@@ -194,12 +198,25 @@ class ExactStep:
         return None
 
     @staticmethod
-    def _carry_plug_states(starts, prev_starts, prev_moving, prev_rho, plug_u):
+    def _carry_plug_states(starts: Any, prev_starts: Any, prev_moving: Any, prev_rho: Any, plug_u: Any) -> Any:
         """Plug states for a new partition: a plug inherits from the old plug holding its first cell."""
         owner = np.searchsorted(prev_starts, starts, side="right") - 1
         return prev_moving[owner], prev_rho[owner]
 
-    def _update(self, u0, h, g, u, U, starts, stops, sheared, sigma, moving, rho):
+    def _update(
+        self,
+        u0: Any,
+        h: Any,
+        g: Any,
+        u: Any,
+        U: Any,
+        starts: Any,
+        stops: Any,
+        sheared: Any,
+        sigma: Any,
+        moving: Any,
+        rho: Any,
+    ) -> Any:
         """Check the dual conditions; return (changed, sets...) with the violations switched."""
         sheared, sigma = sheared.copy(), sigma.copy()
         moving_new, rho_new = moving.copy(), rho.copy()
@@ -264,3 +281,73 @@ class ExactStep:
                         moving_new[p], rho_new[p] = True, (1.0 if tau_b > hi else -1.0)
                         changed = True
         return changed, sheared, sigma, moving_new, rho_new
+
+
+class ExactEuler(Scheme):
+    r"""Adaptive exact-yield backward Euler: every step is :meth:`ExactStep.step`.
+
+    The active sets of a step are seeded by a regularised backward-Euler Newton step
+    (the column's regularised stress, the predictor only); the local error is
+    estimated from the second difference of successive states,
+    :math:`\tfrac12\,|\Delta u_n - (h_n/h_{n-1})\Delta u_{n-1}|` (none for the first
+    step). Backward Euler of a convex energy is unconditionally stable and, with the
+    drive off, never raises the kinetic energy, for any step. The steady residual of
+    an accepted step is that of its force :math:`M\Delta u/h`.
+    """
+
+    label = "exact-euler"
+    order = 1
+    needs_rate = False
+
+    def __init__(self, solver: Any) -> None:
+        super().__init__(solver)
+        pde = solver.pde
+        self.exact = ExactStep(pde.yield_problem(), pde.body_force)
+        self.tol_gamma, self.tol_u = pde.yield_tolerances()
+        self.memory: dict[str, Any] = {"t": None, "du": None, "dt": None}
+
+    @property
+    def exponent(self) -> float:
+        return -0.5
+
+    def counters(self) -> dict[str, Any]:
+        return {"active_set_passes": 0}
+
+    def restore(self, resume_state: dict[str, Any]) -> None:
+        if resume_state.get("du") is not None:
+            self.memory.update(
+                t=float(resume_state["t"]),
+                du=np.asarray(resume_state["du"], dtype=float),
+                dt=float(resume_state["dt_prev"]),
+            )
+
+    def begin(self, t: float) -> None:
+        if self.memory["t"] != t:
+            self.memory.update(du=None, dt=None)
+
+    def state(self, t: float) -> dict[str, Any]:
+        self.memory["t"] = t
+        return {"du": self.memory["du"], "dt_prev": self.memory["dt"]}
+
+    def step(self, y0: np.ndarray, f0: np.ndarray | None, t: float, dt: float, piece: int | None) -> Any:
+        solver, info = self.solver, self.solver.info
+        sc = self._scales(y0)
+        out = solver._newton(y0.copy(), t + dt, piece, solver.pde.mass * y0, dt, sc)
+        guess = y0 if out is None else out[0]
+        if interrupt.requested:  # after the predictor's Newton: drop the step, stop at its start
+            return STOPPED
+        passes = self.exact.passes
+        u1 = self.exact.step(y0, dt, t + dt, guess, self.tol_gamma, self.tol_u)
+        info["active_set_passes"] += self.exact.passes - passes
+        if u1 is None or not np.all(np.isfinite(u1)):
+            return None
+        err = 0.0
+        if solver.adaptive and self.memory["du"] is not None:
+            est = 0.5 * ((u1 - y0) - (dt / self.memory["dt"]) * self.memory["du"])
+            err = solver.error_norm(est, self._scales(y0, u1))
+        return u1, None, err
+
+    def accept(self, y0: np.ndarray, y1: np.ndarray, f1: Any, t1: float, dt: float, piece: int | None) -> float:
+        du = y1 - y0
+        self.memory.update(du=du, dt=dt)
+        return self.solver.pde.step_residual(y1, t1, piece, self.solver.pde.mass * du / dt)

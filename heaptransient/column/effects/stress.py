@@ -1,0 +1,255 @@
+r"""The μ(I) stress: divergence of the regularised shear stress on the cell faces.
+
+.. math::  F_i = \tau_{i+1} - \tau_i, \qquad
+           \tau_j = \tau\!\left(\dot\gamma_j, P_j\right),\quad
+           \dot\gamma_j = \frac{v_j - v_{j-1}}{\ell^2(\zeta_j - \zeta_{j-1})},\quad
+           P_j = \phi\cos\theta\,\ell\,\zeta_j,
+
+on faces j = 1..N, with :math:`\tau_0 = 0` at the free surface (P = 0) and the grid
+bottom j = N a rigid no-slip wall (:math:`v_N = 0` on the face, half a cell below
+the last centre): the rough bottom of a plane, or the static bed under a pile.
+τ is the regularised μ(I) law of :func:`heaptransient.theory.rheology.stress`
+(``sqrt``, ``capped``, ``papanastasiou``), whose numpy form this module imports; the
+compiled face law :func:`face_stress` is its twin, cell by cell.
+
+Jacobian: with :math:`k_j = \partial_{\dot\gamma}\tau_j/(\ell^2\Delta_j)`,
+:math:`\partial\tau_j/\partial v_j = k_j`, :math:`\partial\tau_j/\partial v_{j-1} = -k_j`
+(tridiagonal, symmetric negative semi-definite). For a moving surface
+
+.. math::  \frac{\partial\tau_j}{\partial s} = \partial_{\dot\gamma}\tau_j\,\Big(-\frac{2\dot\gamma_j\ell'}{\ell}\Big)
+           + \partial_P\tau_j\;\phi\zeta_j\,(-\sin\theta\,\theta'\ell + \cos\theta\,\ell'),
+
+with :math:`\partial_P\tau` of :func:`stress_pressure_derivative`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from heaptransient.column.effects.base import Bands, Effect, SurfaceState, compiled_form
+from heaptransient.theory.rheology import REGULARISATIONS, stress
+from heaptransient.tools.compiled import cached_njit
+
+KINDS = {name: code for code, name in enumerate(REGULARISATIONS)}
+"""Regularisation names of :func:`heaptransient.theory.rheology.stress` -> codes of the compiled law."""
+
+
+def stress_pressure_derivative(
+    gamma: Any, pressure: Any, mu_s: float, mu_2: float, i0: float, eps: float, kind: str = "sqrt"
+) -> np.ndarray:
+    r""":math:`\partial\tau/\partial P` at fixed :math:`\dot\gamma` of :func:`heaptransient.theory.rheology.stress`.
+
+    With :math:`\mu = \mu_s + \Delta\mu\,g/(I_0\sqrt P + g)`, :math:`g = |\dot\gamma|`,
+
+    .. math:: \frac{\partial(\mu P)}{\partial P} = \mu - \frac{\Delta\mu\,I_0\,g\sqrt P}{2\,(I_0\sqrt P + g)^2},
+
+    times the regularised sign of each kind (``capped``: :math:`\mu_s\dot\gamma/\varepsilon`
+    where the cap holds).
+    """
+    gamma = np.asarray(gamma, dtype=float)
+    g = np.abs(gamma)
+    sqrt_p = np.sqrt(pressure)
+    den = i0 * sqrt_p + g
+    dmu = mu_2 - mu_s
+    mu = mu_s + dmu * g / den
+    d_mu_p = mu - dmu * i0 * g * sqrt_p / (2.0 * den**2)
+    if kind == "sqrt":
+        return d_mu_p * gamma / np.sqrt(gamma * gamma + eps * eps)
+    if kind == "capped":
+        capped = mu * eps > mu_s * g
+        return np.where(capped, mu_s * gamma / eps, d_mu_p * np.sign(gamma))
+    if kind == "papanastasiou":
+        return d_mu_p * np.sign(gamma) * (1.0 - np.exp(-g / eps))
+    raise ValueError(f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}")
+
+
+class MuIStress(Effect):
+    """Divergence of the regularised μ(I) shear stress (module docstring)."""
+
+    name = "stress"
+    dissipative = True
+
+    def __init__(self, grid: Any, phi: float, material: Any, eps: float, kind: str) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}")
+        self.grid_spacing = np.ascontiguousarray(grid.spacing, dtype=float)
+        self.grid_faces = np.ascontiguousarray(grid.faces[1:], dtype=float)
+        self.phi = float(phi)
+        self.params = (material.mu_s, material.mu_2, material.i0, eps, kind)
+        self._padded = np.zeros(grid.cells + 1)
+        self._faces_at: tuple[SurfaceState | None, np.ndarray, np.ndarray] = (None, self.grid_spacing, self.grid_faces)
+
+    def _faces(self, geo: SurfaceState) -> tuple[np.ndarray, np.ndarray]:
+        """(face spacing, face pressure) at ``geo``, kept for the last surface state (a fixed column has one)."""
+        cached, spacing, pressure = self._faces_at
+        if geo is not cached:
+            spacing, pressure = self.face_spacing(geo), self.face_pressure(geo)
+            self._faces_at = (geo, spacing, pressure)
+        return spacing, pressure
+
+    # the geometry of the faces at a surface state
+    def face_spacing(self, geo: SurfaceState | None = None) -> np.ndarray:
+        r"""Face spacing in z, :math:`\ell^2\Delta_j` per unit v (faces 1..N)."""
+        geo = self.reference if geo is None else geo
+        return geo.ell * geo.ell * self.grid_spacing
+
+    def face_pressure(self, geo: SurfaceState | None = None) -> np.ndarray:
+        r""":math:`P_j = \phi\cos\theta\,\ell\,\zeta_j` on faces 1..N."""
+        geo = self.reference if geo is None else geo
+        return self.phi * geo.cos * geo.ell * self.grid_faces
+
+    @property
+    def spacing(self) -> np.ndarray:
+        """Face spacing of the fixed column."""
+        return self.face_spacing()
+
+    @property
+    def pressure(self) -> np.ndarray:
+        """Face pressure of the fixed column."""
+        return self.face_pressure()
+
+    def face_stress(self, v: np.ndarray, geo: SurfaceState | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Shear rate, stress and dτ/dγ̇ on faces 1..N."""
+        geo = self.reference if geo is None else geo
+        padded = self._padded
+        padded[:-1] = v
+        padded[-1] = 0.0  # no-slip bottom
+        spacing, pressure = self._faces(geo)
+        gamma = np.diff(padded) / spacing
+        tau, dtau = stress(gamma, pressure, *self.params)
+        return gamma, tau, dtau
+
+    def contribute(
+        self, v: np.ndarray, geo: SurfaceState, t: float, rate: np.ndarray, bands: Bands | None = None
+    ) -> None:
+        gamma, tau, dtau = self.face_stress(v, geo)
+        rate += tau
+        rate[1:] -= tau[:-1]
+        if bands is None:
+            return
+        tri = bands.tri
+        k = dtau / self._faces(geo)[0]  # dτ_j/dv_j = k_j, dτ_j/dv_{j-1} = -k_j
+        tri[1] -= k
+        tri[1, 1:] -= k[:-1]
+        tri[0, 1:] += k[:-1]
+        tri[2, :-1] += k[:-1]
+        if geo.moving:
+            dtau_p = stress_pressure_derivative(gamma, self.face_pressure(geo), *self.params)
+            dp_ds = self.phi * self.grid_faces * (-geo.sin * geo.dtheta * geo.ell + geo.cos * geo.dell)
+            dtau_s = dtau * (-2.0 * gamma * geo.dell / geo.ell) + dtau_p * dp_ds
+            bands.col[:] += dtau_s
+            bands.col[1:] -= dtau_s[:-1]
+
+    def dissipation(self, u: np.ndarray, t: float = 0.0) -> float:
+        r"""Rate of work of the stress, :math:`\sum_j \tau_j\dot\gamma_j(\zeta_j - \zeta_{j-1}) \ge 0` (fixed column)."""
+        gamma, tau, _ = self.face_stress(u)
+        return float(np.dot(tau * gamma, self.spacing))
+
+    def compiled(self, t: float = 0.0) -> tuple[Any, ...]:
+        mu_s, mu_2, i0, eps, kind = self.params
+        return (
+            TAG,
+            self.grid_spacing,
+            self.grid_faces,
+            self.phi,
+            float(mu_s),
+            float(mu_2),
+            float(i0),
+            float(eps),
+            KINDS[kind],
+        )
+
+
+@cached_njit
+def face_stress(
+    gamma: float, p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int, with_jac: bool
+) -> tuple[float, float]:
+    """τ(γ̇, P) and (with ``with_jac``, else 0) ∂τ/∂γ̇ on one face: :func:`heaptransient.theory.rheology.stress`, compiled."""
+    g_abs = abs(gamma)
+    sqrt_p = math.sqrt(p)
+    den = i0 * sqrt_p + g_abs
+    frac = g_abs / den if den > 0 else 1.0
+    mu = mu_s + (mu_2 - mu_s) * frac
+    sign = 1.0 if gamma > 0 else (-1.0 if gamma < 0 else 0.0)
+    p_dmu = 0.0
+    if with_jac:
+        p_dmu = (mu_2 - mu_s) * i0 * sqrt_p * p / (den * den) if den > 0 else 0.0
+    dtau = 0.0
+    if kind == 0:
+        root = math.sqrt(gamma * gamma + eps * eps)
+        tau = mu * p * (gamma / root)
+        if with_jac:
+            dtau = p_dmu * g_abs / root + mu * p * eps * eps / (root * root * root)
+    elif kind == 1:
+        eta_max = mu_s * p / eps
+        if mu * eps > mu_s * g_abs:
+            tau, dtau = eta_max * gamma, eta_max
+        else:
+            tau, dtau = mu * p * sign, p_dmu
+    else:
+        decay = math.exp(-g_abs / eps)
+        tau = mu * p * sign * (1.0 - decay)
+        if with_jac:
+            dtau = p_dmu * (1.0 - decay) + mu * p * decay / eps
+    return tau, dtau
+
+
+@cached_njit
+def pressure_derivative(gamma: float, p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int) -> float:
+    """∂τ/∂P at fixed γ̇ on one face: :func:`stress_pressure_derivative`, compiled."""
+    g = abs(gamma)
+    sqrt_p = math.sqrt(p)
+    den = i0 * sqrt_p + g
+    dmu = mu_2 - mu_s
+    mu = mu_s + dmu * g / den
+    d_mu_p = mu - dmu * i0 * g * sqrt_p / (2.0 * den * den)
+    sign = 1.0 if gamma > 0 else (-1.0 if gamma < 0 else 0.0)
+    if kind == 0:
+        return d_mu_p * gamma / math.sqrt(gamma * gamma + eps * eps)
+    if kind == 1:
+        return mu_s * gamma / eps if mu * eps > mu_s * g else d_mu_p * sign
+    return d_mu_p * sign * (1.0 - math.exp(-g / eps))
+
+
+@cached_njit
+def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any, with_jac: bool) -> None:
+    """Compiled twin of :meth:`MuIStress.contribute`, face by face from the surface down.
+
+    It *sets* the tridiagonal bands (the assembler does not clear them): every column
+    has a stress, and it is the first effect that depends on v (the body forces add none).
+    """
+    out, jac, a, c = dest
+    ell, dell, sin, cos, dtheta, _ = geo
+    _, grid_spacing, faces, phi, mu_s, mu_2, i0, eps, kind = p
+    pc = phi * cos * ell
+    ell2 = ell * ell
+    dp = phi * (-sin * dtheta * ell + cos * dell)
+    tau_above = 0.0
+    k_above = 0.0
+    ds_above = 0.0
+    for i in range(n):
+        below = y[i + 1] if i + 1 < n else 0.0
+        spacing = ell2 * grid_spacing[i]
+        pressure = pc * faces[i]
+        gamma = (below - y[i]) / spacing
+        tau, dtau = face_stress(gamma, pressure, mu_s, mu_2, i0, eps, kind, with_jac)
+        out[i] = out[i] + tau - tau_above
+        if with_jac:
+            k = dtau / spacing  # dτ_j/dv_j = -k, dτ_j/dv_{j+1} = k (face below cell j)
+            # the stress, on in every column and the first effect that depends on v, sets the bands
+            jac[1, i] = -k - k_above
+            jac[0, i] = k_above  # ∂F_{i-1}/∂v_i, LAPACK super-diagonal (column i)
+            jac[2, i] = k if i + 1 < n else 0.0  # ∂F_{i+1}/∂v_i, sub-diagonal (column i)
+            k_above = k
+            if moving:
+                dtau_p = pressure_derivative(gamma, pressure, mu_s, mu_2, i0, eps, kind)
+                ds = dtau * (-2.0 * gamma * dell / ell) + dtau_p * dp * faces[i]
+                c[i] += ds - ds_above
+                ds_above = ds
+        tau_above = tau
+
+
+TAG = compiled_form(add_stress)

@@ -1,0 +1,296 @@
+r"""The adaptive step controller of every heaptransient solver; the schemes plug into it.
+
+It integrates :math:`M\dot y = F(y, t)` of a :class:`~heaptransient.solvers.protocol.Column`
+through py-pde (a :class:`pde.solvers.base.SolverBase`: ``eq.solve(state, t_range,
+solver=NAME, ...)``), one step of a :class:`~heaptransient.solvers.schemes.Scheme` at a time:
+
+* **step size.** A step is accepted when its error estimate ``err`` (RMS relative to
+  ``atol·ref + rtol·|y|``) is ≤ 1 and the next one is :math:`h\,\min(5, \max(0.2, 0.9\,\mathrm{err}^{-1/(p+1)}))`;
+  a rejected step is retried with :math:`h\max(0.2, 0.9\,\mathrm{err}^{-1/(p+1)})`. With
+  ``adaptive=False`` the step stays what it is (and a rejection or failure is an error).
+* **failures.** A stage whose Newton iteration fails (no convergence, a singular or
+  non-finite step) is retried with a quarter of the step; below ``dt_min``
+  :class:`pde.solvers.base.ConvergenceError` says what to change.
+* **landing.** A step never crosses the column's breakpoints (the knots of a feed
+  schedule, :meth:`~heaptransient.solvers.protocol.Column.next_breakpoint`) nor the end of
+  the call; a step clipped to them says nothing about the next step size.
+* **events.** Before a step is accepted ``pde.monitor(y0, t0, y1, t1)`` (if set) sees it:
+  ``"refine"`` retries it with a quarter of its size (an event inside it needs a
+  shorter step), a string is a reason to stop (the step is accepted, ``info["stop"]``
+  set, and the run ends through py-pde's :class:`~pde.trackers.base.FinishedSimulation`).
+* **interrupts.** A requested stop (:mod:`heaptransient.tools.interrupt`) is honoured
+  between steps and between the stages of a step (the step is then dropped).
+* **history and resume.** ``info`` counts steps, rejections, Newton iterations and
+  failures and records the steady residual after every step; at every boundary it
+  hands back, the controller writes :attr:`~heaptransient.solvers.protocol.Column.solver_state`:
+  what a resumed run (``resume_state=``) needs to take exactly the steps this one takes next.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+from pde.solvers.base import ConvergenceError, SolverBase
+from pde.trackers.base import FinishedSimulation
+
+from heaptransient.solvers.exact_step import ExactEuler
+from heaptransient.solvers.newton import OK, newton
+from heaptransient.solvers.schemes import STOPPED, TRBDF2, BackwardEuler, Scheme
+from heaptransient.tools import interrupt
+
+if TYPE_CHECKING:
+    from pde.tools.typing import StepperType, TField
+
+    from heaptransient.solvers.protocol import Column
+
+NEWTON_HINT = (
+    "Loosen the stress regularisation (increase numerics.eps), refine the grid (numerics.cells) "
+    "or start from a smoother initial profile."
+)
+_EMPTY = np.empty(0)
+SCHEMES: dict[str, type[Scheme]] = {"trbdf2": TRBDF2, "euler": BackwardEuler, "exact": ExactEuler}
+"""The schemes by ``method`` name."""
+
+
+class ColumnSolver(SolverBase):
+    """The one step controller (module docstring); subclasses name a configuration for py-pde."""
+
+    name = ""
+    methods: ClassVar[tuple[str, ...]] = ("trbdf2", "euler")
+    """The schemes this configuration offers (keys of :data:`SCHEMES`)."""
+    aliases: ClassVar[dict[str, str]] = {}
+    """Other names a configuration accepts for its schemes."""
+    newton_hint: ClassVar[str] = NEWTON_HINT
+    pde: Column  # type: ignore[assignment]  # a Column is a py-pde PDEBase (heaptransient.column.model.ColumnPDE)
+
+    def __init__(
+        self,
+        pde: Column,
+        *,
+        backend: str = "numpy",
+        method: str | None = None,
+        adaptive: bool = True,
+        rtol: float = 1e-4,
+        atol: float = 1e-6,
+        dt_min: float = 1e-12,
+        dt_max: float = math.inf,
+        newton_tol: float = 1e-3,
+        newton_max_iter: int = 25,
+        resume_state: dict[str, Any] | None = None,
+    ) -> None:
+        super().__init__(pde, backend="numpy")  # type: ignore[arg-type]  # a Column is a PDEBase
+        if not hasattr(pde, "compiled"):
+            raise TypeError(
+                f"solver {self.name!r} needs a heaptransient.HeapFlowPDE (a heaptransient column); "
+                "use py-pde's own solvers for other equations"
+            )
+        self.check_column(pde)
+        method = self.aliases.get(method, method) if method is not None else self.methods[0]
+        if method not in self.methods:
+            raise ValueError(f"method = {method!r} is not known; choose one of {', '.join(self.methods)}")
+        self.scheme: Scheme = SCHEMES[method](self)
+        self.method = method
+        self.order = self.scheme.order
+        self.adaptive = adaptive
+        self.rtol, self.atol = rtol, atol
+        self.dt_min, self.dt_max = dt_min, dt_max
+        self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
+        self.resume_state = resume_state  # solver_state of an interrupted run, to continue it exactly
+        self._counts = np.zeros(3, dtype=np.int64)
+        self._border = pde.border
+        n = pde.cells
+        # the Newton matrix of the last solve: the error filter reads it before the next solve overwrites it
+        self._jac = np.empty((3, n))
+        self._parts = (_EMPTY, _EMPTY) if self._border is None else (np.empty(n), np.empty(n))
+        self._kappa: float = 0.0 if self._border is None else self._border.kappa
+        self._weights: np.ndarray = _EMPTY if self._border is None else self._border.weights
+        self._work = np.empty(5 * n)
+
+    def check_column(self, pde: Column) -> None:
+        """Refuse a column this configuration cannot step (TypeError naming the solver)."""
+
+    # -------------------------------------------------------------- Newton
+    def _newton(
+        self,
+        y: np.ndarray,
+        t: float,
+        piece: int | None,
+        const: np.ndarray,
+        scale: float,
+        sc: np.ndarray,
+        t_feed: float | None = None,
+    ) -> tuple[np.ndarray, np.ndarray, Any] | None:
+        """Solve R(y) = M y − scale·F(y, t) − const = 0 in place; (y, F(y), the Newton matrix's parts) or None.
+
+        The whole iteration is one compiled call (:func:`heaptransient.solvers.newton.newton`)
+        on the column's compiled assembler; ``t_feed`` (default t) is when the feed is taken.
+        """
+        pde, info, counts, border = self.pde, self.info, self._counts, self._border
+        rate, jac, parts = np.empty_like(y), self._jac, self._parts
+        counts[:] = 0
+        q_in = 0.0 if border is None else pde.feed(t if t_feed is None else t_feed, piece)
+        status = newton(
+            pde.compiled(t), y, const, scale, pde.mass, sc, self.newton_tol, self.newton_max_iter,
+            q_in, self._kappa, self._weights, rate, jac, parts, counts,
+        )  # fmt: skip
+        info["newton_iterations"] += int(counts[0])
+        info["rhs_evaluations"] += int(counts[1])
+        info["jacobian_evaluations"] += int(counts[2])
+        if status != OK:
+            return None
+        system = (jac, None if border is None else (parts[0], parts[1], self._kappa, self._weights))
+        return y, rate, system
+
+    def _step(self, y0: np.ndarray, f0: np.ndarray | None, t: float, dt: float, piece: int | None) -> Any:
+        """One step of the scheme: (y1, f1, err), None if a Newton solve failed, :data:`STOPPED` on a stop request."""
+        return self.scheme.step(y0, f0, t, dt, piece)
+
+    def error_norm(self, estimate: np.ndarray, sc: np.ndarray) -> float:
+        """RMS of ``estimate/sc`` over the error-controlled unknowns (finite scales)."""
+        if self._border is None:
+            return math.sqrt(np.mean((estimate / sc) ** 2))
+        n = self.pde.cells
+        return math.sqrt((np.sum((estimate[:n] / sc[:n]) ** 2) + (estimate[n] / sc[n]) ** 2) / (n + 1))
+
+    # -------------------------------------------------------- step sizes
+    def shrink_after_failure(self, dt: float, t: float) -> float:
+        """Step size after a failed implicit solve: a quarter, or ConvergenceError saying what to change."""
+        self.info["newton_failures"] += 1
+        dt_next = dt * 0.25
+        if not self.adaptive or dt_next < self.dt_min:
+            raise ConvergenceError(f"{self.name}: Newton failed at t = {t:.6g} with dt = {dt:.3g}. {self.newton_hint}")
+        return dt_next
+
+    def shrink_after_rejection(self, dt: float, t: float, err: float) -> float:
+        """Step size after a step whose error estimate ``err`` exceeded 1 (or ConvergenceError below dt_min)."""
+        self.info["rejected"] += 1
+        dt_next = dt * max(0.2, 0.9 * err**self.scheme.exponent)
+        if dt_next < self.dt_min:
+            raise ConvergenceError(
+                f"{self.name}: step size fell below dt_min = {self.dt_min:g} at t = {t:.6g}; "
+                "loosen numerics.rtol/atol or the regularisation numerics.eps"
+            )
+        return dt_next
+
+    # ------------------------------------------------------- py-pde contract
+    def make_stepper(self, state: TField, dt: float | None = None) -> StepperType:
+        """Return ``stepper(state, t_start, t_end) -> t_end``; advances ``state.data`` (and the column's surface)."""
+        dt = 1e-3 if dt is None else dt
+        info, pde, scheme = self.info, self.pde, self.scheme
+        info.update(
+            dt=float(dt),
+            steps=0,
+            rejected=0,
+            newton_failures=0,
+            newton_iterations=0,
+            rhs_evaluations=0,
+            jacobian_evaluations=0,
+            dt_adaptive=self.adaptive,
+            method=scheme.label,
+            order=self.order,
+            stochastic=False,
+            backend="numpy",
+            history_t=[],
+            history_residual=[],
+            dt_last=float(dt),
+            dt_next=float(dt),
+            dt_max_accepted=0.0,
+            stop=None,
+            event_refinements=0,
+        )
+        info.update(scheme.counters())
+        moving = self._border is not None
+        cache: dict[str, Any] = {"t": None, "y": None, "f": None, "piece": None, "u": None}
+        rs = self.resume_state
+        if rs:
+            info["dt_next"] = float(rs["dt_next"])
+            if "dt_last" in rs:
+                info["dt_last"] = float(rs["dt_last"])
+            if rs.get("y") is not None:
+                f = rs.get("f")
+                cache.update(
+                    t=float(rs["t"]),
+                    y=np.array(rs["y"]),
+                    f=None if f is None else np.array(f),
+                    piece=rs.get("piece"),
+                    u=np.array(state.data),
+                )
+            scheme.restore(rs)
+        pde.solver_info = info  # read by checkpoints between steps
+
+        def stepper(state: TField, t_start: float, t_end: float) -> float:
+            t = t_start
+            if cache["t"] == t and np.array_equal(cache["u"], state.data):
+                y, f, f_piece = cache["y"], cache["f"], cache["piece"]  # first-same-as-last
+            else:
+                y, f, f_piece = pde.pack(state.data), None, None
+            scheme.begin(t)
+            dt_next = info["dt_next"]
+            while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+                if interrupt.requested:  # a requested stop happens here, between steps
+                    finish(state, t, y, f, f_piece, dt_next)  # the run's checkpoint takes this step boundary
+                    interrupt.check()
+                t_stop = min(t_end, pde.next_breakpoint(t))
+                dt = min(dt_next, self.dt_max, t_stop - t)
+                last = dt >= (t_stop - t) * (1 - 1e-12)
+                if last:  # land exactly on the end or a knot (a feed's mass is booked exactly)
+                    dt = t_stop - t
+                piece = pde.piece_of_step(t, t + dt)
+                if scheme.needs_rate and (f is None or f_piece != piece):
+                    f = pde.rate(y, t, piece)
+                    f_piece = piece
+                    info["rhs_evaluations"] += 1
+                out = self._step(y, f, t, dt, piece)
+                if out is STOPPED:
+                    continue
+                if out is None:
+                    dt_next = self.shrink_after_failure(dt, t)
+                    continue
+                y1, f1, err = out
+                if self.adaptive and err > 1.0:
+                    dt_next = self.shrink_after_rejection(dt, t, err)
+                    continue
+                t1 = t_stop if last else t + dt
+                reason = pde.monitor(y, t, y1, t1) if pde.monitor is not None else None
+                if reason == "refine":  # an event inside the step: locate it with shorter steps
+                    info["event_refinements"] += 1
+                    dt_next = 0.25 * dt
+                    continue
+                residual = scheme.accept(y, y1, f1, t1, dt, piece)
+                y, f, t = y1, f1, t1
+                info["steps"] += 1
+                info["history_t"].append(t)
+                info["history_residual"].append(residual)
+                if self.adaptive:
+                    grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**scheme.exponent))
+                    # a step clipped to the end or a knot says nothing about the next one
+                    dt_next = max(dt_next, dt * grow) if last else dt * grow
+                info["dt_last"] = dt
+                info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
+                if reason:
+                    finish(state, t, y, f, f_piece, dt_next)
+                    info["stop"] = reason
+                    raise FinishedSimulation(f"{reason} at t = {t:.6g}")
+            finish(state, t, y, f, f_piece, dt_next)
+            return t
+
+        def finish(
+            state: TField, t: float, y: np.ndarray, f: np.ndarray | None, f_piece: int | None, dt_next: float
+        ) -> None:
+            pde.unpack_into(y, state.data)
+            info["dt_next"] = dt_next
+            info["t_reached"] = t
+            cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
+            # what a resumed run needs to take exactly the steps this one takes next
+            solver_state: dict[str, Any] = {"t": t}
+            if moving:
+                solver_state.update(y=y, f=f, piece=None if f_piece is None else int(f_piece))
+            solver_state["dt_next"] = dt_next
+            if moving:
+                solver_state["dt_last"] = info["dt_last"]
+            solver_state.update(scheme.state(t))
+            pde.solver_state = solver_state
+
+        return stepper  # type: ignore[return-value]  # StepperType is generic in the field
