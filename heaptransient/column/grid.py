@@ -31,6 +31,7 @@ Cell i spans the faces :math:`z_i, z_{i+1}` (surface :math:`z_0 = 0`, grid botto
 from __future__ import annotations
 
 from dataclasses import dataclass
+from dataclasses import field as computed
 from functools import cached_property
 
 import numpy as np
@@ -68,8 +69,17 @@ class DepthGrid:
     cells: int
     mapping: str = "quadratic"
     rigid_bottom: bool = False
+    # computed in __post_init__ from the four above
+    faces: np.ndarray = computed(init=False, repr=False)
+    """Depths of the faces 0..N (0 at the surface, ``depth`` at the bottom)."""
+    centres: np.ndarray = computed(init=False, repr=False)
+    """Depths of the cell centres."""
+    widths: np.ndarray = computed(init=False, repr=False)
+    """Cell widths Δz_i."""
+    spacing: np.ndarray = computed(init=False, repr=False)
+    """Distances between the centres either side of faces 1..N (the last: centre to bottom face)."""
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "mapping", resolve_mapping(self.mapping, self.rigid_bottom))
         xi = np.linspace(0.0, 1.0, self.cells + 1)
         xi_c = 0.5 * (xi[1:] + xi[:-1])

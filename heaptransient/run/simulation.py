@@ -189,14 +189,15 @@ def simulate(
     diagnostics_tracker = diag.DiagnosticsTracker(eq, interrupts())
     stop = diag.SteadyStop(eq, run.steady_tol, interrupts())
     monitor = events.FixedRunMonitor(eq, state.data, t_start)
+    eq.monitor = monitor  # the solver shows it every step before accepting it (solvers.protocol.Column.monitor)
     tracker_list = [storage.tracker(interrupts()), diagnostics_tracker, *trackers, stop]
     start = time.perf_counter()
     if eq.exact:
         from heaptransient.solvers import exact as _  # noqa: F401,F811  (registers "heap-exact")
 
-        options = {"solver": "heap-exact", "monitor": monitor}
+        options = {"solver": "heap-exact"}
     else:
-        options = {"solver": "heap-implicit", "method": num.method, "monitor": monitor}
+        options = {"solver": "heap-implicit", "method": num.method}
     # py-pde fires a tracker within half of this dt of its time: from a resumed t_start that is
     # not a stored time it must be smaller than the gap to the next one, or the next stored time
     # fires at t_start (a duplicate row, a missing state). The resumed solver takes its step size

@@ -28,15 +28,8 @@ def _crossing_with_tiny_fixed_steps(scene, dt, t_stop):
     def record(u0, t0, u1, t1):
         samples.append((t1, peak_speed(u1)))
 
-    eq.solve(
-        eq.make_state(),
-        t_range=(0.0, t_stop),
-        dt=dt,
-        solver="heap-implicit",
-        adaptive=False,
-        monitor=record,
-        tracker=[],
-    )
+    eq.monitor = record  # sees every step (solvers.protocol.Column.monitor)
+    eq.solve(eq.make_state(), t_range=(0.0, t_stop), dt=dt, solver="heap-implicit", adaptive=False, tracker=[])
     t, peak = np.array(samples).T
     i = int(np.nonzero(peak <= creep)[0][0])
     return log_interpolate(t[i - 1], peak[i - 1], t[i], peak[i], creep)
