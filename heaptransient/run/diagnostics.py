@@ -23,9 +23,6 @@ import math
 import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
-from heaptransient.column.effects import Gravity, WallFriction
-from heaptransient.theory.rheology import stress
-
 STATUSES = ("steady", "arrested", "accelerating", "unfinished", "interrupted")
 
 FIELDS = ("v_surf", "q", "h", "kinetic_energy", "dissipation", "gravity_power", "residual")
@@ -92,34 +89,28 @@ def diagnose(eq, u, t=0.0):
 
 
 def _row_forces(eq, profiles, times):
-    """F of every row of ``profiles`` (count, cells), with the stress's (γ̇, τ) on the faces and the wall's part of F.
+    r"""F of every row of ``profiles`` (count, cells), and the dissipation of each row.
 
-    The effects are added in the model's order with the same operations as
-    :meth:`~heaptransient.column.model.HeapFlowPDE.rate`, on all rows at once (the
-    same values); a time-dependent effect (a forcing) is added row by row at its time.
+    Each effect adds its numpy form (:meth:`~heaptransient.column.effects.base.Effect.contribute`)
+    in the model's order into one array, as :meth:`~heaptransient.column.model.ColumnPDE.rate`
+    does for one state (the same values), on all rows at once; an effect with an explicit time
+    dependence (a forcing) row by row at its time. The dissipation is
+    :math:`-\sum_i u_i F^e_i` summed over the dissipative effects (for the stress this is
+    :math:`\sum_j\tau_j\dot\gamma_j\Delta_j`, by summation by parts with :math:`\tau_0 = 0` and
+    u = 0 below the last face): the discrete budget dE/dt = gravity power − dissipation is exact.
     """
     force = np.zeros_like(profiles)
-    wall = np.zeros_like(profiles)
-    gamma = tau = None
+    dissipation = np.zeros(profiles.shape[0])
     for effect in eq.effects:
-        if effect is eq.stress:
-            padded = np.zeros((profiles.shape[0], profiles.shape[1] + 1))
-            padded[:, :-1] = profiles  # no-slip bottom: 0 on the last face
-            gamma = np.diff(padded, axis=1) / effect.spacing
-            tau, _ = stress(gamma, effect.pressure, *effect.params)
-            force += tau
-            force[:, 1:] -= tau[:, :-1]
-        elif isinstance(effect, WallFriction):
-            part = np.zeros_like(profiles)
-            effect.add(profiles, None, part)  # elementwise in u, independent of t
-            force += part
-            wall += part
-        elif isinstance(effect, Gravity):
-            effect.add(profiles, None, force)  # a constant force per cell
-        else:  # any further effect (a forcing): one row at a time, at its own time
+        before = force.copy() if effect.dissipative else None
+        if effect.explicit_time:
             for i, t in enumerate(times):
-                effect.add(profiles[i], t, force[i])
-    return force, wall, gamma, tau
+                effect.contribute(profiles[i], effect.reference, t, force[i])
+        else:
+            effect.contribute(profiles, effect.reference, 0.0, force)
+        if before is not None:
+            dissipation -= np.einsum("ij,ij->i", profiles, force - before)
+    return force, dissipation
 
 
 def _yield_depth_rows(eq, tau):
@@ -150,12 +141,12 @@ def diagnose_rows(eq, profiles, times, residuals=None):
     profiles = np.asarray(profiles, dtype=float)
     times = np.asarray(times, dtype=float)
     grid, m = eq.grid, eq.scene.material
-    force, wall, gamma, tau = _row_forces(eq, profiles, times)
+    force, dissipation = _row_forces(eq, profiles, times)
     q = grid.integrate(profiles)
     if eq.exact:
         h = np.array([yield_depth(eq, u) for u in profiles])
     else:
-        h = _yield_depth_rows(eq, tau)
+        h = _yield_depth_rows(eq, eq.stress.face_stress(profiles)[1])
     if residuals is None and eq.exact:
         residuals = [eq.residual(u, t) for u, t in zip(profiles, times)]
     elif residuals is None:
@@ -165,7 +156,7 @@ def diagnose_rows(eq, profiles, times, residuals=None):
         "q": q,
         "h": h,
         "kinetic_energy": 0.5 * m.phi * grid.integrate(profiles * profiles),
-        "dissipation": (tau * gamma) @ eq.stress.spacing - np.sum(profiles * wall, axis=1),
+        "dissipation": dissipation,
         "gravity_power": m.phi * eq.sin_theta * q,
         "residual": np.asarray(residuals, dtype=float),
     }

@@ -112,22 +112,27 @@ class MuIStress(Effect):
         return self.face_pressure()
 
     def face_stress(self, v: np.ndarray, geo: SurfaceState | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Shear rate, stress and dτ/dγ̇ on faces 1..N."""
+        """Shear rate, stress and dτ/dγ̇ on faces 1..N; of every row of a (count, N) array ``v`` too."""
         geo = self.reference if geo is None else geo
-        padded = self._padded
-        padded[:-1] = v
-        padded[-1] = 0.0  # no-slip bottom
+        if np.ndim(v) == 1:
+            padded = self._padded
+            padded[:-1] = v
+            padded[-1] = 0.0  # no-slip bottom
+        else:  # the stored states of a run, diagnosed at once
+            padded = np.zeros((*np.shape(v)[:-1], np.shape(v)[-1] + 1))
+            padded[..., :-1] = v
         spacing, pressure = self._faces(geo)
-        gamma = np.diff(padded) / spacing
+        gamma = np.diff(padded, axis=-1) / spacing
         tau, dtau = stress(gamma, pressure, *self.params)
         return gamma, tau, dtau
 
     def contribute(
         self, v: np.ndarray, geo: SurfaceState, t: float, rate: np.ndarray, bands: Bands | None = None
     ) -> None:
+        """F (rows of a (count, N) ``v`` at once when ``bands`` is None) and its derivatives."""
         gamma, tau, dtau = self.face_stress(v, geo)
         rate += tau
-        rate[1:] -= tau[:-1]
+        rate[..., 1:] -= tau[..., :-1]
         if bands is None:
             return
         tri = bands.tri
