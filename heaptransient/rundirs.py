@@ -28,6 +28,7 @@ plots — is written once, in :func:`_execute`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -281,8 +282,8 @@ class _FixedColumn:
         if resume is not None:
             snapshot, history = resume
             t0 = snapshot["t"]
-            times = self.scene.run.store_times(t0)
-            times = times[times > t0]  # the state at t0 is stored already
+            stored = history[0]
+            times = self.scene.run.times_still_to_store(t0, float(stored[-1]) if len(stored) else -math.inf)
             options = {
                 "state": eq.make_state(snapshot["u"]),
                 "t_start": t0,

@@ -683,3 +683,13 @@ def test_from_dict_reads_a_run_directorys_scene_json_with_its_format_version():
     scene = Scene(channel=Channel(width=19.0))
     data = scene.to_dict()
     assert Scene.from_dict({**data, "format_version": 1}) == Scene.from_dict(data) == scene
+
+
+def test_a_resumed_run_stores_its_resume_time_only_if_it_is_a_stored_time_not_yet_stored():
+    run = Scene().with_overrides(t_end=5e-5, t_store=1e-5).run
+    later = [3e-5, 4e-5, 5e-5]
+    assert list(run.times_still_to_store(2e-5, last_stored=2e-5)) == pytest.approx(later)
+    # stopped on the 2e-5 boundary before its trackers stored it: 2e-5 is still to store
+    assert list(run.times_still_to_store(2e-5, last_stored=1e-5)) == pytest.approx([2e-5, *later])
+    assert list(run.times_still_to_store(2.5e-5, last_stored=2e-5)) == pytest.approx(later)  # between stored times
+    assert list(run.times_still_to_store(5e-5, last_stored=4e-5)) == pytest.approx([5e-5])  # the end itself

@@ -324,6 +324,15 @@ class Run:
         times = times[times >= t_start]
         return np.unique(np.append(times, self.t_end))
 
+    def times_still_to_store(self, t0: float, last_stored: float) -> npt.NDArray[np.float64]:
+        """The stored times a run resumed at ``t0`` has still to store; ``last_stored`` is the last it stored.
+
+        Those after t0, and t0 itself when it is a stored time the run had not stored yet:
+        a stop can end a run on that very step boundary, before its trackers see it.
+        """
+        times = self.store_times(t0)
+        return times[(times > t0) | ((times == t0) & (last_stored < t0))]
+
 
 FEED_KINDS = ("constant", "step", "ramp", "table")
 

@@ -380,7 +380,7 @@ def simulate_fed(
             monitor.peak = monitor_state.get("peak")  # absent in checkpoints written before arrests were located
             monitor_state = None
         eq.monitor = monitor
-        later = times[times > t] if recorder.times else times[times >= t]
+        later = scene.run.times_still_to_store(t, recorder.times[-1] if recorder.times else -math.inf)
         recorder.eq = eq
         recorder.interrupt = FixedInterrupts(later)
         if bar is not None:  # at the stored times only: extra interrupts would change the steps taken
@@ -394,7 +394,8 @@ def simulate_fed(
             }
         # py-pde fires a tracker within half of this dt of its time: from a resumed t that must be
         # less than the gap to the next stored time (the resumed solver's step comes from solver_state)
-        dt_pde = dt if solver_state is None or not len(later) else min(dt, 1e-3 * (later[0] - t))
+        ahead = later[later > t]
+        dt_pde = dt if solver_state is None or not len(ahead) else min(dt, 1e-3 * (ahead[0] - t))
         final, info = eq.solve(
             state,
             t_range=(t, run.t_end),

@@ -181,7 +181,8 @@ def simulate(
 
     times = run.store_times(t_start)
     if t_start > 0:
-        times = times[times > t_start]  # the state at t_start is stored already
+        last_stored = float(history[0][-1]) if history is not None and len(history[0]) else -math.inf
+        times = run.times_still_to_store(t_start, last_stored)
 
     def interrupts():  # one stateful interrupt object per tracker
         return FixedInterrupts(times)
@@ -202,7 +203,8 @@ def simulate(
     # not a stored time it must be smaller than the gap to the next one, or the next stored time
     # fires at t_start (a duplicate row, a missing state). The resumed solver takes its step size
     # from solver_state, so only a run from t = 0 starts with this dt as its first step.
-    dt = 1e-4 if t_start <= 0 or not len(times) else min(1e-4, 1e-3 * (times[0] - t_start))
+    ahead = times[times > t_start]
+    dt = 1e-4 if t_start <= 0 or not len(ahead) else min(1e-4, 1e-3 * (ahead[0] - t_start))
     final, info = eq.solve(
         state,
         t_range=(t_start, run.t_end),
