@@ -235,4 +235,3 @@ def test_a_resume_from_a_stored_time_stores_every_later_time_once(tmp_path, kind
     np.testing.assert_array_equal(rows["t"], ref_rows["t"])
     np.testing.assert_array_equal(rows["v_surf"], ref_rows["v_surf"])
     np.testing.assert_array_equal(resumed.times, reference.times)
-
