@@ -5,7 +5,8 @@ fixed surface and a fed one alike: :func:`run_to_directory` runs a scene through
 :mod:`heaptransient.run` with the writers of :mod:`heaptransient.output.writer` as its
 trackers, and leaves the directory of :mod:`heaptransient.output.files`
 (``scene.json``, ``states.h5``, ``diagnostics.csv``, ``summary.json``,
-``checkpoint.npz``, the plots of :mod:`heaptransient.viz.plotting` and, with
+``checkpoint.npz``, ``states.nc`` (:mod:`heaptransient.output.netcdf`, written when the
+run ends or stops), the plots of :mod:`heaptransient.viz.plotting` and, with
 ``animate=True``, the animation of :mod:`heaptransient.viz.animate`);
 :func:`resume_run` continues an interrupted one from its checkpoint, and it ends as the
 uninterrupted run would have, bit for bit.
@@ -48,7 +49,7 @@ from heaptransient.output.files import (
     read_summary,
     require_file,
 )
-from heaptransient.output.rundata import RunData
+from heaptransient.output.rundata import RunData, load_run
 from heaptransient.output.storage import file_storage, storage_info
 from heaptransient.output.writer import (
     Checkpoints,
@@ -77,7 +78,10 @@ class RunInterrupted(KeyboardInterrupt):
     """A run stopped by Ctrl-C or SIGTERM; ``run_dir`` holds everything stored until then."""
 
     def __init__(self, run_dir: str | Path, t_reached: float) -> None:
-        super().__init__(f"interrupted at t* = {t_reached:.6g}; partial output kept in {run_dir}")
+        super().__init__(
+            f"interrupted at t* = {t_reached:.6g}; partial output kept in {run_dir} "
+            f"(continue: heaptransient run --resume {run_dir}; its plots: heaptransient plot {run_dir})"
+        )
         self.run_dir = Path(run_dir)
         self.t_reached = t_reached
 
@@ -93,10 +97,12 @@ def run_to_directory(
     max_memory: float | None = None,
     on_stop: Callable[[int], None] | None = None,
     overwrite: bool = False,
+    label: str = "",
 ) -> tuple[Any, Path]:
     """Run ``scene`` (fixed or fed) and write its directory (module docstring); returns ``(result, run_dir)``.
 
-    ``out_dir`` defaults to a new ``root/<scene>-<timestamp>``; a non-empty ``out_dir``
+    ``out_dir`` defaults to a new ``root/<scene>[-<label>]-<timestamp>`` (``label``: the
+    overrides, :func:`heaptransient.output.writer.override_label`); a non-empty ``out_dir``
     is refused (:class:`~heaptransient.errors.OutputExistsError`) unless ``overwrite``.
     First, before anything is allocated or written,
     :func:`heaptransient.run.resources.check_fits` raises
@@ -110,7 +116,7 @@ def run_to_directory(
     """
     from heaptransient.run.resources import check_fits
 
-    run_dir = new_run_dir(scene, out_dir, root, overwrite=overwrite)
+    run_dir = new_run_dir(scene, out_dir, root, overwrite=overwrite, label=label)
     # building the column allocates a dozen arrays per cell: 10^9 cells were killed by the OOM killer there
     check_fits(scene, run_dir, max_memory=max_memory, plots=plots, animate=animate)
     with interrupt.graceful(on_stop):  # setting up 10^6 cells takes seconds: a stop then ends the run at its first step
@@ -220,23 +226,48 @@ def _execute(
         finally:
             storage.close()
         write_stopped_summary(run_dir, column.scene, table.last_time)
+        _write_netcdf(run_dir)
         raise RunInterrupted(run_dir, table.last_time) from None
     finally:
         table.close()  # every row is flushed as it is written: closing loses nothing
     storage.close()
     stopped = result.status == "interrupted"
-    write_summary(run_dir, result.summary(), result.scene, t_reached=t_reached if stopped else None)
+    summary = write_summary(run_dir, result.summary(), result.scene, t_reached=t_reached if stopped else None)
+    data = _write_netcdf(run_dir, None if stopped else (result, summary, column.info["z_faces"]))
     if stopped:
         raise RunInterrupted(run_dir, t_reached)
-    if plots:
+    if plots and data is not None:
         from heaptransient.viz.plotting import plot_run
 
-        plot_run(RunData.from_result(result), run_dir)
+        plot_run(data, run_dir)
     if animate:
         from heaptransient.viz.animate import animate_run
 
         animate_run(run_dir)
     return result, run_dir
+
+
+def _write_netcdf(run_dir: Path, finished: tuple[Any, dict[str, Any], Any] | None = None) -> RunData | None:
+    """Write ``states.nc`` (:mod:`heaptransient.output.netcdf`) of a finished run, or else from the run's files.
+
+    ``finished`` is the ``(result, written summary, faces of the stored cells)`` of a run
+    that ended. Returns the :class:`RunData` written. A stopped run (no ``result``) may not hold a
+    state and its row yet (a stop during the setup): then there is no ``states.nc``
+    and this returns None.
+    """
+    from heaptransient.output.netcdf import write_states_nc
+
+    if finished is not None:
+        result, summary, z_faces = finished
+        data = RunData.from_result(result)
+        data.summary, data.z_faces = summary, np.asarray(z_faces)
+    else:
+        try:
+            data = load_run(run_dir)
+        except RunFileError:
+            return None
+    write_states_nc(run_dir, data)
+    return data
 
 
 def _column(scene: Any) -> _FixedColumn | _FedColumn:

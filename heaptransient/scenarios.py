@@ -5,12 +5,10 @@ The finding and loading (:func:`find_scenario`, :func:`load_module`,
 :mod:`heaptransient.scenario_lookup` and are re-exported here; the helpers of the
 scripts (:func:`plot_result`, :func:`plot_panel`, :func:`script`) are defined here.
 
-A scenario is one Python file in ``scenarios/`` with a docstring (the physics, the
-expected outcome, the run time), a module-level ``SCENE`` and a
-``main(**overrides)`` that runs it. ``heaptransient run NAME`` loads
-``scenarios/NAME.py`` — from ./scenarios of the current directory, else the
-scenarios installed with the package (:func:`find_scenario`) — or any path to
-such a file; with no name it runs :data:`DEFAULT_SCENE`.
+What a scenario is and where ``heaptransient run NAME`` looks for it: the docstring of
+:mod:`heaptransient.scenario_lookup`. A scenario's ``plot(results, out_dir)`` draws its
+own figure: ``heaptransient run NAME --all`` calls it with the Results of all its
+``SCENES`` (:func:`plot_panel`), unless it draws one run only (:func:`plot_result`).
 """
 
 from __future__ import annotations
@@ -36,12 +34,16 @@ from .scenario_lookup import (  # noqa: F401
 def plot_result(result, out_dir):
     """profile.png, timeseries.png, kymograph.png of one Result into ``out_dir`` (a scenario's ``plot``).
 
-    A fed run's time series add θ(t) and H(t).
+    A fed run's time series add θ(t) and H(t). It draws one run only (``single_run``):
+    ``heaptransient run SCENARIO --all`` draws no comparison figure with it.
     """
     from heaptransient.output.rundata import RunData
     from heaptransient.viz.plotting import plot_run
 
     return plot_run(RunData.from_result(result), out_dir)
+
+
+plot_result.single_run = True  # type: ignore[attr-defined]
 
 
 def plot_panel(results, out_dir, figure, filename):

@@ -197,7 +197,7 @@ BAD = [
     (["steady", "--bottom", "0"], ["bottom.depth", "> 0"]),
     (["steady", "--width", "none", "--angle", "24"], ["bottom.depth", "side walls"]),
     (["frobnicate"], ["frobnicate", "run", "steady"]),
-    ([], ["command"]),
+    # a bare `heaptransient` prints its help and exits 0 (issue #16): tests/cli/test_usability.py
     (["run", "widht=19"], ["'widht'", "Did you mean 'width'"]),
     (["run", "width=19", "anlge=25"], ["'anlge'", "Did you mean 'angle'"]),
     (["run", "cells=abc"], ["cells", "'abc'", "must be a number"]),

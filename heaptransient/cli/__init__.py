@@ -3,7 +3,7 @@
 ``heaptransient run [SCENARIO] [key=value ...] [--out DIR] [--animate] [--json]``
     simulate a scene (default: a pile at W* = 57 fed at Q* = 31.5, from rest), write
     its run directory (:mod:`heaptransient.rundirs`) and print its summary.
-``heaptransient scenarios | animate | sweep | figures``
+``heaptransient scenarios | plot | animate | sweep | figures``
     see :mod:`heaptransient.cli.commands`.
 ``heaptransient steady --width W (--flux Q | --angle DEG) [--bottom Z] [--json]``
     print the paper's closed-form steady state.
@@ -43,10 +43,20 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser():
+    from heaptransient import __version__
+    from heaptransient.cli.scene_help import scene_fields_help
+    from heaptransient.config.scene import Channel, Drive
+
     parser = _Parser(prog="heaptransient", description="Transient granular heap flows between side walls.")
+    parser.add_argument("--version", action="version", version=f"heaptransient {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    run = sub.add_parser("run", help="simulate a scene in time")
+    run = sub.add_parser(
+        "run",
+        help="simulate a scene in time",
+        epilog=scene_fields_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     run.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: the default scene)")
     run.add_argument("overrides", nargs="*", help="scene fields as key=value (e.g. width=19 flux=1)")
     run.add_argument("--json", action="store_true", help="print one JSON summary object")
@@ -55,12 +65,14 @@ def build_parser():
     steady = sub.add_parser("steady", help="closed-form steady state of the paper")
     steady.add_argument(
         "--width",
-        default=57.0,  # text is parsed and checked by the scene, as run's width=… (none and inf: no walls)
-        help="channel width W* = W/d (none or inf: no side walls; default 57)",
+        default=Channel().width,  # text is parsed and checked by the scene, as run's width=… (none and inf: no walls)
+        help="channel width W* = W/d (none or inf: no side walls; default %(default)g)",
     )
     group = steady.add_mutually_exclusive_group()
-    group.add_argument("--flux", type=_float, help="flux per unit width Q*")
-    group.add_argument("--angle", type=_float, help="surface angle in degrees")
+    group.add_argument(
+        "--flux", type=_float, help=f"flux per unit width Q* in d√(gd) (default {Drive().flux:g} unless --angle)"
+    )
+    group.add_argument("--angle", type=_float, help="surface angle in degrees (default: the angle of --flux)")
     steady.add_argument(
         "--bottom",
         default=None,  # as run's bottom=… (none and inf: no bottom)
@@ -90,8 +102,8 @@ def _steady(args):
     overrides = {"width": args.width, "bottom": args.bottom}
     if args.angle is not None:
         overrides["angle"] = args.angle
-    else:
-        overrides["flux"] = 31.5 if args.flux is None else args.flux
+    elif args.flux is not None:  # else the scene's default flux
+        overrides["flux"] = args.flux
     scene = Scene().with_overrides(**overrides)
     state = scene.steady()
     out = state.to_dict(scene.material)
@@ -131,14 +143,19 @@ def _run(args):
         return _resume(args)
     scenes = commands.run_scenes(args)
     out_dirs = commands.run_out_dirs(args, scenes)  # every directory checked before the first run
+    results = []
     for scene, out_dir in zip(scenes, out_dirs):
         # each run writes its directory (heaptransient.rundirs.run_to_directory, fixed and fed scenes alike)
         try:
-            summary = commands.run_scene(scene, args, out_dir)
+            result, summary = commands.run_scene(scene, args, out_dir)
         except RunInterrupted as err:
             print(f"heaptransient: {err}", file=sys.stderr)
             return 130
+        results.append(result)
         _report(summary, args)
+    if args.all and not args.no_plots:  # the scenario's own figure of all its scenes, beside their directories
+        for path in commands.comparison_figure(args.scenario, results, args.out or "runs"):
+            print(f"figure        {path}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
@@ -189,29 +206,36 @@ def _resume(args):
     except RunInterrupted as err:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
-    summary = result.summary()
-    summary["run_dir"] = str(run_dir)
-    _report(summary, args)
+    _report(commands.printed_summary(result, run_dir), args)
     return 0
 
 
 def _print_summary(s):
-    cf, err = s["closed_form"], s["errors"]
+    """The human-readable summary: each dimensional value followed by its SI value (``s["si"]``)."""
+    cf, err, si = s["closed_form"], s["errors"], s.get("si", {})
 
     def rel(key):
         return "" if err.get(key) is None else f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
 
+    def in_si(key, unit, scale=1.0):
+        value = si.get(key)
+        return "" if value is None else f" ({value * scale:.4g} {unit})"
+
     print(f"scene         {s['scene']}   regime {s['regime']}")
-    when = {"steady": s["t_steady"], "arrested": s["t_arrest"], "accelerating": s["t_accel"]}.get(s["status"])
-    print(
-        f"status        {s['status']}"
-        + ("" if when is None else f" at t* = {when:.6g}")
-        + f"   (t_end reached {s['t_end']:.6g})"
-    )
+    when = {"steady": "t_steady", "arrested": "t_arrest", "accelerating": "t_accel"}.get(s["status"])
+    at = "" if when is None or s[when] is None else f" at t* = {s[when]:.6g}{in_si(when + '_s', 's')}"
+    print(f"status        {s['status']}{at}   (t_end reached {s['t_end']:.6g}{in_si('t_end_s', 's')})")
     print(f"theta         {s['theta_deg']:.6f} deg")
-    print(f"V_surf*       {s['v_surf']:.6g}{rel('v_surf')}")
-    print(f"q*            {s['q']:.6g}{rel('q')}")
-    print(f"h*            {s['h']:.6g}{rel('h')}")
+    print(f"V_surf*       {s['v_surf']:.6g}{in_si('v_surf_m_per_s', 'm/s')}{rel('v_surf')}")
+    print(f"q*            {s['q']:.6g}{in_si('q_m2_per_s', 'm²/s')}{rel('q')}")
+    print(f"h*            {s['h']:.6g}{in_si('h_m', 'mm', 1e3)}{rel('h')}")
+    if si:
+        flow = si.get("mass_flow_kg_per_s")
+        print(
+            f"SI            d = {si['grain_diameter_m'] * 1e3:.4g} mm, g = {si['gravity_m_per_s2']:.4g} m/s², "
+            f"ρs = {si['grain_density_kg_per_m3']:.4g} kg/m³"
+            + ("" if flow is None else f"; mass flow ρs φ Q W = {flow:.4g} kg/s")
+        )
     if "mass_error" in s:  # a fed scene (heaptransient.run.fed_simulation)
         print(
             f"fed           Q_in {s['feed']['q_in_final']:.6g}, H* at the column {s['feed']['surface']:.6g}, "
@@ -259,6 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     from heaptransient.errors import InputError
 
     argv = sys.argv[1:] if argv is None else argv
+    if not argv:  # a bare `heaptransient`: what it can do
+        build_parser().print_help()
+        return 0
     try:
         args = parse_args(argv)
         if args.command == "steady":

@@ -1,10 +1,12 @@
 """Command-line commands for scenarios, run output, animations, sweeps and figures.
 
 ``heaptransient run [SCENARIO] [key=value ...] [--out DIR] [--animate] [--all] [--progress] [--json]``
-    simulate and write a run directory (default ``runs/<scene>-<timestamp>/``,
+    simulate and write a run directory (default ``runs/<scene>-<overrides>-<timestamp>/``,
     see :mod:`heaptransient.rundirs`); ``--all`` runs every scene of a scenario's ``SCENES``.
 ``heaptransient scenarios``
     list the scenario files, one line each.
+``heaptransient plot RUN_DIR [--out DIR]``
+    redraw the plots of a stored run, finished or interrupted.
 ``heaptransient animate RUN_DIR [--out FILE] [--gif] [--fps N] [--frames N]``
     MP4 (or GIF) of a stored run.
 ``heaptransient sweep [SCENARIO] key=v1,v2 ... [--out FILE [--overwrite | --resume]] [--workers N] [--scheduler ADDR]``
@@ -28,7 +30,9 @@ import sys
 
 def add_run_options(run):
     """Options of ``heaptransient run`` for its output directory."""
-    run.add_argument("--out", default=None, metavar="DIR", help="run directory (default: runs/<scene>-<timestamp>/)")
+    run.add_argument(
+        "--out", default=None, metavar="DIR", help="run directory (default: runs/<scene>-<overrides>-<timestamp>/)"
+    )
     run.add_argument(
         "--resume",
         default=None,
@@ -60,8 +64,17 @@ def add_run_options(run):
 
 
 def add_parsers(sub):
-    """The subcommands scenarios, animate, sweep and figures."""
+    """The subcommands scenarios, plot, animate, sweep and figures."""
     sub.add_parser("scenarios", help="list the scenario scripts")
+
+    plot = sub.add_parser("plot", help="redraw the plots of a stored run (finished or interrupted)")
+    plot.add_argument("run_dir", help="a directory written by heaptransient run")
+    plot.add_argument(
+        "--out",
+        default=None,
+        metavar="DIR",
+        help="directory for profile.png, timeseries.png, kymograph.png (default: RUN_DIR, replacing its plots)",
+    )
 
     anim = sub.add_parser("animate", help="animate a stored run (MP4, or GIF without ffmpeg)")
     anim.add_argument("run_dir", help="a directory written by heaptransient run")
@@ -193,13 +206,15 @@ def acknowledge_stop(signum: int) -> None:
 
 
 def run_scene(scene, args, out_dir=None):
-    """Run one scene into its directory; returns the summary dict (with ``run_dir``).
+    """Run one scene into its directory; returns ``(result, summary)``, the summary with ``run_dir`` and ``si``.
 
     Fixed and fed scenes alike are written by :func:`heaptransient.rundirs.run_to_directory`.
     """
+    from heaptransient.output.writer import override_label
     from heaptransient.rundirs import run_to_directory
 
     progress = args.progress if args.progress is not None else sys.stderr.isatty()
+    given = [*([args.scenario] if args.scenario and "=" in args.scenario else []), *args.overrides]
     result, run_dir = run_to_directory(
         scene,
         out_dir,
@@ -209,9 +224,18 @@ def run_scene(scene, args, out_dir=None):
         on_stop=acknowledge_stop,
         overwrite=args.overwrite,
         max_memory=max_memory_bytes(args),
+        label=override_label(given),
     )
+    return result, printed_summary(result, run_dir)
+
+
+def printed_summary(result, run_dir):
+    """The summary ``run`` prints: ``result.summary()``, its ``run_dir`` and its SI values (``si``)."""
+    from heaptransient.theory.si import si_summary
+
     summary = result.summary()
     summary["run_dir"] = str(run_dir)
+    summary["si"] = si_summary(summary, result.scene.material)
     return summary
 
 
@@ -224,7 +248,7 @@ def run_out_dirs(args, scenes):
     """The run directory of each scene, checked before any run starts.
 
     ``--out DIR`` for one run, ``DIR/<scene name>`` for several; None (a new
-    ``runs/<scene>-<timestamp>/``) without --out. A directory that holds anything is
+    ``runs/<scene>-<overrides>-<timestamp>/``) without --out. A directory that holds anything is
     refused unless --overwrite (pointing to --resume when it holds an interrupted run).
     """
     from pathlib import Path
@@ -269,6 +293,32 @@ def _scenarios(args):
     for name, first_line, _ in entries:
         print(f"{name:<{width}}  {first_line}")
     return 0
+
+
+# ---------------------------------------------------------------- plot
+def _plot(args):
+    """Redraw a stored run's plots from its files (:func:`heaptransient.output.load_run`); print their paths."""
+    from heaptransient.output.rundata import load_run
+    from heaptransient.viz.plotting import plot_run
+
+    data = load_run(args.run_dir)  # checks the directory and its files, one line naming a damaged one
+    for path in plot_run(data, args.run_dir if args.out is None else args.out):
+        print(path)
+    return 0
+
+
+def comparison_figure(spec, results, out_dir):
+    """The scenario's own figure of all its SCENES' ``results`` (its ``plot(results, out_dir)``); its paths.
+
+    A scenario whose ``plot`` draws one run only (:func:`heaptransient.scenarios.plot_result`)
+    has no comparison figure: nothing is drawn (each run has its plots in its directory).
+    """
+    from heaptransient.scenario_lookup import find_scenario, load_module
+
+    plot = getattr(load_module(find_scenario(spec)), "plot", None)
+    if plot is None or getattr(plot, "single_run", False):
+        return []
+    return list(plot(list(results), out_dir) or [])
 
 
 # ------------------------------------------------------------- animate
@@ -392,5 +442,5 @@ def _figures(args):
     return 0
 
 
-HANDLERS = {"scenarios": _scenarios, "animate": _animate, "sweep": _sweep, "figures": _figures}
+HANDLERS = {"scenarios": _scenarios, "plot": _plot, "animate": _animate, "sweep": _sweep, "figures": _figures}
 """Subcommand name -> handler(args) returning the exit status."""

@@ -6,11 +6,15 @@ The modules, from the bottom up:
   checking readers of ``scene.json``, ``summary.json``, ``diagnostics.csv`` and ``.npz``;
 - :mod:`~heaptransient.output.storage` — ``states.h5``: the py-pde FileStorage the states
   go to (the only module that touches py-pde's private attributes) and its reader;
+- :mod:`~heaptransient.output.layout` and :mod:`~heaptransient.output.netcdf` — ``states.nc``:
+  the states and diagnostics self-described (netCDF-4/CF: coordinates t, z, units, the
+  scene), its writer and its checking reader;
 - :mod:`~heaptransient.output.checkpoint` — ``checkpoint.npz``: one versioned format for
   fixed and fed runs, and the reader of the unversioned ones before it;
 - :mod:`~heaptransient.output.writer` — what writes while a run goes: the directory, the
   diagnostics rows, the throttled checkpoints, the summary, the cut before a resume;
-- :mod:`~heaptransient.output.rundata` — :class:`RunData` and :func:`load_run`.
+- :mod:`~heaptransient.output.rundata` — :class:`RunData` (``.to_xarray()``, ``.to_dataframe()``)
+  and :func:`load_run`.
 
 Running a scene into a directory (and drawing its plots) is the driver's,
 :mod:`heaptransient.rundirs`: ``run_to_directory``, ``resume_run``, ``RunInterrupted``.
@@ -19,6 +23,7 @@ The reader API is exported here (importing it loads neither py-pde nor h5py)::
 
     from heaptransient.output import load_run
     data = load_run("runs/default-…")  # times, z, u, diagnostics, closed form, summary
+    data.to_xarray(), data.to_dataframe()  # the Dataset of states.nc; the diagnostics in pandas
 """
 
 from heaptransient.output.checkpoint import read_checkpoint
@@ -30,12 +35,14 @@ from heaptransient.output.files import (
     RUN_FILES,
     SCENE,
     STATES,
+    STATES_NC,
     SUMMARY,
     check_run_dir,
     read_diagnostics,
     read_scene_file,
     read_summary,
 )
+from heaptransient.output.netcdf import read_states_nc, write_states_nc
 from heaptransient.output.rundata import RunData, load_run
 from heaptransient.output.storage import open_states, read_states
 
@@ -47,6 +54,7 @@ __all__ = [
     "RUN_FILES",
     "SCENE",
     "STATES",
+    "STATES_NC",
     "SUMMARY",
     "RunData",
     "check_run_dir",
@@ -56,7 +64,9 @@ __all__ = [
     "read_diagnostics",
     "read_scene_file",
     "read_states",
+    "read_states_nc",
     "read_summary",
+    "write_states_nc",
 ]
 
 _DRIVER = ("run_to_directory", "resume_run", "RunInterrupted")

@@ -5,20 +5,24 @@ A run directory (written by :func:`heaptransient.rundirs.run_to_directory`) hold
     RUN_DIR/
       scene.json        the scene (Scene.to_dict()) and the format_version, written before the run starts
       states.h5         py-pde FileStorage: every stored u at its time t* (heaptransient.output.storage)
+      states.nc         the same states and the diagnostics, netCDF-4/CF with coordinates t, z and units
+                        (heaptransient.output.netcdf; written when the run ends or is interrupted)
       diagnostics.csv   one row per stored time: t and the diagnostics of the run's kind
       summary.json      Result.summary(), the scene and the format_version (status "interrupted" if stopped)
       checkpoint.npz    what --resume continues from (heaptransient.output.checkpoint)
       profile.png  timeseries.png  kymograph.png  animation.mp4 (or .gif)
 
 Every file carries the run-file :data:`FORMAT_VERSION` (``format_version`` in the JSON
-files and in the checkpoint, an attribute of ``states.h5``); a file without one was
+files and in the checkpoint, an attribute of ``states.h5``, ``heaptransient_format_version``
+in ``states.nc``); a file without one was
 written before versions existed (format 0, heaptransient up to the re-layout 622578a)
 and is read as such. A file of a newer format is refused with one line naming it and
 saying to upgrade heaptransient (:func:`check_format_version`).
 
 Every file a command reads goes through one reader per kind: :func:`read_scene_file`,
 :func:`read_summary`, :func:`read_diagnostics`, :func:`read_npz` (under the checkpoints),
-and :func:`heaptransient.output.storage.open_states` for ``states.h5``. Each raises one
+:func:`heaptransient.output.storage.open_states` for ``states.h5`` and
+:func:`heaptransient.output.netcdf.read_states_nc` for ``states.nc``. Each raises one
 :class:`~heaptransient.errors.RunFileError` that starts with the file's path and says
 what is wrong and how to fix it — never a traceback from h5py, numpy or json, never an
 invitation to unpickle.
@@ -44,12 +48,13 @@ if TYPE_CHECKING:
     from heaptransient.config.scene import Scene
 
 STATES = "states.h5"
+STATES_NC = "states.nc"
 DIAGNOSTICS = "diagnostics.csv"
 SUMMARY = "summary.json"
 SCENE = "scene.json"
 CHECKPOINT = "checkpoint.npz"
 
-RUN_FILES = (SCENE, STATES, DIAGNOSTICS, SUMMARY, CHECKPOINT)
+RUN_FILES = (SCENE, STATES, DIAGNOSTICS, SUMMARY, CHECKPOINT, STATES_NC)
 """The files of a run directory (besides the plots and animation)."""
 
 PICTURE_FILES = ("profile.png", "timeseries.png", "kymograph.png", "animation.mp4", "animation.gif")

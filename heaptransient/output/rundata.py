@@ -24,6 +24,7 @@ from heaptransient.output.files import (
     require_file,
 )
 from heaptransient.output.storage import closed_form_profile, closed_form_record, read_states
+from heaptransient.theory.si import Scales
 from heaptransient.tools.jsonio import jsonable
 
 
@@ -40,6 +41,46 @@ class RunData:
     closed_form: dict
     summary: dict = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
+    z_faces: np.ndarray | None = None  # the faces of the cells (len(z) + 1), where known
+
+    def to_xarray(self) -> Any:
+        """The states and the diagnostics as one :class:`xarray.Dataset` on the stored times.
+
+        The layout of ``states.nc`` (:mod:`heaptransient.output.layout`): coordinates
+        ``t`` (t*), ``z`` (z*, positive down) and their SI twins ``t_s``, ``z_m``;
+        ``u(t, z)``, ``closed_form_u(z)`` where a closed form exists, and each
+        diagnostic along ``t``; units and long names as attributes, the scene and the
+        closed form as global attributes. Needs xarray (``pip install xarray``).
+        """
+        import xarray as xr
+
+        from heaptransient.output.layout import layout
+
+        lay = layout(self)
+        coords = {name: (v.dims, v.data, v.attrs) for name, v in lay.coords.items()}
+        variables = {name: (v.dims, v.data, v.attrs) for name, v in lay.variables.items()}
+        return xr.Dataset(variables, coords=coords, attrs=lay.attrs)
+
+    def to_dataframe(self) -> Any:
+        """The diagnostics as a :class:`pandas.DataFrame`: one row per stored time, indexed by ``t`` (t*).
+
+        Columns: the diagnostics of the run's kind (``v_surf``, ``q``, ``h``, …, in the
+        units of :mod:`heaptransient.output.layout`) and ``t_s``, the time in seconds.
+        """
+        import pandas as pd
+
+        frame = pd.DataFrame(
+            {name: np.asarray(values) for name, values in self.diagnostics.items()},
+            index=pd.Index(np.asarray(self.times), name="t"),
+        )
+        frame["t_s"] = frame.index.to_numpy() * self.scales.factor("time")
+        return frame
+
+    @property
+    def scales(self) -> Scales:
+        """The SI value of one unit of each kind for the run's grains (:mod:`heaptransient.theory.si`)."""
+        material = self.scene.get("material", {})
+        return Scales(material.get("d_mm", 0.53) * 1e-3, rho_s=material.get("rho_s", 2450.0))
 
     @property
     def status(self) -> str:
@@ -135,4 +176,5 @@ def load_run(run_dir: str | Path) -> RunData:
         closed_form=info.get("closed_form", {}),
         summary=summary,
         scene=info.get("scene", {}),
+        z_faces=None if info.get("z_faces") is None else np.asarray(info["z_faces"]),
     )

@@ -246,6 +246,11 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
 
     if not numbers(info.get("z")):
         raise RunFileError(path, f"its attribute 'z' is not the {cells} depths of its cells: {foreign}")
+    faces = info.get("z_faces")
+    if faces is not None and not (
+        isinstance(faces, list) and len(faces) == cells + 1 and all(is_number(v) for v in faces)
+    ):
+        raise RunFileError(path, f"its attribute 'z_faces' is not the {cells + 1} faces of its cells: {foreign}")
     if info.get("closed_form_u") is not None and not numbers(info["closed_form_u"]):
         raise RunFileError(path, f"its attribute 'closed_form_u' is not a profile of {cells} cells: {foreign}")
     for key in ("closed_form", "scene"):

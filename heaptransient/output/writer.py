@@ -35,6 +35,7 @@ from heaptransient.output.files import (
     RUN_FILES,
     SCENE,
     STATES,
+    STATES_NC,
     SUMMARY,
     read_diagnostics,
     require_file,
@@ -42,15 +43,29 @@ from heaptransient.output.files import (
 from heaptransient.output.storage import cut_states, file_storage, read_states, stored_length
 from heaptransient.run import diagnostics as diag
 from heaptransient.run.trackers import Throttle, tracker_base
+from heaptransient.theory.si import si_summary
 from heaptransient.tools.jsonio import write_json
 from heaptransient.tools.paths import check_writable_dir, refuse_existing_dir
 
 
 # ------------------------------------------------------------ the directory
-def default_run_dir(scene: Any, root: str | Path = "runs") -> Path:
-    """A new folder ``root/<scene name>-<YYYYmmdd-HHMMSS>`` (suffixed -2, -3 … if taken)."""
+def override_label(overrides: Sequence[str]) -> str:
+    """``["width=19", "flux=1"]`` -> ``"width=19,flux=1"``, as a sweep labels its scenes, safe in a file name.
+
+    Characters a file name cannot hold become ``_``; a label longer than 80 characters is cut.
+    """
+    label = ",".join("".join(item.split()) for item in overrides)
+    label = "".join("_" if ch in '/\\:*?"<>|[]' or ord(ch) < 32 else ch for ch in label)
+    return label[:80]
+
+
+def default_run_dir(scene: Any, root: str | Path = "runs", label: str = "") -> Path:
+    """A new folder ``root/<scene name>[-<label>]-<YYYYmmdd-HHMMSS>`` (suffixed -2, -3 … if taken).
+
+    ``label`` names the overrides the scene was run with (:func:`override_label`).
+    """
     stamp = _dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    base = Path(root) / f"{scene.name}-{stamp}"
+    base = Path(root) / "-".join(part for part in (scene.name, label, stamp) if part)
     path, n = base, 1
     while path.exists():
         n += 1
@@ -58,16 +73,19 @@ def default_run_dir(scene: Any, root: str | Path = "runs") -> Path:
     return path
 
 
-def new_run_dir(scene: Any, out_dir: str | Path | None, root: str | Path = "runs", *, overwrite: bool = False) -> Path:
+def new_run_dir(
+    scene: Any, out_dir: str | Path | None, root: str | Path = "runs", *, overwrite: bool = False, label: str = ""
+) -> Path:
     """The run directory: ``out_dir``, refused if it holds anything unless ``overwrite``; else a new one under ``root``.
 
+    ``label`` names the overrides in a new directory's name (:func:`default_run_dir`).
     Checked (writable, not in use) before anything is computed; nothing is created
     here. With ``overwrite``, the files of an earlier run in it are removed when the
     run starts (:func:`clear_run_files`), other files are left alone.
     """
     if out_dir is None:
         check_writable_dir(root, what="the run directory root")
-        return default_run_dir(scene, root)
+        return default_run_dir(scene, root, label)
     return refuse_existing_dir(out_dir, overwrite=overwrite, what="out_dir")
 
 
@@ -92,31 +110,44 @@ def start_run_dir(run_dir: Path, scene: Any, info: dict[str, Any], fields: Seque
     return storage
 
 
-def write_summary(run_dir: Path, summary: Mapping[str, Any], scene: Any, *, t_reached: float | None = None) -> None:
-    """``summary.json``: a run's ``summary`` with its directory, files, scene and format; ``t_reached`` if it was stopped."""
+def write_summary(
+    run_dir: Path, summary: Mapping[str, Any], scene: Any, *, t_reached: float | None = None
+) -> dict[str, Any]:
+    """``summary.json``: a run's ``summary`` with its directory, files, scene, format and SI values; ``t_reached`` if it was stopped.
+
+    ``si`` holds the dimensional values in SI for the scene's grain size
+    (:func:`heaptransient.theory.si.si_summary`). Returns what it wrote.
+    """
     out = {"format_version": FORMAT_VERSION, **summary}
     out["run_dir"] = str(run_dir)
-    out["files"] = {"states": STATES, "diagnostics": DIAGNOSTICS, "scene": SCENE, "checkpoint": CHECKPOINT}
+    out["files"] = {
+        "states": STATES,
+        "states_netcdf": STATES_NC,
+        "diagnostics": DIAGNOSTICS,
+        "scene": SCENE,
+        "checkpoint": CHECKPOINT,
+    }
     out["scene_fields"] = scene.to_dict()
     if t_reached is not None:
         out["t_reached"] = t_reached
         out["states_stored"] = stored_length(run_dir / STATES)
+    out["si"] = si_summary(out, scene.material)
     write_json(run_dir / SUMMARY, out)
+    return out
 
 
 def write_stopped_summary(run_dir: Path, scene: Any, t_reached: float) -> None:
     """The ``summary.json`` of a run stopped outside py-pde's loop (a second Ctrl-C), when it has no Result."""
-    write_json(
-        run_dir / SUMMARY,
-        {
-            "format_version": FORMAT_VERSION,
-            "scene": scene.name,
-            "status": "interrupted",
-            "t_reached": t_reached,
-            "states_stored": stored_length(run_dir / STATES),
-            "scene_fields": scene.to_dict(),
-        },
-    )
+    out = {
+        "format_version": FORMAT_VERSION,
+        "scene": scene.name,
+        "status": "interrupted",
+        "t_reached": t_reached,
+        "states_stored": stored_length(run_dir / STATES),
+        "scene_fields": scene.to_dict(),
+    }
+    out["si"] = si_summary(out, scene.material)
+    write_json(run_dir / SUMMARY, out)
 
 
 # ---------------------------------------------------------- the diagnostics
@@ -239,7 +270,7 @@ def truncate_run(
     An interrupt may fall between the writes of a state, its diagnostics row and the
     checkpoint: what lies past the checkpoint is dropped (the resumed run writes it
     again). Returns ``(times, {field: values}, u)`` of the states kept, and removes
-    the partial summary.
+    the partial summary and ``states.nc``.
 
     Both files are read and checked before either is changed: each must be intact
     (:func:`~heaptransient.output.storage.read_states`, :func:`read_diagnostics` with
@@ -290,4 +321,5 @@ def truncate_run(
     table = DiagnosticsTable(diag_path, fields)
     table.start([(t, {k: prev[k][i] for k in fields}) for i, t in enumerate(prev_times)])  # without rows past t0
     (run_dir / SUMMARY).unlink(missing_ok=True)
+    (run_dir / STATES_NC).unlink(missing_ok=True)  # stale: the resumed run writes it again when it ends
     return prev_times, prev, states.u[:keep]

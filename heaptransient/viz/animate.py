@@ -145,22 +145,22 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
     frames = frame_indices(data.times, max_frames)
     z, u, t, d = data.z, data.u, data.times, data.diagnostics
     cf = data.closed_form
-    from heaptransient.viz.plotting import _depth_limit, _log_time
+    from heaptransient.viz.plotting import _depth_limit, _log_time, has_steady_state, mark_events, scene_label
 
     fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(8.0, 4.5), dpi=dpi, gridspec_kw={"width_ratios": [1.1, 1]})
     umax = max(float(np.max(u)), float(np.max(data.closed_form_u)) if data.closed_form_u is not None else 0.0)
     umax = umax if umax > 0 else 1.0
     if data.closed_form_u is not None:
         ax.plot(data.closed_form_u, z, "k--", lw=1.2, label="closed form (steady)")
-    h_cf = cf.get("yield_depth")
+    h_cf = cf.get("yield_depth") if has_steady_state(data) else None  # above θ2 there is no steady h
     if h_cf is not None and np.isfinite(h_cf) and h_cf > 0:
         ax.axhline(h_cf, color="k", ls=":", lw=1, label=f"closed-form h* = {h_cf:.4g}")
     (line,) = ax.plot(u[0], z, color="C0", lw=2, label="u(z, t)")
     h_line = ax.axhline(np.nan, color="C3", ls="-.", lw=1.2, label="yield depth h*(t)")
     ax.set_xlim(min(0.0, float(np.min(u))), 1.05 * umax)
     ax.set_ylim(_depth_limit(data), 0)
-    ax.set_xlabel("u*")
-    ax.set_ylabel("z*  (depth)")
+    ax.set_xlabel("u*  (velocity / √(gd))")
+    ax.set_ylabel("z*  (depth / d)")
     ax.legend(fontsize=7, loc="lower right")
     label = ax.text(
         0.03,
@@ -171,7 +171,7 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
         family="monospace",
         bbox=dict(boxstyle="round", fc="w", alpha=0.8),
     )
-    ax.set_title(data.name, fontsize=10)
+    ax.set_title(f"{data.name}\n{scene_label(data)}", fontsize=9)
 
     keep = t > 0 if _log_time(t) else np.ones_like(t, dtype=bool)
     for key, colour, ref in (("v_surf", "C0", cf.get("v_surf")), ("q", "C1", cf.get("q"))):
@@ -186,8 +186,10 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
     ax_t.axhline(1.0, color="k", ls="--", lw=0.8)
     if _log_time(t):
         ax_t.set_xscale("log")
+    mark_events(ax_t, data, log_t=_log_time(t))
     cursor = ax_t.axvline(t[keep][0] if keep.any() else t[0], color="C3", lw=1)
-    ax_t.set_xlabel("t*")
+    ax_t.set_xlabel("t*  (time / √(d/g))")
+    ax_t.set_ylabel("value / reference")
     ax_t.set_title("approach to the steady state", fontsize=10)
     ax_t.legend(fontsize=7, loc="upper left")
     fig.tight_layout()

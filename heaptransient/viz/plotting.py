@@ -1,25 +1,41 @@
-"""Plots of one run, drawn from a :class:`~heaptransient.output.rundata.RunData` (stored or in memory).
+r"""Plots of one run, drawn from a :class:`~heaptransient.output.rundata.RunData` (stored or in memory).
 
 Conventions of the paper: depth z* downward, velocities in √(gd), times in √(d/g).
+Every title names the run and its scene (:func:`scene_label`: W*, Q* or θ, z_b* where
+set); the events of the run — t_steady, t_arrest, t_accel, or the time an interrupted
+run reached — are marked on the time axes (:func:`mark_events`); a reference curve is
+drawn only where the theory gives one:
 
-- :func:`profile_figure`: u(z) at a few stored times and at the end, the closed-form
-  steady profile V(z) (eq. formulv3; §6.2 on a plane), the simulated and the
-  closed-form yield depth h;
+- :func:`profile_figure`: u(z) at stored times, coloured by t* on a sequential map
+  (with its colour bar), the final state emphasised in black; the closed-form steady
+  profile V(z) (eq. formulv3; §6.2 on a plane) and its yield depth where a steady
+  state exists; above θ2 (no steady state) the unbalanced surface layer
+  W(tan θ − μ2)/μw instead; an arrested profile (u = 0) drawn off the axis;
 - :func:`timeseries_figure`: V_surf(t), q(t), h(t) against their closed-form values,
-  and the steady residual against ``run.steady_tol`` (θ(t) and H(t) are added
-  when a run stores them and they move: the fed heaps);
-- :func:`kymograph_figure`: u(z, t) as colour, with h(t) drawn over it.
+  the steady residual against ``run.steady_tol``; above θ2 the slowest asymptotic
+  surface acceleration :math:`\cos\theta(\tan\theta-\mu_2)` (the bound of
+  :func:`heaptransient.run.diagnostics.predicted_surface_acceleration`) instead of a
+  steady value; θ(t) and H(t) where the surface moves (the fed heaps), θ(t) with
+  the closed-form θ(Q) of the feed (:func:`heaptransient.theory.steady.angle_from_flux`);
+- :func:`kymograph_figure`: u(z, t) as colour, with h(t) over it.
 
 :func:`plot_run` saves all three as PNG. Nothing here runs a simulation.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 DPI = 100
+FIGURES = ("profile", "timeseries", "kymograph")
+"""The plots of a run, each saved as ``<name>.png`` by :func:`plot_run`."""
+
+EVENTS = (("t_steady", "steady", "C2"), ("t_arrest", "arrested", "C7"), ("t_accel", "accelerating", "C3"))
+"""The summary's event times (key, what happened, colour), marked where they are set."""
 
 
 def _pyplot():
@@ -45,100 +61,239 @@ def _log_time(times):
     return positive.size > 2 and positive[-1] / positive[0] > 100
 
 
+def _finite(value: Any) -> float | None:
+    """``value`` as a float if it is a finite number, else None (a stored closed form may hold null or "inf")."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        return None
+    return float(value)
+
+
+def has_steady_state(data) -> bool:
+    """Whether the theory gives this run a steady state (and so closed-form references): not above θ2."""
+    return data.closed_form.get("regime") != "accelerating"
+
+
 def _depth_limit(data):
-    h = [data.closed_form.get("yield_depth"), data.closed_form.get("h")]
-    h = [x for x in h if x is not None and np.isfinite(x) and x > 0]
+    h = [_finite(data.closed_form.get("yield_depth")) if has_steady_state(data) else None]
+    h += [_finite(data.closed_form.get("h")), _finite(data.closed_form.get("accel_depth"))]
+    h = [x for x in h if x is not None and x > 0]
     active = np.nonzero(np.max(np.abs(data.u), axis=0) > 1e-6 * max(1e-300, np.max(np.abs(data.u))))[0]
     deepest = data.z[active[-1]] if active.size else data.z[-1]
     return min(data.z[-1] * 1.02, 1.3 * max([deepest, *h])) if h or active.size else data.z[-1]
 
 
-def draw_profile(ax, z, u, *, closed_form=None, h=None, h_cf=None, label="simulation", color="C0"):
+def scene_label(data) -> str:
+    """What the run is: ``W* = 57, Q* = 31.5, θ = 25.00°`` (θ as reached), the feed, ``z_b* = …`` where set."""
+    scene, summary = data.scene, data.summary
+    width = scene.get("channel", {}).get("width")
+    parts = ["no side walls" if width is None else f"W* = {width:g}"]
+    feed = scene.get("feed")
+    if feed:
+        q_in = summary.get("feed", {}).get("q_in_final")
+        parts.append(f"fed Q_in* = {feed['flux']:g}" + ("" if q_in in (None, feed["flux"]) else f" → {q_in:g}"))
+        if feed.get("incline") is not None:
+            parts.append(f"incline θ_b = {feed['incline']:g}°")
+    else:
+        drive = scene.get("drive", {})
+        parts.append(f"Q* = {drive['flux']:g}" if drive.get("flux") is not None else f"angle {drive.get('angle'):g}°")
+    theta = _finite(summary.get("theta_deg"))
+    theta = _finite(data.closed_form.get("theta_deg")) if theta is None else theta
+    if theta is not None:
+        parts.append(f"θ = {theta:.2f}°")
+    bottom = scene.get("bottom", {}).get("depth")
+    if bottom is not None:
+        parts.append(f"z_b* = {bottom:g}")
+    return ", ".join(parts)
+
+
+def _title(ax, data, what):
+    ax.set_title(f"{data.name}: {what} ({data.status})\n{scene_label(data)}", fontsize=9)
+
+
+def event_times(data) -> list[tuple[float, str, str]]:
+    """``(t, label, colour)`` of the run's events: the status's time, or the time an interrupted run reached."""
+    out = []
+    for key, what, colour in EVENTS:
+        when = _finite(data.summary.get(key))
+        if when is not None:
+            out.append((when, f"{what} at t* = {when:.4g}", colour))
+    if data.status == "interrupted":
+        out.append((float(data.times[-1]), f"interrupted at t* = {data.times[-1]:.4g}", "C1"))
+    return out
+
+
+def mark_events(ax, data, *, label=True, log_t=False):
+    """Vertical lines at :func:`event_times` (a time 0 on a log axis at the first stored positive time)."""
+    positive = data.times[data.times > 0]
+    for when, text, colour in event_times(data):
+        if log_t and when <= 0:
+            when = float(positive[0]) if positive.size else when
+        ax.axvline(when, color=colour, ls=":", lw=1.2, label=text if label else None)
+
+
+def draw_profile(ax, z, u, *, closed_form=None, h=None, h_cf=None, label="simulation", color="C0", lw=2.0):
     """One velocity profile, depth downward, with the closed form and the yield depths marked."""
-    ax.plot(u, z, color=color, lw=2, label=label)
+    ax.plot(u, z, color=color, lw=lw, label=label, zorder=3)
     if closed_form is not None:
-        ax.plot(closed_form, z, "k--", lw=1.2, label="closed form (steady)")
+        ax.plot(closed_form, z, "--", color="C3", lw=1.2, label="closed form V(z) (steady)", zorder=4)
     if h_cf is not None and np.isfinite(h_cf) and h_cf > 0:
-        ax.axhline(h_cf, color="k", ls=":", lw=1, label=f"closed-form h* = {h_cf:.4g}")
+        ax.axhline(h_cf, color="C3", ls=":", lw=1, label=f"closed-form yield depth h* = {h_cf:.4g}")
     if h is not None and np.isfinite(h) and h > 0:
-        ax.axhline(h, color=color, ls="-.", lw=1, label=f"yield depth h* = {h:.4g}")
+        ax.axhline(h, color=color, ls="-.", lw=1, label=f"simulated yield depth h* = {h:.4g}")
     ax.set_xlabel("u*  (velocity / √(gd))")
     ax.set_ylabel("z*  (depth / d)")
 
 
-def profile_figure(data, n_snapshots=5):
+def _snapshots(times, n):
+    """Indices of about ``n`` stored times before the last, evenly spaced in log t (linear for uniform storage)."""
+    if len(times) <= 2:
+        return np.arange(len(times) - 1)
+    log_t = _log_time(times)
+    t0 = times[1] if log_t else times[0]
+    targets = np.geomspace(t0, times[-1], n + 1) if log_t else np.linspace(t0, times[-1], n + 1)
+    picks = np.unique([int(np.argmin(np.abs(times - x))) for x in targets[:-1]])
+    return picks[picks < len(times) - 1]
+
+
+def profile_figure(data, n_snapshots=8):
+    from matplotlib.colors import LogNorm, Normalize
+
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(5.2, 4.2), gridspec_kw=_margins(5.2, 4.2))
+    fig, ax = plt.subplots(figsize=(6.0, 4.6), gridspec_kw=_margins(6.0, 4.6, right=1.0, top=0.55))
     times = data.times
-    picks = []
-    if len(times) > 2:  # snapshots evenly spaced in log t (linear t for uniform storage)
-        t0 = times[1] if _log_time(times) else times[0]
-        targets = (
-            np.geomspace(t0, times[-1], n_snapshots)
-            if _log_time(times)
-            else np.linspace(t0, times[-1], n_snapshots + 1)[1:]
-        )
-        picks = np.unique([int(np.argmin(np.abs(times - x))) for x in targets])
-    cmap = plt.get_cmap("Blues")
-    for j, i in enumerate(picks[:-1]):
-        ax.plot(
-            data.u[i], data.z, color=cmap(0.3 + 0.5 * j / max(1, len(picks) - 1)), lw=1, label=f"t* = {times[i]:.3g}"
-        )
-    h = data.diagnostics.get("h", [np.nan])[-1]
-    h_cf = data.closed_form.get("yield_depth")
+    picks = _snapshots(times, n_snapshots)
+    positive = times[times > 0]
+    log_t = _log_time(times) and positive.size
+    vmin = float(positive[0]) if log_t else float(times[0])
+    vmax = float(times[-1]) if times[-1] > vmin else vmin + 1.0
+    norm = LogNorm(vmin, vmax) if log_t else Normalize(vmin, vmax)
+    cmap = plt.get_cmap("viridis")
+    for i in picks:
+        ax.plot(data.u[i], data.z, color=cmap(norm(max(times[i], vmin))), lw=1.0, zorder=2)
+    mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+    fig.colorbar(mappable, ax=ax, label="t* of the earlier profiles  (time / √(d/g))", pad=0.02)
+    steady = has_steady_state(data)
     draw_profile(
         ax,
         data.z,
         data.u[-1],
-        closed_form=data.closed_form_u,
-        h=h,
-        h_cf=h_cf,
-        label=f"t* = {times[-1]:.4g} ({data.status})",
+        closed_form=data.closed_form_u if steady else None,
+        h=data.diagnostics.get("h", [np.nan])[-1],
+        h_cf=data.closed_form.get("yield_depth") if steady else None,
+        label=f"final, t* = {times[-1]:.4g} ({data.status})",
+        color="k",
+        lw=2.2,
     )
-    accel = data.closed_form.get("accel_depth") or 0.0
-    if np.isfinite(accel) and accel > 0:
+    accel = _finite(data.closed_form.get("accel_depth")) or 0.0
+    if not steady and accel > 0:
         ax.axhspan(0, accel, color="C3", alpha=0.12, lw=0, label=f"unbalanced layer W(tan θ − μ2)/μw = {accel:.4g}")
+    umax = max(
+        float(np.max(np.abs(data.u))), float(np.max(data.closed_form_u)) if data.closed_form_u is not None else 0
+    )
+    # an arrested profile (u = 0) is drawn a little right of the left edge, not on it
+    ax.set_xlim(min(0.0, float(np.min(data.u))) - 0.04 * (umax or 1.0), 1.05 * (umax or 1.0))
     ax.set_ylim(_depth_limit(data), 0)
-    ax.set_xlim(left=min(0.0, float(np.min(data.u))))
-    ax.set_title(f"{data.name}: velocity profile", fontsize=10)
+    _title(ax, data, "velocity profiles")
     ax.legend(fontsize=7, loc="lower right")
     return fig
+
+
+def _fed_theta_reference(data) -> tuple[np.ndarray | None, float | None]:
+    """The closed-form θ(Q) of a fed heap: along the feed Q_in(t) where it varies, and at its final value."""
+    final = _finite(data.closed_form.get("theta_deg"))
+    feed, scene = data.diagnostics.get("feed"), data.scene
+    if feed is None or np.ptp(feed) == 0 or (scene.get("feed") or {}).get("incline") is not None:
+        return None, final
+    from heaptransient.config.scene import Scene
+    from heaptransient.theory.steady import FluxAboveMaximum, angle_from_flux
+
+    material, width = Scene.from_dict(scene).material, scene["channel"]["width"]
+    # a step or a table feeds a few values; a ramp many: θ(Q) is smooth, 64 root solves (4 ms each) and
+    # linear interpolation in Q draw it
+    fluxes = np.unique(feed)
+    if fluxes.size > 64:
+        fluxes = np.linspace(fluxes[0], fluxes[-1], 64)
+    angles = np.full(fluxes.size, math.nan)
+    for k, q in enumerate(fluxes):
+        try:
+            angles[k] = math.degrees(math.atan(angle_from_flux(float(q), width, material))) if q > 0 else math.nan
+        except FluxAboveMaximum:  # no steady angle carries it: the heap steepens past θ2
+            pass
+    return np.interp(feed, fluxes, angles), final
+
+
+def _panels(data):
+    """(key, axis label, reference value or None) of each time series, in order."""
+    d, cf, steady = data.diagnostics, data.closed_form, has_steady_state(data)
+    panels = [
+        ("v_surf", "V_surf*", _finite(cf.get("v_surf"))),
+        ("q", "q*", _finite(cf.get("q")) if steady else None),
+        ("h", "h*", _finite(cf.get("yield_depth")) if steady else None),
+    ]
+    for key, label in (("theta", "θ (deg)"), ("surface", "H*")):  # moving surface (fed heaps)
+        if key in d and np.ptp(d[key]) > 0:
+            panels.append((key, label, None))
+    panels.append(("residual", "steady residual", _finite(data.scene.get("run", {}).get("steady_tol"))))
+    return panels
 
 
 def timeseries_figure(data):
     plt = _pyplot()
     d, t = data.diagnostics, data.times
-    cf = data.closed_form
-    panels = [("v_surf", "V_surf*", cf.get("v_surf")), ("q", "q*", cf.get("q")), ("h", "h*", cf.get("yield_depth"))]
-    for key, label in (("theta", "θ (deg)"), ("surface", "H*")):  # moving surface (fed heaps)
-        if key in d and np.ptp(d[key]) > 0:
-            panels.append((key, label, None))
-    panels.append(("residual", "steady residual", data.scene.get("run", {}).get("steady_tol")))
-    height = 1.35 * len(panels) + 0.8
+    panels = _panels(data)
+    height = 1.35 * len(panels) + 1.1
     fig, axes = plt.subplots(
         len(panels),
         1,
-        figsize=(5.2, height),
+        figsize=(5.6, height),
         sharex=True,
-        gridspec_kw={**_margins(5.2, height, left=0.8), "hspace": 0.12},
+        gridspec_kw={**_margins(5.6, height, left=0.8, top=0.6), "hspace": 0.12},
     )
     log_t = _log_time(t)
     keep = t > 0 if log_t else np.ones_like(t, dtype=bool)
-    for ax, (key, label, ref) in zip(axes, panels):
-        ax.plot(t[keep], d[key][keep], color="C0", lw=1.5)
-        if ref is not None and np.isfinite(ref):
-            ax.axhline(ref, color="k", ls="--", lw=1, label="closed form" if key != "residual" else "steady_tol")
+    for n, (ax, (key, label, ref)) in enumerate(zip(axes, panels)):
+        ax.plot(t[keep], d[key][keep], color="C0", lw=1.5, label="simulation" if n == 0 else None)
+        if ref is not None:
+            ax.axhline(ref, color="C3", ls="--", lw=1, label="closed form" if key != "residual" else "steady_tol")
+        if key == "v_surf" and not has_steady_state(data):
+            _draw_acceleration_bound(ax, data, keep)
+        if key == "theta":
+            curve, final = _fed_theta_reference(data)
+            if curve is not None:
+                ax.plot(t[keep], curve[keep], color="C3", ls="--", lw=1, label="closed-form θ(Q_in(t))")
+            elif final is not None:
+                ax.axhline(final, color="C3", ls="--", lw=1, label="closed-form θ(Q_in)")
+        if key == "residual":
+            ax.set_yscale("log")
+        mark_events(ax, data, label=n == 0, log_t=log_t)
+        ax.set_ylabel(label, fontsize=9)
+        if ax.get_legend_handles_labels()[0]:
             # away from where the curve ends ("best" searches every point: slow)
             rising = d[key][keep][-1] >= d[key][keep][0] and key != "residual"
             ax.legend(fontsize=7, loc="lower right" if rising else "upper right")
-        if key == "residual":
-            ax.set_yscale("log")
-        ax.set_ylabel(label, fontsize=9)
     if log_t:
         axes[-1].set_xscale("log")
     axes[-1].set_xlabel("t*  (time / √(d/g))")
-    axes[0].set_title(f"{data.name}: time series ({data.status})", fontsize=10)
+    _title(axes[0], data, "time series")
     return fig
+
+
+def _draw_acceleration_bound(ax, data, keep):
+    """Above θ2: the slope cos θ (tan θ − μ2), the surface's slowest asymptotic acceleration, from t_accel on."""
+    theta = _finite(data.summary.get("theta_deg")) or _finite(data.closed_form.get("theta_deg"))
+    mu_2 = data.scene.get("material", {}).get("mu_2")
+    if theta is None or mu_2 is None:
+        return
+    rate = math.cos(math.radians(theta)) * (math.tan(math.radians(theta)) - mu_2)
+    t, v = data.times, data.diagnostics["v_surf"]
+    start = _finite(data.summary.get("t_accel")) or 0.0
+    after = keep & (t >= start)
+    if rate <= 0 or not after.any():
+        return
+    i = int(np.argmax(after))
+    ax.plot(
+        t[after], v[i] + rate * (t[after] - t[i]), color="C3", ls="--", lw=1, label="bound: slope cos θ (tan θ − μ2)"
+    )
 
 
 def kymograph_figure(data):
@@ -146,22 +301,29 @@ def kymograph_figure(data):
     t, z = data.times, data.z
     log_t = _log_time(t)
     keep = t > 0 if log_t else np.ones_like(t, dtype=bool)
-    fig, ax = plt.subplots(figsize=(6.0, 3.8), gridspec_kw=_margins(6.0, 3.8, right=0.05))
-    mesh = ax.pcolormesh(t[keep], z, data.u[keep].T, shading="nearest", cmap="viridis")
-    fig.colorbar(mesh, ax=ax, label="u*")
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), gridspec_kw=_margins(6.4, 4.2, right=0.05, top=0.55))
+    if keep.sum() >= 2:
+        mesh = ax.pcolormesh(t[keep], z, data.u[keep].T, shading="nearest", cmap="viridis")
+    else:  # a single stored time: one column of colour
+        mesh = ax.pcolormesh([t[-1], t[-1] + 1.0], z, np.repeat(data.u[-1:].T, 2, axis=1), shading="nearest")
+    fig.colorbar(mesh, ax=ax, label="u*  (velocity / √(gd))")
     if "h" in data.diagnostics:
         ax.plot(t[keep], data.diagnostics["h"][keep], color="w", lw=1.2, label="yield depth h*(t)")
-    h_cf = data.closed_form.get("yield_depth")
-    if h_cf is not None and np.isfinite(h_cf) and h_cf > 0:
+    h_cf = _finite(data.closed_form.get("yield_depth")) if has_steady_state(data) else None
+    if h_cf is not None and h_cf > 0:
         ax.axhline(h_cf, color="w", ls="--", lw=1, label="closed-form h*")
+    mark_events(ax, data, log_t=log_t)
     ax.set_ylim(_depth_limit(data), 0)
     if log_t:
         ax.set_xscale("log")
-    ax.set_xlabel("t*")
-    ax.set_ylabel("z*")
-    ax.set_title(f"{data.name}: u(z, t)", fontsize=10)
+    ax.set_xlabel("t*  (time / √(d/g))")
+    ax.set_ylabel("z*  (depth / d)")
+    _title(ax, data, "u(z, t)")
     ax.legend(fontsize=7, loc="lower left", framealpha=0.5)
     return fig
+
+
+MAKERS = {"profile": profile_figure, "timeseries": timeseries_figure, "kymograph": kymograph_figure}
 
 
 def plot_run(data, out_dir):
@@ -170,8 +332,8 @@ def plot_run(data, out_dir):
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name, make in (("profile", profile_figure), ("timeseries", timeseries_figure), ("kymograph", kymograph_figure)):
-        fig = make(data)
+    for name in FIGURES:
+        fig = MAKERS[name](data)
         path = out_dir / f"{name}.png"
         fig.savefig(path, dpi=DPI)
         plt.close(fig)
