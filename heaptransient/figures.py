@@ -232,6 +232,18 @@ def draw_figures(
     ]
 
 
+def fig9(rows: list[dict], path: Path) -> Path:
+    """The fig. 9 panel (profiles at Q* = 31.5 across the widths) of ``rows`` into ``path``: what scenario scripts draw."""
+    return draw.fig9(rows, path, FIG9_WIDTHS, FIG9_FLUX)
+
+
+def fig14(rows: list[dict], path: Path, material=None) -> Path:
+    """The fig. 14 panel (plane versus pile) of ``rows`` into ``path``: what scenario scripts draw."""
+    from heaptransient.config.scene import Material
+
+    return draw.fig14(rows, path, material or Material(), FIG14_ANGLE, FIG14_WIDTH)
+
+
 def make_figures(
     out_dir: str | Path = "figures",
     *,

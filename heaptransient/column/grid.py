@@ -114,7 +114,9 @@ class DepthGrid:
 
     def integrate(self, values):
         r"""Midpoint-rule integral :math:`\sum_i v_i\,\Delta z_i` (second order); one per row of a (count, cells) array."""
-        out = np.dot(values, self.widths)
+        # a sum along the rows, not a matrix product: BLAS sums a row differently in a (1, N) and a
+        # (K, N) product, and a run's in-memory diagnostics must equal those written row by row
+        out = np.sum(np.multiply(values, self.widths), axis=-1)
         return float(out) if np.ndim(out) == 0 else out
 
     def surface_value(self, u):

@@ -150,7 +150,7 @@ def diagnose_rows(eq, profiles, times, residuals=None):
     if residuals is None and eq.exact:
         residuals = [eq.residual(u, t) for u, t in zip(profiles, times)]
     elif residuals is None:
-        residuals = np.sqrt((force * force) @ (1.0 / grid.widths) / grid.depth) / (eq.phi * eq.sin_theta)
+        residuals = np.sqrt(np.sum(force * force / grid.widths, axis=-1) / grid.depth) / (eq.phi * eq.sin_theta)
     return {
         "v_surf": grid.surface_value(profiles),
         "q": q,

@@ -28,12 +28,10 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import TYPE_CHECKING, Any, NamedTuple
+from typing import Any, NamedTuple
 
+from heaptransient.theory.protocols import Material
 from heaptransient.theory.units import GRAVITY
-
-if TYPE_CHECKING:
-    from heaptransient.config.scene import Material
 
 
 class Kind(NamedTuple):

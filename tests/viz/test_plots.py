@@ -129,13 +129,16 @@ def test_heaptransient_plot_names_a_directory_that_is_no_run(tmp_path, capsys):
     assert len(err) == 1 and str(tmp_path) in err[0]
 
 
-def test_run_all_draws_the_scenario_s_comparison_figure(tmp_path, capsys):
+@pytest.mark.parametrize(
+    "scenario, figure", [("plane_vs_pile", "fig14_plane_vs_pile.png"), ("fig9_profiles", "fig09_profiles.png")]
+)
+def test_run_all_draws_the_scenario_s_comparison_figure(tmp_path, capsys, scenario, figure):
     out = tmp_path / "all"
-    assert main(["run", "plane_vs_pile", "--all", "cells=40", "t_end=2", "--json", "--out", str(out)]) == 0
+    assert main(["run", scenario, "--all", "cells=40", "t_end=2", "--json", "--out", str(out)]) == 0
     captured = capsys.readouterr()
     assert len([json.loads(line) for line in captured.out.splitlines()]) == 3
-    assert (out / "fig14_plane_vs_pile.png").stat().st_size > 0
-    assert str(out / "fig14_plane_vs_pile.png") in captured.err
+    assert (out / figure).stat().st_size > 0
+    assert str(out / figure) in captured.err
 
 
 def test_run_all_of_a_scenario_without_a_comparison_figure_draws_none(tmp_path):
