@@ -11,7 +11,7 @@ with ``backend="auto"`` it tries ``numba`` first and uses it when the PDE implem
 compiled assembler (:func:`heaptransient.column.assembler.assemble_column`, built from
 the same compiled effects heaptransient's own solvers use) divided by the mass, so it
 agrees with :meth:`~heaptransient.column.model.ColumnPDE.evolution_rate` to round-off
-(tested in ``tests/test_stock_rhs.py``). The kernel is compiled once per machine
+(tested in ``tests/column/test_stock_rhs.py``). The kernel is compiled once per machine
 (numba's disk cache); the closure around it is compiled by py-pde for every solver,
 as it would be for any py-pde equation.
 """
