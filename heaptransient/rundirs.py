@@ -21,7 +21,7 @@ raises :class:`RunInterrupted` (the CLI exits 130).
 What differs between the two kinds of run lives in :class:`_FixedColumn` and
 :class:`_FedColumn`: how the column is built, what ``states.h5`` records, the
 diagnostics columns, and how the run is called (trackers for :func:`simulate`,
-callbacks for :func:`~heaptransient.run.fed_simulation.simulate_fed`) and resumed.
+callbacks of a fed :func:`~heaptransient.run.simulation.simulate`) and resumed.
 Everything else — the directory, the order of the writes, a stop, the summary, the
 plots — is written once, in :func:`_execute`.
 """
@@ -276,19 +276,12 @@ class _FixedColumn:
         from heaptransient.run.simulation import simulate
         from heaptransient.run.trackers import ProgressBar
 
-        eq, options = self.eq, {}
+        eq = self.eq
         times = self.scene.run.store_times()
         if resume is not None:
-            snapshot, history = resume
-            t0 = snapshot["t"]
+            t0 = resume[0]["t"]
             times = self.scene.run.store_times(t0)
             times = times[times > t0]  # the state at t0 is stored already
-            options = {
-                "state": eq.make_state(snapshot["u"]),
-                "t_start": t0,
-                "solver_state": snapshot["solver_state"],
-                "history": history,
-            }
         trackers = [
             CsvDiagnostics(eq, out.table, FixedInterrupts(times)),
             CheckpointTracker(eq, out.checkpoints, FixedInterrupts(times)),
@@ -296,7 +289,7 @@ class _FixedColumn:
         bar = ProgressBar(eq, FixedInterrupts(times)) if progress else None
         try:
             result = simulate(
-                self.scene, storage=out.storage, trackers=[*trackers, *([bar] if bar else [])], eq=eq, **options
+                self.scene, storage=out.storage, trackers=[*trackers, *([bar] if bar else [])], eq=eq, resume=resume
             )
         except KeyboardInterrupt:
             if bar is not None:
@@ -312,7 +305,7 @@ class _FixedColumn:
 
 
 class _FedColumn:
-    """A fed surface (surface and outflux as unknowns): the phases of :mod:`heaptransient.column.fed_setup`, run by ``simulate_fed``."""
+    """A fed surface (surface and outflux as unknowns): the phases of :mod:`heaptransient.column.fed_setup`, run by ``simulate``."""
 
     kind = "fed"
 
@@ -343,17 +336,16 @@ class _FedColumn:
 
     def simulate(self, out: _Writers, *, progress: bool, resume: _Resume | None) -> tuple[Any, float]:
         """(result, time reached): the run with the CSV rows and the checkpoints as its callbacks."""
-        from heaptransient.run.fed_simulation import simulate_fed
+        from heaptransient.run.simulation import simulate
 
-        fed_resume = None if resume is None else {**resume[0], "history": resume[1]}
-        result = simulate_fed(
+        result = simulate(
             self.scene,
             storage=out.storage,
             on_record=out.table.write,
             prepared=self.prepared,
             progress=progress,
-            resume=fed_resume,
-            checkpoint=out.checkpoints.offer,  # simulate_fed checkpoints the step boundary a stop ends at
+            resume=resume,
+            checkpoint=out.checkpoints.offer,  # a fed run checkpoints the step boundary a stop ends at
         )
         out.checkpoints.flush()
         t_reached = float(result.times[-1]) if len(result.times) else 0.0

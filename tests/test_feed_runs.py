@@ -23,7 +23,7 @@ from scipy.optimize import brentq
 
 from heaptransient import Scene, simulate
 from heaptransient.cli import main as cli_main
-from heaptransient.run.simulation import Result
+from heaptransient.run.result import Result
 from heaptransient.theory import steady as st
 from heaptransient.theory.fed_steady import regime
 
@@ -333,7 +333,7 @@ def test_scenes_without_a_feed_never_load_the_fed_modules():
         "print(type(r).__module__, sorted(m for m in sys.modules if m.startswith('heaptransient.fed')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, check=True)
-    assert out.stdout.split() == ["heaptransient.run.simulation", "[]"]
+    assert out.stdout.split() == ["heaptransient.run.result", "[]"]
     assert isinstance(simulate(Scene().with_overrides(cells=40, t_end=5)), Result)
 
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pde.trackers.base import FinishedSimulation, TrackerBase
 
 from heaptransient.column.effects import Gravity, WallFriction
 from heaptransient.theory.rheology import stress
@@ -169,76 +168,6 @@ def diagnose_rows(eq, profiles, times, residuals=None):
         "gravity_power": m.phi * eq.sin_theta * q,
         "residual": np.asarray(residuals, dtype=float),
     }
-
-
-class DiagnosticsTracker(TrackerBase):
-    """Collects the diagnostics (:func:`diagnose_rows`) of the state at every interrupt (simulation time).
-
-    The states are copied as they come and diagnosed in blocks of :attr:`block`
-    rows, all rows at once: a few microseconds per stored time instead of the
-    ≈ 0.1 ms of diagnosing each alone (the same values), while holding at most a
-    block of extra states.
-    """
-
-    def __init__(self, eq, interrupts, block_values=1 << 16):
-        super().__init__(interrupts=interrupts)
-        self.eq = eq
-        self.block = max(1, block_values // eq.grid.cells)
-        self.times = []
-        self.data = {name: [] for name in FIELDS}
-        self._rows, self._times, self._residuals = [], [], []
-
-    def handle(self, field, t):
-        self._rows.append(np.array(field.data))
-        self._times.append(t)
-        if self.eq.exact:  # the exact mode's residual is that of the step just taken
-            self._residuals.append(self.eq.residual(field.data, t))
-        if len(self._rows) >= self.block:
-            self._flush()
-
-    def _flush(self):
-        if not self._rows:
-            return
-        values = diagnose_rows(self.eq, np.array(self._rows), self._times, self._residuals if self.eq.exact else None)
-        for key, column in values.items():
-            self.data[key].extend(column.tolist())
-        self.times.extend(self._times)
-        self._rows, self._times, self._residuals = [], [], []
-
-    def arrays(self):
-        self._flush()
-        return np.array(self.times), {k: np.array(v) for k, v in self.data.items()}
-
-
-class SteadyStop(TrackerBase):
-    """Stops the run once the steady residual is below ``tol`` (checked at its interrupts).
-
-    The residual of a state the solver has just reached is the one it recorded for
-    that step (``info["history_residual"]``, from the force it computed there); only
-    other states (the initial one) are evaluated here.
-    """
-
-    def __init__(self, eq, tol, interrupts):
-        super().__init__(interrupts=interrupts)
-        self.eq, self.tol = eq, tol
-        self.t_steady = None
-        self._solver_info = {}
-
-    def initialize(self, field, info=None):
-        if info is not None:
-            self._solver_info = info.get("solver", {})  # the solver's info dict, filled as it steps
-        return super().initialize(field, info)
-
-    def residual(self, field, t):
-        hist_t = self._solver_info.get("history_t")
-        if hist_t and hist_t[-1] == t:
-            return self._solver_info["history_residual"][-1]
-        return self.eq.residual(field.data, t)
-
-    def handle(self, field, t):
-        if self.residual(field, t) < self.tol:
-            self.t_steady = t
-            raise FinishedSimulation(f"steady at t = {t:g}")
 
 
 def creep_velocity(eq):

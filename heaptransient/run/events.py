@@ -37,6 +37,7 @@ late on the spin-down of ``tests/run/test_events.py``).
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
@@ -74,6 +75,21 @@ def log_crossing_time(times, values, level: float, after: float = -math.inf) -> 
     if i == 0 or times[i - 1] < after:
         return float(times[i])
     return log_interpolate(times[i - 1], values[i - 1], times[i], values[i], level)
+
+
+class Monitor(Protocol):
+    """The event monitor of a phase of a run (:mod:`heaptransient.run.driver`), seen by the solver before each step.
+
+    ``monitor(y0, t0, y1, t1)`` returns None (accept the step), ``"refine"`` (retry it a
+    quarter as long: an event lies inside it) or a reason to stop after it; events
+    go to the monitor's attributes or the run's ``events``. Implemented by
+    :class:`FixedRunMonitor` (a fixed column) and
+    :class:`heaptransient.run.fed_simulation.PhaseMonitor` (the phases of a fed run,
+    whose ``state()``/``restore()`` carry what it has seen across a checkpoint; a
+    resumed fixed run starts a new monitor from its state).
+    """
+
+    def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None: ...
 
 
 class FixedRunMonitor:

@@ -1,6 +1,7 @@
-r"""Run a fed scene in time: :func:`simulate_fed` returns a :class:`~heaptransient.run.fed_result.FedResult`.
+r"""Run a fed scene in time: :func:`simulate_fed` returns a :class:`~heaptransient.run.result.Result`.
 
-The phases are built by :mod:`heaptransient.column.fed_setup`. The feed (:mod:`heaptransient.theory.feed`) drives one column (:mod:`heaptransient.column.fed_model`)
+The phases are built by :mod:`heaptransient.column.fed_setup` and run by the one driver loop
+(:mod:`heaptransient.run.driver`) that runs a fixed scene's one phase too. The feed (:mod:`heaptransient.theory.feed`) drives one column (:mod:`heaptransient.column.fed_model`)
 stepped by the py-pde solver ``"heap-fed"`` (:mod:`heaptransient.solvers.fed`). A run
 has one or two phases:
 
@@ -36,15 +37,19 @@ outflux :math:`\int q\,dt`, whose balance is ``mass_error``.
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
-from pde.trackers.base import FinishedSimulation, TrackerBase
 
 from heaptransient.column.fed_setup import _tan, _yield_depth, build_pde, output_grid, pile_from_plane, prepare  # noqa: F401
-from heaptransient.run.events import log_crossing_time, log_interpolate, peak_speed, short_enough
-from heaptransient.run.fed_result import FedResult
+from heaptransient.run import status
+from heaptransient.run.driver import Phase, drive, first_dt, solver_options
+from heaptransient.run.events import log_interpolate, peak_speed, short_enough
+from heaptransient.run.recorder import Recorder
+from heaptransient.run.result import FedResult, Result
+from heaptransient.run.steady_stop import SteadyStop
 from heaptransient.theory.fed_steady import threshold_flux
+
+__all__ = ["FIELDS", "FedRecorder", "FedResult", "PhaseMonitor", "Result", "prepare", "simulate_fed"]
 
 FIELDS = (
     "v_surf",
@@ -70,18 +75,14 @@ STATUSES = ("steady", "accelerating", "arrested", "nucleated", "unfinished", "in
 
 
 # ---------------------------------------------------------------- trackers
-class FedRecorder(TrackerBase):
-    """Diagnostics and the profile on the output grid at every interrupt; appends to a py-pde storage."""
+class FedRecorder(Recorder):
+    """The recorder of a fed run: u on the fixed output depths and the diagnostics of each stored state as it comes."""
+
+    fields = FIELDS
 
     def __init__(self, out_grid, interrupts, storage=None, mass0=0.0, on_record=None):
-        super().__init__(interrupts=interrupts)
-        self.out_grid, self.storage, self.on_record = out_grid, storage, on_record
-        self.eq = None
-        self.mass0 = mass0
-        self.times, self.profiles = [], []
-        self.data = {name: [] for name in FIELDS}
-        self.last_u = None
-        self._field = None
+        super().__init__(interrupts, storage, on_record=on_record)
+        self.out_grid, self.mass0 = out_grid, mass0
 
     def restore(self, times, series, profiles):
         """Take over the times, diagnostics and profiles stored before a resume."""
@@ -89,59 +90,26 @@ class FedRecorder(TrackerBase):
         self.profiles = [np.array(p) for p in profiles]
         self.data = {name: [float(v) for v in series[name]] for name in FIELDS}
 
-    def record(self, eq, u, t, **flags):
-        """Store the state of ``eq`` (velocities ``u``, surface state ``eq.extra``) at time t."""
-        if self.times and t <= self.times[-1]:
-            return
-        y = eq.pack(u)
-        values = eq.diagnose(y, t)
+    def grid(self, eq):
+        return self.out_grid
+
+    def profile(self, eq, u):
+        """u on the output depths, zero below the bottom of the layer."""
+        z = eq.depths()
+        bottom = eq.geometry.scale(eq.surface)[0] * eq.grid.depth
+        return np.interp(self.out_grid.centres, np.r_[z, bottom], np.r_[u, 0.0], right=0.0)
+
+    def measure(self, eq, u, t):
+        """The diagnostics of the state (``eq.diagnose``) with the fed mass and the mass balance."""
+        values = eq.diagnose(eq.pack(u), t)
         fed = eq.schedule.cumulative(t)
         values["fed_mass"] = fed
         balance = fed - values["outflux"] - (values["stored_mass"] - self.mass0)
         values["mass_error"] = abs(balance) / fed if fed > 0 else abs(balance)
-        z = eq.depths()
-        bottom = eq.geometry.scale(eq.surface)[0] * eq.grid.depth
-        profile = np.interp(self.out_grid.centres, np.r_[z, bottom], np.r_[u, 0.0], right=0.0)
-        self.times.append(float(t))
-        self.profiles.append(profile)
-        self.last_u = np.array(u)
-        for key in FIELDS:
-            self.data[key].append(float(values[key]))
-        # the state first, then its diagnostics row: a kill between the two writes
-        # never leaves a row whose state is missing
-        if self.storage is not None:
-            from pde import ScalarField
+        return values
 
-            if self._field is None:
-                self._field = ScalarField(self.out_grid.pde_grid(), profile, label="u")
-                self.storage.start_writing(self._field)
-            self._field.data[...] = profile
-            self.storage.append(self._field, float(t))
-        if self.on_record is not None:
-            self.on_record(float(t), values, **flags)
-
-    def handle(self, field, t):
-        self.record(self.eq, field.data, t)
-
-    def arrays(self):
-        return np.array(self.times), np.array(self.profiles), {k: np.array(v) for k, v in self.data.items()}
-
-
-class FedSteadyStop(TrackerBase):
-    """Stops once the feed no longer changes and the residual (momentum and balance) is below ``tol``."""
-
-    def __init__(self, eq, tol, interrupts):
-        super().__init__(interrupts=interrupts)
-        self.eq, self.tol = eq, tol
-        self.t_steady = None
-
-    def handle(self, field, t):
-        eq = self.eq
-        if t < eq.schedule.last_change or eq.schedule.final <= 0:
-            return
-        if eq.residual(eq.pack(field.data), t) < self.tol:
-            self.t_steady = t
-            raise FinishedSimulation(f"steady at t = {t:g}")
+    def diagnose(self, eq, profiles, times, measured):
+        return {key: [m[key] for m in measured] for key in FIELDS}
 
 
 EVENT_TIME_TOL = 1e-3
@@ -174,6 +142,15 @@ class PhaseMonitor:
         self._ratio = None
         if self.plane and math.tan(eq.geometry.theta_b) > m.mu_2:
             events.setdefault("t_accel", 0.0)  # a plane above θ2 has no steady state
+
+    def state(self):
+        """What a resumed run's monitor needs of this one (the checkpoint's ``"monitor"``)."""
+        return {"flowed": self.flowed, "ratio": self._ratio, "peak": self.peak}
+
+    def restore(self, state):
+        """Take over :meth:`state` of an interrupted run's monitor."""
+        self.flowed, self._ratio = state["flowed"], state["ratio"]
+        self.peak = state.get("peak")  # absent in checkpoints written before arrests were located
 
     def _too_long(self, t0, t1):
         sched = self.eq.schedule
@@ -273,50 +250,113 @@ def simulate_fed(
 
     ``checkpoint(snapshot)`` is called after every stored time with everything the
     run needs to go on from there (a dict: the state vector, the solver's step state,
-    the phase, events, monitor and counters; :mod:`heaptransient.output.fed_checkpoint`
+    the phase, events, monitor and counters; :mod:`heaptransient.output.writer`
     writes it). ``resume`` is such a snapshot with ``"history"`` = (times, diagnostics,
     profiles) stored up to it: the run continues from it and takes exactly the steps
     the uninterrupted run takes.
     """
     import pde
-    from pde.trackers.interrupts import FixedInterrupts
 
-    from heaptransient.solvers import fed as _  # noqa: F401  (registers "heap-fed")
-
-    run, num = scene.run, scene.numerics
-    schedule, eq, out_grid = prepared if prepared is not None else prepare(scene)
     storage = storage if storage is not None else pde.MemoryStorage()
-    times = run.store_times()
-    loop = {
-        "events": {},
-        "phases": [],
-        "notes": [],
-        "t": 0.0,
-        "dt": 1e-4,
-        "plane_y": None,
-        "info": {
-            "steps": 0,
-            "rejected": 0,
-            "newton_failures": 0,
-            "newton_iterations": 0,
-            "rhs_evaluations": 0,
-            "dt_max_accepted": 0.0,
-            "history_t": [],
-            "history_residual": [],
-        },
-    }
-    phase, solver_state, u_start, monitor_state = None, None, None, None
-    if resume is not None:
-        loop.update({k: resume[k] for k in ("events", "phases", "notes", "t", "dt", "plane_y", "info")})
-        mass0 = resume["mass0"]
-        if loop["plane_y"] is not None:
-            eq = pile_from_plane(eq, np.asarray(loop["plane_y"]), out_grid)
-        u_start, eq.extra[...] = eq.unpack(np.asarray(resume["y"]))
-        phase, solver_state, monitor_state = resume["phase"], resume["solver_state"], resume["monitor"]
-    else:
-        mass0 = eq.geometry.stored_mass(eq.surface)
+    plan = _FedPlan(scene, storage, trackers, on_record, prepared, checkpoint, resume, progress)
+    _, wall = drive(plan)
+    if plan.bar is not None:
+        plan.bar.close()
+    recorder = plan.recorder
+    recorder.close()
+    times_arr, series = recorder.arrays()
+    profiles = np.array(recorder.profiles)
+    result = Result(
+        scene,
+        plan.eq,
+        times_arr,
+        plan.out_grid.centres,
+        profiles,
+        series,
+        plan.status,
+        storage,
+        plan.info_total,
+        plan.phases,
+        plan.events,
+        wall_time=wall,
+        notes=plan.notes,
+    )
+    status.decide(result, plan.steady_stop, plan.monitor)
+    return result
 
-    def snapshot(t_now=None):  # at the last stored time, or at the step boundary a stop ended at
+
+class _FedPlan:
+    """The phases of a fed run (:class:`heaptransient.run.driver.Plan`): a heap, or a plane then a pile."""
+
+    def __init__(self, scene, storage, trackers, on_record, prepared, checkpoint, resume, progress):
+        from pde.trackers.interrupts import FixedInterrupts
+
+        self.scene, self.storage, self.on_record, self.checkpoint = scene, storage, on_record, checkpoint
+        self.schedule, self.eq, self.out_grid = prepared if prepared is not None else prepare(scene)
+        self.times = scene.run.store_times()
+        loop = {
+            "events": {},
+            "phases": [],
+            "notes": [],
+            "t": 0.0,
+            "dt": 1e-4,
+            "plane_y": None,
+            "info": {
+                "steps": 0,
+                "rejected": 0,
+                "newton_failures": 0,
+                "newton_iterations": 0,
+                "rhs_evaluations": 0,
+                "dt_max_accepted": 0.0,
+                "history_t": [],
+                "history_residual": [],
+            },
+        }
+        self.loop = loop
+        self.phase, self.solver_state, self.u_start, self.monitor_state = None, None, None, None
+        eq = self.eq
+        if resume is not None:
+            loop.update({k: resume[k] for k in ("events", "phases", "notes", "t", "dt", "plane_y", "info")})
+            self.mass0 = resume["mass0"]
+            if loop["plane_y"] is not None:
+                eq = self.eq = pile_from_plane(eq, np.asarray(loop["plane_y"]), self.out_grid)
+            self.u_start, eq.extra[...] = eq.unpack(np.asarray(resume["y"]))
+            self.phase, self.solver_state, self.monitor_state = (
+                resume["phase"],
+                resume["solver_state"],
+                resume["monitor"],
+            )
+        else:
+            self.mass0 = eq.geometry.stored_mass(eq.surface)
+        self.events, self.phases, self.notes = loop["events"], loop["phases"], loop["notes"]
+        self.info_total = loop["info"]
+        self.recorder = FedRecorder(
+            self.out_grid, FixedInterrupts(self.times), storage, mass0=self.mass0, on_record=self._recorded
+        )
+        if resume is not None:
+            self.recorder.restore(*resume["history"])
+        self.bar = None
+        self.trackers = list(trackers)
+        if progress:
+            from heaptransient.run.trackers import ProgressBar
+
+            # the residual of the phase that is running (eq is rebound when a plane turns into a pile)
+            self.bar = ProgressBar(
+                eq,
+                FixedInterrupts(self.times),
+                residual=lambda u, t_: self.eq.residual(self.eq.pack(u), t_),
+                close_on_finalize=False,
+            )
+            self.trackers.append(self.bar)
+        self.t, self.dt, self.status = loop["t"], loop["dt"], "unfinished"
+        self.monitor = None
+        self.steady_stop = None
+        self.resumed = resume is not None
+
+    # ------------------------------------------------------------ snapshots
+    def snapshot(self, t_now=None):
+        """At the last stored time, or at the step boundary a stop ended at: what a resumed run needs."""
+        eq, recorder, monitor = self.eq, self.recorder, self.monitor
         state = getattr(eq, "solver_state", None)
         t_now = recorder.times[-1] if t_now is None else t_now
         current = getattr(eq, "solver_info", None) or {}
@@ -325,93 +365,86 @@ def simulate_fed(
         return {
             "t": t_now,
             "y": y,
-            "mass0": mass0,
-            "phase": phase,
-            "events": dict(events),
-            "phases": list(phases),
-            "notes": list(notes),
-            "plane_y": loop["plane_y"],
-            "dt": loop["dt"],
-            "info": _add_solver_info({**loop["info"]}, current),
-            "monitor": {"flowed": monitor.flowed, "ratio": monitor._ratio, "peak": monitor.peak},
+            "mass0": self.mass0,
+            "phase": self.phase,
+            "events": dict(self.events),
+            "phases": list(self.phases),
+            "notes": list(self.notes),
+            "plane_y": self.loop["plane_y"],
+            "dt": self.loop["dt"],
+            "info": _add_solver_info({**self.loop["info"]}, current),
+            "monitor": monitor.state(),
             "solver_state": state if at_step else None,
         }
 
-    def recorded(t, values, *, phase_change=False):
-        if on_record is not None:
-            on_record(t, values)
-        if checkpoint is not None and not phase_change:
-            checkpoint(snapshot())
+    def _recorded(self, t, values, *, phase_change=False):
+        if self.on_record is not None:
+            self.on_record(t, values)
+        if self.checkpoint is not None and not phase_change:
+            self.checkpoint(self.snapshot())
 
-    recorder = FedRecorder(out_grid, FixedInterrupts(times), storage, mass0=mass0, on_record=recorded)
-    if resume is not None:
-        recorder.restore(*resume["history"])
-    events, phases, notes, info_total = loop["events"], loop["phases"], loop["notes"], loop["info"]
-    bar = None
-    if progress:
-        from heaptransient.run.trackers import ProgressBar
+    # --------------------------------------------------------------- phases
+    def first(self):
+        scene, eq, schedule = self.scene, self.eq, self.schedule
+        if (
+            not self.resumed
+            and eq.geometry.kind == "incline"
+            and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material)
+            and schedule.value(0.0) >= threshold_flux(_tan(scene.feed.incline), scene.width, scene.material)
+        ):
+            self.notes.append(
+                "the initial layer is at least as deep as the yield depth h(θ_b) and the feed exceeds "
+                "Q(θ_b, W): it is a pile from the start"
+            )
+            self.events.update(t_nucleation=0.0, q_nucleation=schedule.value(0.0), depth_nucleation=eq.surface)
+            self.recorder.record(eq, eq.make_state().data, 0.0, phase_change=True)
+            self.eq, self.loop["plane_y"] = _pile(eq, eq.pack(eq.make_state().data), self.out_grid)
+        return self._next_phase()
 
-        # the residual of the phase that is running (eq is rebound when a plane turns into a pile)
-        bar = ProgressBar(
-            eq, FixedInterrupts(times), residual=lambda u, t_: eq.residual(eq.pack(u), t_), close_on_finalize=False
-        )
-        trackers = [*trackers, bar]
-    start = time.perf_counter()
-    t, dt, status, stop = loop["t"], loop["dt"], "unfinished", None
-    if (
-        resume is None
-        and eq.geometry.kind == "incline"
-        and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material)
-        and schedule.value(0.0) >= threshold_flux(_tan(scene.feed.incline), scene.width, scene.material)
-    ):
-        notes.append(
-            "the initial layer is at least as deep as the yield depth h(θ_b) and the feed exceeds "
-            "Q(θ_b, W): it is a pile from the start"
-        )
-        events.update(t_nucleation=0.0, q_nucleation=schedule.value(0.0), depth_nucleation=eq.surface)
-        recorder.record(eq, eq.make_state().data, 0.0, phase_change=True)
-        eq, loop["plane_y"] = _pile(eq, eq.pack(eq.make_state().data), out_grid)
-    while True:
-        state = eq.make_state(u_start)
-        u_start = None
-        monitor = PhaseMonitor(eq, events)
-        if monitor_state is not None:  # what the interrupted run's monitor had seen
-            monitor.flowed, monitor._ratio = monitor_state["flowed"], monitor_state["ratio"]
-            monitor.peak = monitor_state.get("peak")  # absent in checkpoints written before arrests were located
-            monitor_state = None
-        eq.monitor = monitor
+    def _next_phase(self):
+        from pde.trackers.interrupts import FixedInterrupts
+
+        eq, t, times, recorder = self.eq, self.t, self.times, self.recorder
+        state = eq.make_state(self.u_start)
+        self.u_start = None
+        monitor = self.monitor = PhaseMonitor(eq, self.events)
+        if self.monitor_state is not None:  # what the interrupted run's monitor had seen
+            monitor.restore(self.monitor_state)
+            self.monitor_state = None
         later = times[times > t] if recorder.times else times[times >= t]
         recorder.eq = eq
         recorder.interrupt = FixedInterrupts(later)
-        if bar is not None:  # at the stored times only: extra interrupts would change the steps taken
-            bar.interrupt = FixedInterrupts(later)
-        steady_stop = FedSteadyStop(eq, run.steady_tol, FixedInterrupts(later))
-        tracker_list = [recorder, *trackers, steady_stop]
-        if phase is None:
-            phase = {
-                "kind": "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap"),
-                "t_start": t,
-            }
-        # py-pde fires a tracker within half of this dt of its time: from a resumed t that must be
-        # less than the gap to the next stored time (the resumed solver's step comes from solver_state)
-        dt_pde = dt if solver_state is None or not len(later) else min(dt, 1e-3 * (later[0] - t))
-        final, info = eq.solve(
-            state,
-            t_range=(t, run.t_end),
-            dt=dt_pde,
-            solver="heap-fed",
-            tracker=tracker_list,
-            ret_info=True,
-            method=num.method,
-            rtol=num.rtol,
-            atol=num.atol,
-            resume_state=solver_state,
+        if self.bar is not None:  # at the stored times only: extra interrupts would change the steps taken
+            self.bar.interrupt = FixedInterrupts(later)
+        sched = eq.schedule
+        self.steady_stop = SteadyStop(
+            eq,
+            self.scene.run.steady_tol,
+            FixedInterrupts(later),
+            residual=lambda u, t_: eq.residual(eq.pack(u), t_),
+            after=sched.last_change if sched.final > 0 else math.inf,
         )
-        interrupted = info.get("controller", {}).get("stop_reason") == "User interrupted simulation"
+        if self.phase is None:
+            kind = "plane" if eq.geometry.kind == "incline" else ("pile" if eq.geometry.theta_base else "heap")
+            self.phase = {"kind": kind, "t_start": t}
+        return Phase(
+            eq,
+            state,
+            t,
+            self.scene.run.t_end,
+            first_dt(self.dt, t, later, self.solver_state is not None),
+            [recorder, *self.trackers, self.steady_stop],
+            monitor,
+            resume_state=self.solver_state,
+            options=solver_options(eq, self.scene.numerics),
+        )
+
+    def after(self, outcome):
+        eq, recorder, scene = self.eq, self.recorder, self.scene
         stopped = getattr(eq, "solver_state", None)
         if (
-            interrupted
-            and checkpoint is not None
+            outcome.interrupted
+            and self.checkpoint is not None
             and stopped is not None
             and stopped["f"] is not None
             and recorder.times
@@ -419,109 +452,45 @@ def simulate_fed(
         ):
             # a stop ended the run at a step boundary after the last stored state (hours of steps on
             # a fine grid): the checkpoint takes that boundary, --resume goes on from it
-            checkpoint(snapshot(stopped["t"]))
-        solver_state = None
-        solver_info = info["solver"]
-        _add_solver_info(info_total, solver_info)
-        t = float(solver_info.get("t_reached", t))
-        phases.append({**phase, "t_end": t})
-        phase = None
-        stop = solver_info.get("stop")
-        if interrupted:
-            status = "interrupted"
-            notes.append(f"interrupted by the user at t* = {t:.6g}")
-            break
+            self.checkpoint(self.snapshot(stopped["t"]))
+        self.solver_state = None
+        solver_info = outcome.info
+        _add_solver_info(self.info_total, solver_info)
+        t = self.t = float(solver_info.get("t_reached", self.t))
+        self.phases.append({**self.phase, "t_end": t})
+        self.phase = None
+        stop = outcome.stop
+        if outcome.interrupted:
+            self.status = "interrupted"
+            self.notes.append(f"interrupted by the user at t* = {t:.6g}")
+            return None
         if stop is None:
-            if steady_stop.t_steady is not None:
-                status = "steady"
-            break
-        recorder.record(eq, final.data, t, phase_change=True)
-        dt = loop["dt"] = max(solver_info.get("dt_last", 1e-3), 1e-6)
+            if self.steady_stop.t_steady is not None:
+                self.status = "steady"
+            return None
+        recorder.record(eq, outcome.final.data, t, phase_change=True)
+        self.dt = self.loop["dt"] = max(solver_info.get("dt_last", 1e-3), 1e-6)
         if stop == "nucleated":
             feed = scene.feed
             if scene.width is not None and feed.column_position < scene.width / scene.material.mu_w:
-                status = "nucleated"
-                notes.append(
-                    f"a static layer nucleated at t = {events['t_nucleation']:.6g}; the reduced pile model needs "
-                    f"the column at X ≥ W/μw = {scene.width / scene.material.mu_w:.4g} from the end (so that the "
-                    f"bottom stays below the flowing layer as the surface steepens); X = {feed.column_position:g}"
+                self.status = "nucleated"
+                self.notes.append(
+                    f"a static layer nucleated at t = {self.events['t_nucleation']:.6g}; the reduced pile model "
+                    f"needs the column at X ≥ W/μw = {scene.width / scene.material.mu_w:.4g} from the end (so "
+                    "that the bottom stays below the flowing layer as the surface steepens); "
+                    f"X = {feed.column_position:g}"
                 )
-                break
-            eq, loop["plane_y"] = _pile(eq, eq.pack(final.data), out_grid)
-            continue
+                return None
+            self.eq, self.loop["plane_y"] = _pile(eq, eq.pack(outcome.final.data), self.out_grid)
+            return self._next_phase()
         if stop == "eroded":
-            notes.append(
+            self.notes.append(
                 f"the pile eroded back to θ_b at t = {t:.6g} (the feed fell below Q(θ_b, W)); "
                 "the reduced model does not turn the pile back into a plane flow"
             )
-        break
-    wall = time.perf_counter() - start
-    if bar is not None:
-        bar.close()
-    if recorder._field is not None:
-        storage.end_writing()
-    times_arr, profiles, series = recorder.arrays()
-    result = FedResult(
-        scene,
-        eq,
-        times_arr,
-        out_grid.centres,
-        profiles,
-        series,
-        status,
-        storage,
-        info_total,
-        phases,
-        events,
-        t_steady=None,
-        wall_time=wall,
-        notes=notes,
-    )
-    _decide_status(result, steady_stop)
-    return result
+        return None
 
 
 def _pile(plane, y, out_grid):
     """The pile continuing the plane state ``y``, and ``y`` (what a resumed run rebuilds it from)."""
     return pile_from_plane(plane, y, out_grid), np.array(y)
-
-
-def _decide_status(result, steady_stop):
-    """Set the status of ``result`` and the times of that status (the others stay None)."""
-    d, m = result.diagnostics, result.scene.material
-    if result.status == "steady":
-        info = result.solver_info
-        crossing = log_crossing_time(
-            info["history_t"],
-            info["history_residual"],
-            result.scene.run.steady_tol,
-            after=result.pde.schedule.last_change,
-        )
-        result.t_steady = crossing if crossing is not None else steady_stop.t_steady
-        return
-    if result.status != "unfinished":
-        return
-    num = result.scene.numerics
-    creep = num.creep_velocity(d["depth"][-1])
-    if result.pde.schedule.final <= 0 and d["peak"][-1] <= creep:
-        result.status = "arrested"
-        result.t_arrest = result.events.get("t_arrest", float(result.times[-1]))
-        return
-    from heaptransient.run.diagnostics import late_acceleration
-
-    accel = late_acceleration(result.times, d["v_surf"])
-    t_accel = result.events.get("t_accel")
-    if t_accel is not None and d["tan_theta"][-1] >= m.mu_2 * (1 - 1e-3) and accel is not None and accel > 0:
-        result.status = "accelerating"
-        result.surface_acceleration = accel
-        tan = d["tan_theta"][-1]
-        result.accel_depth = result.scene.width * max(tan - m.mu_2, 0.0) / m.mu_w if result.scene.width else None
-        result.notes.append(
-            f"the surface passed θ2 = {m.theta_2_deg:.4g}° at t = {t_accel:.6g}: "
-            "the feed exceeds what a steady flow can carry (Q_max), the surface layer accelerates"
-        )
-        return
-    if t_accel is not None:
-        result.notes.append(f"the surface passed θ2 at t = {t_accel:.6g} and came back below it")
-    if "t_eroded" not in result.events:
-        result.notes.append("not steady at t_end: increase run.t_end")

@@ -24,7 +24,7 @@ peak resident memory (``VmHWM`` of ``/proc/self/status``) of whole
   :data:`PER_CELL` = 560 B with :data:`BASE` = 250 MB lies above all three.
 - per stored value (S = 101 against S = 2 at N = 10^5): 9.3 B. A run directory
   holds no state in memory while it runs, but the
-  :class:`~heaptransient.run.simulation.Result` reads every stored state back at the
+  :class:`~heaptransient.run.result.Result` reads every stored state back at the
   end (8 B each). :data:`PER_STORED` = 10 B. In memory
   (:func:`~heaptransient.run.simulation.simulate` with its default
   ``pde.MemoryStorage``) the storage holds them too: 14.7 B measured the same

@@ -9,7 +9,6 @@ from heaptransient import Scene, simulate
 from heaptransient.column.model import HeapFlowPDE
 from heaptransient.run import diagnostics as diag
 from heaptransient.run.events import EVENT_TIME_TOL, FixedRunMonitor, log_crossing_time, log_interpolate, peak_speed
-from heaptransient.run.fed_result import FedResult
 
 SPIN_DOWN = dict(width=57, angle=20, initial_angle=25)  # `heaptransient run width=57 angle=20 initial_angle=25`
 
@@ -114,13 +113,3 @@ def test_a_status_carries_only_its_own_times(overrides, status, own):
         assert key in summary
         assert (summary[key] is not None) == (key in own), (key, summary[key])
     assert (summary["accel_depth"] is not None) == (status == "accelerating")
-
-
-def test_a_fed_result_reports_passing_theta_2_only_when_it_accelerates():
-    fields = dict(
-        scene=None, pde=None, times=None, z=None, u=None, diagnostics={}, storage=None, solver_info={}, phases=[]
-    )
-    events = {"t_accel": 12.5}
-    assert FedResult(status="accelerating", events=events, **fields).t_accel == 12.5
-    for status in ("steady", "unfinished", "nucleated", "arrested"):
-        assert FedResult(status=status, events=events, **fields).t_accel is None

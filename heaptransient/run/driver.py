@@ -1,0 +1,129 @@
+"""The one driver loop of every run: phases of a column, each solved through py-pde (:func:`drive`).
+
+A run is a sequence of :class:`Phase`\\ s. A fixed-drive run is one phase of a column
+with a fixed surface; a fed run one phase (a heap) or two (a plane flow on an
+incline, then the pile that nucleates on it). A :class:`Plan` says what the first
+phase is and, from the :class:`Outcome` of each, what the next one is (None: the run
+is over). Each phase is one ``eq.solve`` of py-pde with the solver of its column
+(:func:`solver_options`), its trackers (the recorder, the caller's trackers, the
+steady stop) and its event monitor, which the solver shows every step before
+accepting it (:attr:`heaptransient.solvers.protocol.Column.monitor`;
+:mod:`heaptransient.run.events`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from heaptransient.run.events import Monitor
+
+INTERRUPTED = "User interrupted simulation"
+"""py-pde's stop reason when a requested stop (Ctrl-C, SIGTERM) ended the solve."""
+
+
+@dataclass
+class Phase:
+    """One solve: the column ``eq`` from ``state`` over [t_start, t_end] with these trackers and monitor."""
+
+    eq: Any
+    state: Any
+    t_start: float
+    t_end: float
+    dt: float
+    trackers: list
+    monitor: Monitor | None
+    resume_state: dict | None = None
+    options: dict = field(default_factory=dict)
+    """The solver (``solver``, ``method``) and its tolerances (``rtol``, ``atol``)."""
+
+
+@dataclass
+class Outcome:
+    """What a phase's solve gave: the final field, the solver's info, and why it ended."""
+
+    phase: Phase
+    final: Any
+    info: dict
+    interrupted: bool
+
+    @property
+    def stop(self) -> str | None:
+        """The monitor's reason to stop (``info["stop"]``), None if the phase ended otherwise."""
+        return self.info.get("stop")
+
+    @property
+    def t_reached(self) -> float:
+        """The time the solver reached."""
+        return float(self.info.get("t_reached", self.phase.t_start))
+
+
+class Plan(Protocol):
+    """The phases of a run: the first, then each next one from the outcome of the last (None: done)."""
+
+    def first(self) -> Phase | None: ...
+
+    def after(self, outcome: Outcome) -> Phase | None: ...
+
+
+def solver_options(eq: Any, numerics: Any) -> dict[str, Any]:
+    """The py-pde solver of the column ``eq`` and its settings: ``heap-fed`` (moving surface), ``heap-exact`` or ``heap-implicit``."""
+    tolerances = {"rtol": numerics.rtol, "atol": numerics.atol}
+    if eq.moving:
+        from heaptransient.solvers import fed  # noqa: F401  (registers "heap-fed" with py-pde)
+
+        return {"solver": "heap-fed", "method": numerics.method, **tolerances}
+    if eq.exact:
+        from heaptransient.solvers import exact  # noqa: F401  (registers "heap-exact")
+
+        return {"solver": "heap-exact", **tolerances}  # one scheme: the exact-yield backward Euler
+    from heaptransient.solvers import implicit  # noqa: F401  (registers "heap-implicit")
+
+    return {"solver": "heap-implicit", "method": numerics.method, **tolerances}
+
+
+def first_dt(dt: float, t: float, later: np.ndarray, resumed: bool) -> float:
+    """The dt handed to py-pde for a phase starting at t before the stored times ``later``.
+
+    py-pde fires a tracker within half of this dt of its time: from a resumed t that
+    is not a stored time it must be smaller than the gap to the next one, or the next
+    stored time fires at t (a duplicate row, a missing state). The resumed solver takes
+    its step size from its solver state, so only an unresumed phase starts with ``dt``.
+    """
+    if not resumed or not len(later):
+        return dt
+    return min(dt, 1e-3 * (later[0] - t))
+
+
+def solve_phase(phase: Phase) -> Outcome:
+    """Run one phase through py-pde (its monitor set on the column)."""
+    eq = phase.eq
+    eq.monitor = phase.monitor
+    final, info = eq.solve(
+        phase.state,
+        t_range=(phase.t_start, phase.t_end),
+        dt=phase.dt,
+        tracker=phase.trackers,
+        ret_info=True,
+        resume_state=phase.resume_state,
+        **phase.options,
+    )
+    # py-pde's controller catches Ctrl-C, finalises the trackers and returns what it has
+    interrupted = info.get("controller", {}).get("stop_reason") == INTERRUPTED
+    return Outcome(phase, final, info["solver"], interrupted)
+
+
+def drive(plan: Plan) -> tuple[list[Outcome], float]:
+    """Run the phases of ``plan``: (their outcomes, the wall time in seconds)."""
+    start = time.perf_counter()
+    outcomes = []
+    phase = plan.first()
+    while phase is not None:
+        outcome = solve_phase(phase)
+        outcomes.append(outcome)
+        phase = plan.after(outcome)
+    return outcomes, time.perf_counter() - start

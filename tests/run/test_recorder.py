@@ -1,0 +1,59 @@
+"""The one recorder (heaptransient.run.recorder): blocks diagnosed as each state alone, the state before its row."""
+
+import numpy as np
+import pytest
+from pde import MemoryStorage
+
+from heaptransient import Scene
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.run import diagnostics as diag
+from heaptransient.run.fed_simulation import FedRecorder, prepare
+from heaptransient.run.recorder import FixedRecorder
+
+SCENE = Scene().with_overrides(cells=24)
+
+
+def _states(eq, count=5):
+    base = eq.make_state().data
+    return [(0.5 * k, base * (1.0 + 0.1 * k)) for k in range(count)]
+
+
+@pytest.mark.parametrize("block_values", [24, 48, 1 << 16])  # a row a block, two rows, all rows at once
+def test_a_fixed_recorder_gives_the_diagnostics_of_each_state_alone_and_stores_every_state(block_values):
+    eq = HeapFlowPDE(SCENE)
+    storage = MemoryStorage()
+    recorder = FixedRecorder(eq, 1.0, storage, block_values=block_values)
+    recorder.initialize(eq.make_state())
+    states = _states(eq)
+    for t, u in states:
+        recorder.record(eq, u, t)
+    recorder.finalize()
+    times, series = recorder.arrays()
+    np.testing.assert_array_equal(times, [t for t, _ in states])
+    for i, (t, u) in enumerate(states):
+        alone = diag.diagnose(eq, u, t)
+        for key in diag.FIELDS:
+            assert series[key][i] == pytest.approx(alone[key], rel=1e-12, abs=1e-15), key
+        np.testing.assert_array_equal(storage.data[i], u)
+    assert len(storage) == len(states) and recorder.profiles == []  # profiles are read back from the storage
+
+
+def test_a_fed_recorder_stores_a_state_before_its_row_once_per_time_and_zero_below_the_layer():
+    scene = Scene().with_overrides(width=57, feed=31.5, length=1000, initial_angle=24.5, cells=30)
+    _, eq, out_grid = prepare(scene)
+    storage = MemoryStorage()
+    seen = []
+    recorder = FedRecorder(out_grid, 1.0, storage, on_record=lambda t, values, **flags: seen.append((t, len(storage))))
+    u = eq.make_state().data
+    recorder.record(eq, u, 0.0)
+    recorder.record(eq, u, 0.0)  # the same time again: not a second row
+    recorder.record(eq, 0.5 * u, 1.0, phase_change=True)
+    assert seen == [(0.0, 1), (1.0, 2)]  # each row written after its state
+    times, series = recorder.arrays()
+    np.testing.assert_array_equal(times, [0.0, 1.0])
+    assert series["v_surf"][1] == pytest.approx(0.5 * series["v_surf"][0], rel=1e-12)
+    bottom = eq.geometry.scale(eq.surface)[0] * eq.grid.depth
+    profile = recorder.profiles[0]
+    assert np.all(profile[out_grid.centres >= bottom] == 0.0)
+    np.testing.assert_array_equal(storage.data[1], recorder.profiles[1])
+    recorder.close()
