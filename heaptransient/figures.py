@@ -4,32 +4,32 @@ Every simulated point comes from a run started from rest that reached steady
 state (status ``steady``; a run that did not is an error), and is drawn over the
 paper's closed-form curves (:mod:`heaptransient.theory.steady`):
 
-fig. 7
+fig. 8
     the μ(I) law. Simulated points are :math:`(I, |\tau|/P)` on the faces of the
     steady runs: :math:`I = |\partial_z u|/\sqrt P` from the simulated profile, and
     τ the stress that the momentum balance requires there,
     :math:`\tau(z) = -\int_0^z (\phi\sin\theta - 2\mu_w P/W\,\mathrm{sgn}\,u)\,dz'`.
     The two agree with μ(I) only if the run really is steady.
-fig. 9
+fig. 10
     the profiles V*(z*) for Q* = 31.5 at W* = 19, 57, 283 (eq. formulv3).
-figs. 10–12
+figs. 11–13
     :math:`\tan\theta`, :math:`V^*_{surf}/W^{*3/2}` and :math:`h^*/W^*` against
     :math:`X = Q^*/W^{*5/2}` for the five widths at :data:`PAPER_FLUXES`: the
     scaling functions f1, f2(0, ·), f3 (eq. scaling), log axes with a lin-lin inset.
-fig. 13
-    :math:`h^*/W^*` against :math:`\tan\theta`: the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta).
 fig. 14
-    θ = 25°, W* = 57: no bottom, a bottom below the yield depth (z_b > h), a bottom
-    above it (z_b < h, a plane flow: V(z) − V(z_b), §6.2).
-fig. 16
+    :math:`h^*/W^*` against :math:`\tan\theta`: the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta).
+fig. 15
     the heap lines :math:`h/d = W^*(\tan\theta - \mu_s)/\mu_w` of the five widths with
     the simulated points, and the plane's flow threshold (Forterre & Pouliquen 2003)
     :math:`h_{stop}/d = (L_0/d)(\mu_2 - \tan\theta)/(\tan\theta - \mu_s)`, :math:`L_0/d = 1.65`.
+fig. 16
+    θ = 25°, W* = 57: no bottom, a bottom below the yield depth (z_b > h), a bottom
+    above it (z_b < h, a plane flow: V(z) − V(z_b), §6.2).
 
 The drawing is in :mod:`heaptransient.viz.paper_figures` (the only part that imports
 matplotlib); this module holds the plan (the scenes), the runs, the figure rows and the checks.
 
-Floor: each simulated point of figs. 10–13 lies within :data:`TOLERANCE` (relative)
+Floor: each simulated point of figs. 11–14 lies within :data:`TOLERANCE` (relative)
 of the closed-form curve at the simulated abscissa; :func:`check_scaling_points`
 asserts it. The runs go through :func:`heaptransient.sweep.run_sweep`.
 
@@ -59,10 +59,10 @@ PAPER_WIDTHS = (19.0, 57.0, 142.0, 283.0, 570.0)
 PAPER_FLUXES = (1.0, 2.0, 4.0, 8.0, 16.0, 31.5, 63.0, 89.0)
 r"""Fluxes Q* per width: 1–89, the span of the experiment's flow rates (its figures quote Q* = 16.5, 31.5, 89)."""
 
-FIG9_WIDTHS = (19.0, 57.0, 283.0)
-FIG9_FLUX = 31.5
-FIG14_ANGLE, FIG14_WIDTH = 25.0, 57.0
-FIG14_BOTTOMS = (None, 35.0, 15.0)  # h(25°, W* = 57) = 26.2: no bottom, z_b > h, z_b < h
+FIG10_WIDTHS = (19.0, 57.0, 283.0)
+FIG10_FLUX = 31.5
+FIG16_ANGLE, FIG16_WIDTH = 25.0, 57.0
+FIG16_BOTTOMS = (None, 35.0, 15.0)  # h(25°, W* = 57) = 26.2: no bottom, z_b > h, z_b < h
 L0_OVER_D = 1.65
 TOLERANCE = 1e-3
 
@@ -73,16 +73,16 @@ class FigureCheckError(RuntimeError):
 
 # ----------------------------------------------------------------- the runs
 def scaling_scenes():
-    """The five widths at :data:`PAPER_FLUXES`, from rest (figs. 7, 9–13, 16)."""
+    """The five widths at :data:`PAPER_FLUXES`, from rest (figs. 8, 10–15)."""
     return [Scene(name=f"W{w:g}-Q{q:g}").with_overrides(width=w, flux=q) for w in PAPER_WIDTHS for q in PAPER_FLUXES]
 
 
 def transition_scenes():
-    """Fig. 14: θ = 25°, W* = 57 with no bottom, z_b > h and z_b < h."""
+    """Fig. 16: θ = 25°, W* = 57 with no bottom, z_b > h and z_b < h."""
     names = ("no-bottom", "bottom-below-h", "bottom-above-h")
     return [
-        Scene(name=f"fig14-{n}").with_overrides(width=FIG14_WIDTH, angle=FIG14_ANGLE, bottom=b)
-        for n, b in zip(names, FIG14_BOTTOMS)
+        Scene(name=f"fig16-{n}").with_overrides(width=FIG16_WIDTH, angle=FIG16_ANGLE, bottom=b)
+        for n, b in zip(names, FIG16_BOTTOMS)
     ]
 
 
@@ -125,16 +125,16 @@ def _mu_samples(eq, u, h, samples):
 
 # ------------------------------------------------------------------ checks
 def scaling_deviations(row, material):
-    """Relative distance of one run's points on figs. 10–13 to the closed-form curves at X = q*/W*^{5/2}."""
+    """Relative distance of one run's points on figs. 11–14 to the closed-form curves at X = q*/W*^{5/2}."""
     from heaptransient.theory.steady import f1, f2, f3
 
     w = row["width"]
     x = row["q"] / w**2.5
     return {
-        "fig10_tan_theta": row["tan_theta"] / f1(x, material) - 1.0,
-        "fig11_v_surf": (row["v_surf"] / w**1.5) / float(f2(0.0, x, material)) - 1.0,
-        "fig12_h": (row["h"] / w) / f3(x, material) - 1.0,
-        "fig13_h_vs_tan": (row["h"] / w) / ((row["tan_theta"] - material.mu_s) / material.mu_w) - 1.0,
+        "fig11_tan_theta": row["tan_theta"] / f1(x, material) - 1.0,
+        "fig12_v_surf": (row["v_surf"] / w**1.5) / float(f2(0.0, x, material)) - 1.0,
+        "fig13_h": (row["h"] / w) / f3(x, material) - 1.0,
+        "fig14_h_vs_tan": (row["h"] / w) / ((row["tan_theta"] - material.mu_s) / material.mu_w) - 1.0,
     }
 
 
@@ -164,7 +164,7 @@ def check_scaling_points(rows, material=None, tolerance=TOLERANCE):
 
 
 def mu_deviation(rows, material=None):
-    """Largest |μ_balance/μ(I) − 1| over the fig. 7 samples."""
+    """Largest |μ_balance/μ(I) − 1| over the fig. 8 samples."""
     from heaptransient.theory.rheology import friction
 
     m = material or Scene().material
@@ -214,34 +214,34 @@ def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=No
 
 
 def draw_figures(
-    out: Path, scaling_rows: list[dict], fig9_rows: list[dict], transition_rows: list[dict], material
+    out: Path, scaling_rows: list[dict], fig10_rows: list[dict], transition_rows: list[dict], material
 ) -> list[Path]:
     """Draw every figure from the rows into ``out`` (existing PNGs of the same names are replaced).
 
     The drawing is :mod:`heaptransient.viz.paper_figures`; this says which rows and settings go into which file.
     """
     return [
-        draw.fig7(scaling_rows, out / "fig07_mu_of_I.png", material),
-        draw.fig9(fig9_rows, out / "fig09_profiles.png", FIG9_WIDTHS, FIG9_FLUX),
-        draw.fig10(scaling_rows, out / "fig10_tan_theta.png", material),
-        draw.fig11(scaling_rows, out / "fig11_surface_velocity.png", material),
-        draw.fig12(scaling_rows, out / "fig12_thickness.png", material),
-        draw.fig13(scaling_rows, out / "fig13_thickness_vs_slope.png", material),
-        draw.fig14(transition_rows, out / "fig14_plane_vs_pile.png", material, FIG14_ANGLE, FIG14_WIDTH),
-        draw.fig16(scaling_rows, out / "fig16_hstop.png", material, L0_OVER_D),
+        draw.fig8(scaling_rows, out / "fig08_mu_of_I.png", material),
+        draw.fig10(fig10_rows, out / "fig10_profiles.png", FIG10_WIDTHS, FIG10_FLUX),
+        draw.fig11(scaling_rows, out / "fig11_tan_theta.png", material),
+        draw.fig12(scaling_rows, out / "fig12_surface_velocity.png", material),
+        draw.fig13(scaling_rows, out / "fig13_thickness.png", material),
+        draw.fig14(scaling_rows, out / "fig14_thickness_vs_slope.png", material),
+        draw.fig15(scaling_rows, out / "fig15_hstop.png", material, L0_OVER_D),
+        draw.fig16(transition_rows, out / "fig16_plane_vs_pile.png", material, FIG16_ANGLE, FIG16_WIDTH),
     ]
 
 
-def fig9(rows: list[dict], path: Path) -> Path:
-    """The fig. 9 panel (profiles at Q* = 31.5 across the widths) of ``rows`` into ``path``: what scenario scripts draw."""
-    return draw.fig9(rows, path, FIG9_WIDTHS, FIG9_FLUX)
+def fig10(rows: list[dict], path: Path) -> Path:
+    """The fig. 10 panel (profiles at Q* = 31.5 across the widths) of ``rows`` into ``path``: what scenario scripts draw."""
+    return draw.fig10(rows, path, FIG10_WIDTHS, FIG10_FLUX)
 
 
-def fig14(rows: list[dict], path: Path, material=None) -> Path:
-    """The fig. 14 panel (plane versus pile) of ``rows`` into ``path``: what scenario scripts draw."""
+def fig16(rows: list[dict], path: Path, material=None) -> Path:
+    """The fig. 16 panel (plane versus pile) of ``rows`` into ``path``: what scenario scripts draw."""
     from heaptransient.config.scene import Material
 
-    return draw.fig14(rows, path, material or Material(), FIG14_ANGLE, FIG14_WIDTH)
+    return draw.fig16(rows, path, material or Material(), FIG16_ANGLE, FIG16_WIDTH)
 
 
 def make_figures(
@@ -255,7 +255,7 @@ def make_figures(
     """Run the figure sweep and write every figure into ``out_dir``; returns a report dict.
 
     The report holds the PNG paths, the largest relative deviation per figure
-    (figs. 10–13 are asserted below :data:`TOLERANCE`), the number of runs and the wall time.
+    (figs. 11–14 are asserted below :data:`TOLERANCE`), the number of runs and the wall time.
 
     ``out_dir`` is checked before any run: it must be writable, and one that holds files
     is refused unless ``overwrite`` (its figures are replaced; other files are left alone)
@@ -281,19 +281,19 @@ def make_figures(
     worst = check_scaling_points(scaling_rows, material)
     check_steady(transition_rows)
     sweep_time = time.perf_counter() - start
-    fig9_rows = [r for r in scaling_rows if r["width"] in FIG9_WIDTHS and r["flux_in"] == FIG9_FLUX]
+    fig10_rows = [r for r in scaling_rows if r["width"] in FIG10_WIDTHS and r["flux_in"] == FIG10_FLUX]
     try:
-        paths = draw_figures(out, scaling_rows, fig9_rows, transition_rows, material)
+        paths = draw_figures(out, scaling_rows, fig10_rows, transition_rows, material)
     except KeyboardInterrupt:  # every run is stored: --resume only draws
         raise RunsInterrupted("figures", log.path, len(rows), len(rows)) from None
-    profile_err = max(r["err_profile"] for r in [*fig9_rows, *transition_rows])
+    profile_err = max(r["err_profile"] for r in [*fig10_rows, *transition_rows])
     log.finish()  # the figures are written: the stored runs are not needed any more
     return {
         "paths": [str(p) for p in paths],
         "runs": len(rows),
         "max_deviation": worst,
-        "fig7_mu_deviation": mu_deviation(scaling_rows, material),
-        "fig9_fig14_profile_error": profile_err,
+        "fig8_mu_deviation": mu_deviation(scaling_rows, material),
+        "fig10_fig16_profile_error": profile_err,
         "sweep_seconds": sweep_time,
         "seconds": time.perf_counter() - start,
     }

@@ -15,6 +15,7 @@ that the CLI and the scenarios import each other in no cycle.
 from __future__ import annotations
 
 import importlib.util
+import sys
 import types
 from pathlib import Path
 
@@ -84,12 +85,18 @@ def _scenario_dirs() -> list[Path]:
     return out
 
 
+RENAMED = {"fig9_profiles": "fig10_profiles"}
+"""Old scenario name -> new one, still accepted with a note on stderr (the figures follow the paper's numbering)."""
+
+
 def find_scenario(spec: str | Path) -> Path:
     """Path of scenario ``spec``: a path to a file, else a name (``NAME`` or ``NAME.py``).
 
     Names are looked up in ./scenarios of the current directory (the user's own,
     which win), then in the scenarios installed with the package
-    (:func:`installed_scenario_dir`). Raises :class:`SceneError` if none exists.
+    (:func:`installed_scenario_dir`). A name of :data:`RENAMED` that no file has
+    is looked up under its new name, said in one line on stderr. Raises
+    :class:`SceneError` if none exists.
     """
     path = Path(spec)
     candidates = [path]
@@ -98,6 +105,10 @@ def find_scenario(spec: str | Path) -> Path:
     for candidate in candidates:
         if candidate.is_file():
             return candidate
+    new = RENAMED.get(path.stem) if path.parent == Path(".") else None
+    if new is not None:
+        print(f"heaptransient: scenario {path.stem!r} is now called {new!r}; running {new!r}", file=sys.stderr)
+        return find_scenario(new + path.suffix)
     raise SceneError(
         f"scenario {str(spec)!r} not found (looked for {', '.join(map(str, candidates))}); "
         "`heaptransient scenarios` lists the available ones"

@@ -1,4 +1,4 @@
-"""Plane to pile (§6.2, figs. 14–15): a rough incline at θ_b = 25°, W* = 57, fed with a slow ramp Q* 25 → 38 across Q(θ_b, W) = 31.42.
+"""Plane to pile (§6.2, figs. 16–17): a rough incline at θ_b = 25°, W* = 57, fed with a slow ramp Q* 25 → 38 across Q(θ_b, W) = 31.42.
 
 Physics (docs/model.md, "Feeding the heap"): without an end plate the surface stays
 parallel to the bottom while the whole layer flows, and the depth H(t) follows the

@@ -1,6 +1,6 @@
 """The paper's five channel widths W* = 19, 57, 142, 283, 570, each at the experiment's fluxes Q* = 1–89.
 
-Physics: the experiment of §2 (figs. 4–6, 10–13): at a given flux per unit width
+Physics: the experiment of §2 (figs. 5–7, 11–14): at a given flux per unit width
 the surface angle, the surface velocity and the flowing thickness are set by the
 side walls, through the scaling X = Q*/W*^{5/2} (eq. scaling): a wide channel
 flows thicker and slower, at an angle closer to θs. Each scene is a semi-infinite
@@ -12,7 +12,7 @@ measured at the centre line; the model predicts h* = 29.0). SCENES holds all
 ``PAPER_FLUXES``; pick any other with ``width=… flux=…``.
 
 Expected: every scene ends ``steady`` with V_surf*, q*, h* within 1e-3 (in fact
-≈ 1e-4) of the closed form; ``heaptransient figures`` plots them as figs. 10–13.
+≈ 1e-4) of the closed form; ``heaptransient figures`` plots them as figs. 11–14.
 
 Run time: 0.2–0.4 s of solving per scene; ``--all`` (40 scenes) ≈ 1–2 minutes with plots.
 """

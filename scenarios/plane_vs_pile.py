@@ -1,12 +1,12 @@
-"""Plane versus pile (fig. 14): θ = 25°, W* = 57 with no bottom, a bottom below h, and a bottom above h.
+"""Plane versus pile (fig. 16): θ = 25°, W* = 57 with no bottom, a bottom below h, and a bottom above h.
 
 Physics (§6.2): a rigid rough bottom at depth z_b is a no-slip wall. Below the
 yield depth h = 26.2 (z_b = 35 > h) it changes nothing: a static layer rests on it
-under the pile's profile (fig. 14b). Above it (z_b = 15 < h) the whole layer flows
-and the steady profile is the upper part of the pile's, V(z) − V(z_b) (fig. 14c):
+under the pile's profile (fig. 16b). Above it (z_b = 15 < h) the whole layer flows
+and the steady profile is the upper part of the pile's, V(z) − V(z_b) (fig. 16c):
 a plane flow, slower and thinner than the pile at the same angle.
 
-SCENE is the plane flow (z_b = 15); SCENES holds the three cases of fig. 14
+SCENE is the plane flow (z_b = 15); SCENES holds the three cases of fig. 16
 (``heaptransient run plane_vs_pile --all``); ``bottom=none`` gives the pile.
 
 Expected: all ``steady``; regimes pile, pile, plane; profiles within 1e-4 of the
@@ -38,10 +38,10 @@ def main_all(**overrides):
 
 
 def plot(results, out_dir):
-    """The fig. 14 panels from the three Results (or the single-run plots of one Result)."""
+    """The fig. 16 panels from the three Results (or the single-run plots of one Result)."""
     from heaptransient import figures
 
-    return plot_panel(results, out_dir, figures.fig14, "fig14_plane_vs_pile.png")
+    return plot_panel(results, out_dir, figures.fig16, "fig16_plane_vs_pile.png")
 
 
 if __name__ == "__main__":

@@ -175,8 +175,8 @@ CASES: list[Case] = [
     Case("no workers", ("sweep", "width=19", "--workers", "0"), says=("--workers", "0"), group=RULES),
     Case(
         "--all with an override of what the scenes vary",
-        ("run", "fig9_profiles", "width=19", "--all"),
-        says=("channel.width", "heaptransient run fig9_profiles width=19"),
+        ("run", "fig10_profiles", "width=19", "--all"),
+        says=("channel.width", "heaptransient run fig10_profiles width=19"),
         group=RULES,
     ),
     Case(

@@ -111,9 +111,9 @@ def test_options_and_overrides_in_any_order(capsys, tmp_path):
 
 # ----------------------------------------------------------------- --all
 def test_all_refuses_an_override_of_what_the_scenes_vary(capsys, tmp_path, no_run):
-    status, _, err = run_cli(capsys, "run", "fig9_profiles", "width=19", "--all", "--out", str(tmp_path / "o"))
+    status, _, err = run_cli(capsys, "run", "fig10_profiles", "width=19", "--all", "--out", str(tmp_path / "o"))
     assert status == 2
-    one_line_error(err, "channel.width", "heaptransient run fig9_profiles width=19")
+    one_line_error(err, "channel.width", "heaptransient run fig10_profiles width=19")
     assert not (tmp_path / "o").exists()
 
 

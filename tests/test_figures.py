@@ -45,7 +45,7 @@ def two_rows():
 
 def test_two_points_lie_on_the_closed_form(two_rows):
     worst = check_scaling_points(two_rows, MATERIAL)
-    assert set(worst) == {"fig10_tan_theta", "fig11_v_surf", "fig12_h", "fig13_h_vs_tan"}
+    assert set(worst) == {"fig11_tan_theta", "fig12_v_surf", "fig13_h", "fig14_h_vs_tan"}
     assert max(worst.values()) < TOLERANCE
 
 
@@ -56,8 +56,8 @@ def test_mu_samples_satisfy_the_friction_law(two_rows):
 
 def test_the_check_fails_for_a_point_off_the_curve(two_rows):
     off = dict(two_rows[0], v_surf=two_rows[0]["v_surf"] * (1 + 3 * TOLERANCE))
-    assert abs(scaling_deviations(off, MATERIAL)["fig11_v_surf"]) > TOLERANCE
-    with pytest.raises(FigureCheckError, match="fig11_v_surf"):
+    assert abs(scaling_deviations(off, MATERIAL)["fig12_v_surf"]) > TOLERANCE
+    with pytest.raises(FigureCheckError, match="fig12_v_surf"):
         check_scaling_points([off], MATERIAL)
     with pytest.raises(FigureCheckError, match="steady"):
         check_scaling_points([dict(two_rows[1], status="unfinished")], MATERIAL)
@@ -78,12 +78,12 @@ def test_all_figures_regenerate_within_tolerance_and_time(tmp_path):
 
 
 # ------------------------------------------------- nothing lost, nothing overwritten
-FIGS = ("fig7", "fig9", "fig10", "fig11", "fig12", "fig13", "fig14", "fig16")
+FIGS = ("fig8", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "fig16")
 
 
 @pytest.fixture
 def small(monkeypatch):
-    """The figure command on 3 of its scaling scenes (fig. 9's) and its 3 transition scenes, real runs.
+    """The figure command on 3 of its scaling scenes (fig. 10's) and its 3 transition scenes, real runs.
 
     The drawing is replaced by a recorder (the slow test draws): ``drawn`` maps each figure
     to the rows it was given; ``ran`` lists the scenes simulated.
@@ -91,7 +91,7 @@ def small(monkeypatch):
     monkeypatch.setattr(
         figures,
         "scaling_scenes",
-        lambda: [s for s in scaling_scenes() if s.width in figures.FIG9_WIDTHS and s.drive.flux == figures.FIG9_FLUX],
+        lambda: [s for s in scaling_scenes() if s.width in figures.FIG10_WIDTHS and s.drive.flux == figures.FIG10_FLUX],
     )
     drawn, ran = {}, []
 
@@ -146,7 +146,7 @@ def test_figures_refuses_workers_below_one(workers, tmp_path, capsys, small):
 
 def test_figures_refuses_a_non_empty_out_unless_overwrite(tmp_path, capsys, small):
     drawn, ran = small
-    old = tmp_path / "fig07_mu_of_I.png"
+    old = tmp_path / "fig08_mu_of_I.png"
     old.write_bytes(b"the committed figure")
     assert main(["figures", "--out", str(tmp_path), "--workers", "1"]) == 2
     err = capsys.readouterr().err
@@ -205,4 +205,4 @@ def test_interrupted_figures_resume_and_draw_what_an_uninterrupted_call_draws(tm
     for name in FIGS:
         _same_rows(drawn[name], reference[name])
     stored = [json.loads(line)["value"] for line in lines[1:]]
-    assert [r["wall_time_s"] for r in drawn["fig9"][:2]] == [r["wall_time_s"] for r in stored]  # reused, not rerun
+    assert [r["wall_time_s"] for r in drawn["fig10"][:2]] == [r["wall_time_s"] for r in stored]  # reused, not rerun

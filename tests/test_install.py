@@ -153,21 +153,21 @@ def test_scenarios_are_found_from_another_directory_through_the_installed_packag
             'pyproject.toml; run python3 -m pip install -e ".[test]" again'
         )
     assert scenarios.installed_scenario_dir() == packaged
-    found = scenarios.find_scenario("fig9_profiles")
-    assert found.parent == packaged and found.read_bytes() == (ROOT / "scenarios" / "fig9_profiles.py").read_bytes()
+    found = scenarios.find_scenario("fig10_profiles")
+    assert found.parent == packaged and found.read_bytes() == (ROOT / "scenarios" / "fig10_profiles.py").read_bytes()
     assert sorted(path.name for _, _, path in scenarios.list_scenarios()) == SCENARIO_FILES
-    assert scenarios.load_module(found).SCENE.name == "fig9_profiles"
+    assert scenarios.load_module(found).SCENE.name == "fig10_profiles"
 
 
 def test_a_users_own_scenarios_come_first_and_add_to_the_installed_ones(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     (tmp_path / "scenarios").mkdir()
-    own = '"""My fig 9."""\nfrom heaptransient import Scene\nSCENE = Scene(name="fig9_profiles")\n'
-    (tmp_path / "scenarios" / "fig9_profiles.py").write_text(own)
-    (tmp_path / "scenarios" / "mine.py").write_text(own.replace("fig9_profiles", "mine"))
-    assert scenarios.find_scenario("fig9_profiles").resolve() == (tmp_path / "scenarios" / "fig9_profiles.py")
+    own = '"""My fig 10."""\nfrom heaptransient import Scene\nSCENE = Scene(name="fig10_profiles")\n'
+    (tmp_path / "scenarios" / "fig10_profiles.py").write_text(own)
+    (tmp_path / "scenarios" / "mine.py").write_text(own.replace("fig10_profiles", "mine"))
+    assert scenarios.find_scenario("fig10_profiles").resolve() == (tmp_path / "scenarios" / "fig10_profiles.py")
     entries = {name: (first, path) for name, first, path in scenarios.list_scenarios()}
-    assert entries["fig9_profiles"][0] == "My fig 9."
+    assert entries["fig10_profiles"][0] == "My fig 10."
     assert "mine" in entries and "default_pile" in entries
     # an explicit path wins over any name
     assert (
@@ -243,8 +243,8 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
     assert not list((site / "heaptransient").rglob("*.nb[ic]")), "numba cached into site-packages"
     assert list((cache_home / "heaptransient" / "numba").rglob("*.nbi"))
     # a regular install ships the scenarios: found from any directory
-    assert "fig9_profiles" in sh(ht, "scenarios", cwd=elsewhere)
-    sh(ht, "run", "fig9_profiles", "--out", tmp_path / "r-fig9-regular", *quick, cwd=elsewhere)
+    assert "fig10_profiles" in sh(ht, "scenarios", cwd=elsewhere)
+    sh(ht, "run", "fig10_profiles", "--out", tmp_path / "r-fig10-regular", *quick, cwd=elsewhere)
 
     # README: python3 -m pip install -e ".[test]"
     sh(python, "-m", "pip", "install", "-e", ".[test]")
@@ -252,10 +252,10 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
     assert "heaptransient.config.scene" in sh(
         python, "-c", "from heaptransient import Scene; print(Scene)", cwd=elsewhere
     )
-    assert "fig9_profiles" in sh(ht, "scenarios", cwd=elsewhere)
-    sh(ht, "run", "fig9_profiles", "--out", tmp_path / "r-fig9-editable", *quick, cwd=elsewhere)
+    assert "fig10_profiles" in sh(ht, "scenarios", cwd=elsewhere)
+    sh(ht, "run", "fig10_profiles", "--out", tmp_path / "r-fig10-editable", *quick, cwd=elsewhere)
     sh(
-        python, "scenarios/fig9_profiles.py", "--out", tmp_path / "r-fig9-script", *quick
+        python, "scenarios/fig10_profiles.py", "--out", tmp_path / "r-fig10-script", *quick
     )  # as a script, in the checkout
 
     # back to a regular install, then uninstall: nothing of the package stays
@@ -270,7 +270,7 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
 
     # and an editable install over that, uninstalled too
     sh(python, "-m", "pip", "install", "-e", ".[test]")
-    sh(ht, "run", "fig9_profiles", "--out", tmp_path / "r-fig9-editable-2", *quick, cwd=elsewhere)
+    sh(ht, "run", "fig10_profiles", "--out", tmp_path / "r-fig10-editable-2", *quick, cwd=elsewhere)
     sh(python, "-m", "pip", "uninstall", "-y", "heaptransient")
     assert _package_files(site) == []
     print("\n".join([*log, f"{time.perf_counter() - start:6.1f} s  total"]))

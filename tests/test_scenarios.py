@@ -28,7 +28,7 @@ NAMES = [p.stem for p in FILES]
 EXPECTED = {
     "default_pile": "steady",
     "paper_widths": "steady",
-    "fig9_profiles": "steady",
+    "fig10_profiles": "steady",
     "relaxation_from_rest": "steady",
     "arrest_below_theta_s": "arrested",
     "acceleration_above_theta_2": "accelerating",
@@ -134,3 +134,32 @@ def test_all_scenes_of_a_scenario(name, tmp_path):
     assert all(s["status"] == EXPECTED[name] for s in summaries)
     for s in module.SCENES:
         assert (tmp_path / s.name / "states.h5").is_file()
+
+
+def test_the_old_name_fig9_profiles_finds_fig10_profiles_and_says_so(tmp_path, monkeypatch, capsys):
+    """The paper numbers that figure 10: the old name still runs it, with one line on stderr naming the new one."""
+    from heaptransient import scenario_lookup
+
+    monkeypatch.chdir(tmp_path)  # no ./scenarios here: the installed ones, which are this checkout's
+    monkeypatch.setattr(scenario_lookup, "installed_scenario_dir", lambda: ROOT / "scenarios")
+    assert not (ROOT / "scenarios" / "fig9_profiles.py").exists()
+    assert find_scenario("fig9_profiles") == ROOT / "scenarios" / "fig10_profiles.py"
+    assert find_scenario("fig9_profiles.py") == ROOT / "scenarios" / "fig10_profiles.py"
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 2 and all("'fig9_profiles' is now called 'fig10_profiles'" in line for line in err)
+
+    out = tmp_path / "r"
+    assert main(["run", "fig9_profiles", "cells=40", "t_end=2", "--json", "--no-plots", "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out.splitlines()[-1])["scene"] == "fig10_profiles"
+    assert [line for line in captured.err.splitlines() if "fig9_profiles" in line] == [
+        "heaptransient: scenario 'fig9_profiles' is now called 'fig10_profiles'; running 'fig10_profiles'"
+    ]
+
+    # a user's own file of the old name is theirs: found, with no note
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "fig9_profiles.py").write_text(
+        'from heaptransient import Scene\nSCENE = Scene(name="x")\n'
+    )
+    assert find_scenario("fig9_profiles").resolve() == (tmp_path / "scenarios" / "fig9_profiles.py").resolve()
+    assert capsys.readouterr().err == ""

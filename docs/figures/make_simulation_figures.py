@@ -1,10 +1,10 @@
-"""Make the simulated figures of docs/figures.md (the paper's figs. 7, 9–14, 16).
+"""Make the simulated figures of docs/figures.md (the paper's figs. 8, 10–16, numbered as in its LaTeX source).
 
     python3 docs/figures/make_simulation_figures.py     # same as: heaptransient figures
 
 runs the 43 transient simulations of :mod:`heaptransient.figures` in parallel
 (local processes; pass a Dask scheduler address as the first argument to use a
-cluster), checks every point of figs. 10–13 against the closed form to 1e-3,
+cluster), checks every point of figs. 11–14 against the closed form to 1e-3,
 and writes the PNGs next to this file. About 20 s on 2 cores.
 """
 

@@ -168,7 +168,7 @@ def run_scenes(args):
     """The scenes ``heaptransient run`` was asked for (one, or the scenario's SCENES with --all).
 
     With --all, an override may change what all the scenes share (``cells=400``) but
-    not what they differ in: ``fig9_profiles width=19 --all`` would run three copies
+    not what they differ in: ``fig10_profiles width=19 --all`` would run three copies
     of one scene under three names, so it is refused.
     """
     from heaptransient.config.scene import override_targets, varied_fields

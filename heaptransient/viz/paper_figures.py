@@ -3,7 +3,7 @@ r"""The paper's figures drawn from figure rows (:mod:`heaptransient.figures` run
 A figure row is one steady run's flat summary (:func:`heaptransient.sweep.flat_summary`:
 ``width``, ``q``, ``h``, ``v_surf``, ``tan_theta``, ``regime``, ``bottom``, ``h_cf`` …)
 plus its final profile ``z``, ``u``, the closed-form profile ``u_cf`` and the
-fig. 7 samples ``i_samples``, ``mu_samples``. Each ``figN(rows, path, …)`` draws
+fig. 8 samples ``i_samples``, ``mu_samples``. Each ``figN(rows, path, …)`` draws
 one PNG at ``path`` over the closed-form curves of :mod:`heaptransient.theory`
 (the equations are in each function's docstring) and returns ``path``. Nothing
 here runs a simulation; matplotlib is imported at the first drawing (Agg backend).
@@ -52,8 +52,8 @@ def _by_width(rows):
     return out
 
 
-def fig7(rows, path, material):
-    r"""Fig. 7, the friction law: :math:`\mu(I) = \mu_s + (\mu_2 - \mu_s)/(I_0/I + 1)` with the (I, |τ|/P) samples of the rows."""
+def fig8(rows, path, material):
+    r"""Fig. 8, the friction law: :math:`\mu(I) = \mu_s + (\mu_2 - \mu_s)/(I_0/I + 1)` with the (I, |τ|/P) samples of the rows."""
     plt = _pyplot()
     m = material
     fig, ax = plt.subplots(figsize=(5.2, 3.8))
@@ -69,12 +69,12 @@ def fig7(rows, path, material):
         ax.plot(ii, mu, MARKERS.get(w, "o"), mfc="none", ms=4, label=f"W* = {w:g}")
     ax.set_xscale("log")
     ax.set_ylim(m.mu_s - 0.025, m.mu_2 + 0.015)
-    title = "fig. 7: friction law, from steady runs"
+    title = "fig. 8: friction law, from steady runs"
     return _finish(fig, ax, path, "I", "μ = |τ|/P", title, loc="lower right", bbox_to_anchor=(1.0, 0.06))
 
 
-def fig9(rows, path, widths, flux):
-    """Fig. 9, the profiles V*(z*) at Q* = ``flux``: closed form (eq. formulv3) and simulation, one colour per width.
+def fig10(rows, path, widths, flux):
+    """Fig. 10, the profiles V*(z*) at Q* = ``flux``: closed form (eq. formulv3) and simulation, one colour per width.
 
     ``widths`` orders the colours; the line styles are the paper's (19 dashed, 57 dotted, 283 solid).
     """
@@ -91,11 +91,11 @@ def fig9(rows, path, widths, flux):
         hmax = max(hmax, r["h_cf"])
     ax.set_ylim(1.15 * hmax, 0)
     ax.set_xlim(left=0)
-    return _finish(fig, ax, path, "$V^*$", "$z^*$", f"fig. 9: profiles at Q* = {flux:g}", loc="lower right")
+    return _finish(fig, ax, path, "$V^*$", "$z^*$", f"fig. 10: profiles at Q* = {flux:g}", loc="lower right")
 
 
 def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc=(0.1, 0.55, 0.35, 0.35)):
-    r"""One of figs. 10–12: ``value(row)`` against :math:`X = Q^*/W^{*5/2}` over ``curve(X)`` up to :math:`X_{max}` (eq. Qmax).
+    r"""One of figs. 11–13: ``value(row)`` against :math:`X = Q^*/W^{*5/2}` over ``curve(X)`` up to :math:`X_{max}` (eq. Qmax).
 
     Log axes, with a lin-lin inset at ``inset_loc`` (axes fractions).
     """
@@ -129,26 +129,26 @@ def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc
     return _finish(fig, ax, path, "$Q^*/W^{*5/2}$", ylabel, title, loc="lower right")
 
 
-def fig10(rows, path, material):
-    r"""Fig. 10: :math:`\tan\theta` against X over :math:`f_1(X)` (eq. scaling)."""
-    tan, curve = (lambda r: r["tan_theta"]), (lambda x: f1(x, material))
-    return _scaling_figure(rows, path, material, "tan θ", "fig. 10: slope against scaled flux", tan, curve)
-
-
 def fig11(rows, path, material):
-    r"""Fig. 11: :math:`V^*_{surf}/W^{*3/2}` against X over :math:`f_2(0, X)` (eq. scaling)."""
-    v, curve = (lambda r: r["v_surf"] / r["width"] ** 1.5), (lambda x: float(f2(0.0, x, material)))
-    return _scaling_figure(rows, path, material, "$V^*_{surf}/W^{*3/2}$", "fig. 11: surface velocity", v, curve)
+    r"""Fig. 11: :math:`\tan\theta` against X over :math:`f_1(X)` (eq. scaling)."""
+    tan, curve = (lambda r: r["tan_theta"]), (lambda x: f1(x, material))
+    return _scaling_figure(rows, path, material, "tan θ", "fig. 11: slope against scaled flux", tan, curve)
 
 
 def fig12(rows, path, material):
-    r"""Fig. 12: :math:`h^*/W^*` against X over :math:`f_3(X)` (eq. scaling)."""
-    h, curve = (lambda r: r["h"] / r["width"]), (lambda x: f3(x, material))
-    return _scaling_figure(rows, path, material, "$h^*/W^*$", "fig. 12: flowing thickness", h, curve)
+    r"""Fig. 12: :math:`V^*_{surf}/W^{*3/2}` against X over :math:`f_2(0, X)` (eq. scaling)."""
+    v, curve = (lambda r: r["v_surf"] / r["width"] ** 1.5), (lambda x: float(f2(0.0, x, material)))
+    return _scaling_figure(rows, path, material, "$V^*_{surf}/W^{*3/2}$", "fig. 12: surface velocity", v, curve)
 
 
 def fig13(rows, path, material):
-    r"""Fig. 13: :math:`h^*/W^*` against :math:`\tan\theta` over the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta)."""
+    r"""Fig. 13: :math:`h^*/W^*` against X over :math:`f_3(X)` (eq. scaling)."""
+    h, curve = (lambda r: r["h"] / r["width"]), (lambda x: f3(x, material))
+    return _scaling_figure(rows, path, material, "$h^*/W^*$", "fig. 13: flowing thickness", h, curve)
+
+
+def fig14(rows, path, material):
+    r"""Fig. 14: :math:`h^*/W^*` against :math:`\tan\theta` over the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta)."""
     plt = _pyplot()
     m = material
     fig, ax = plt.subplots(figsize=(5.0, 3.8))
@@ -165,11 +165,41 @@ def fig13(rows, path, material):
         )
     ax.set_xlim(m.mu_s - 0.005, None)
     ax.set_ylim(bottom=0)
-    return _finish(fig, ax, path, "tan θ", "h* / W*", "fig. 13: thickness against slope", loc="upper left")
+    return _finish(fig, ax, path, "tan θ", "h* / W*", "fig. 14: thickness against slope", loc="upper left")
 
 
-def fig14(rows, path, material, angle, width):
-    """Fig. 14 at θ = ``angle``, W* = ``width``: the three rows (no bottom, z_b > h, z_b < h) side by side.
+def fig15(rows, path, material, l0_over_d):
+    r"""Fig. 15: the heap lines :math:`h/d = W^*(\tan\theta - \mu_s)/\mu_w` with the rows, and the plane's threshold.
+
+    The threshold of a flow on an inclined plane (Forterre & Pouliquen 2003):
+    :math:`h_{stop}/d = (L_0/d)(\mu_2 - \tan\theta)/(\tan\theta - \mu_s)`, :math:`L_0/d` = ``l0_over_d``.
+    """
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(6.8, 4.0))
+    tan = np.linspace(m.mu_s + 1e-4, m.mu_2 - 1e-4, 400)
+    h_stop = l0_over_d * (m.mu_2 - tan) / (tan - m.mu_s)
+    ax.plot(tan, h_stop, "k--", lw=1.3, label=f"$h_{{stop}}/d$, $L_0/d$ = {l0_over_d:g}\n(inclined plane)")
+    for i, (w, group) in enumerate(_by_width(rows).items()):
+        ax.plot(tan, w * (tan - m.mu_s) / m.mu_w, "-", color=f"C{i}", lw=1)
+        ax.plot(
+            [r["tan_theta"] for r in group],
+            [r["h"] for r in group],
+            MARKERS.get(w, "o"),
+            color=f"C{i}",
+            mfc="none",
+            ms=5,
+            label=f"heap, W* = {w:g}",
+        )
+    ax.set_yscale("log")
+    ax.set_xlim(m.mu_s - 0.005, 0.56)
+    ax.set_ylim(0.5, 2000)
+    title = "fig. 15: heap lines and the plane's h_stop"
+    return _finish(fig, ax, path, "tan θ", "h / d", title, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+
+
+def fig16(rows, path, material, angle, width):
+    """Fig. 16 at θ = ``angle``, W* = ``width``: the three rows (no bottom, z_b > h, z_b < h) side by side.
 
     Each panel: the simulated and the closed-form profile; with a bottom, the semi-infinite
     pile's profile too (a plane flow is V(z) − V(z_b) of it, §6.2).
@@ -197,36 +227,6 @@ def fig14(rows, path, material, angle, width):
     axes[0].set_ylabel("z*")
     axes[0].legend(fontsize=7, loc="lower right")
     axes[2].legend(fontsize=7, loc="lower right")
-    fig.suptitle(f"fig. 14: plane versus pile, θ = {angle:g}°, W* = {width:g}", fontsize=10)
+    fig.suptitle(f"fig. 16: plane versus pile, θ = {angle:g}°, W* = {width:g}", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
-
-
-def fig16(rows, path, material, l0_over_d):
-    r"""Fig. 16: the heap lines :math:`h/d = W^*(\tan\theta - \mu_s)/\mu_w` with the rows, and the plane's threshold.
-
-    The threshold of a flow on an inclined plane (Forterre & Pouliquen 2003):
-    :math:`h_{stop}/d = (L_0/d)(\mu_2 - \tan\theta)/(\tan\theta - \mu_s)`, :math:`L_0/d` = ``l0_over_d``.
-    """
-    plt = _pyplot()
-    m = material
-    fig, ax = plt.subplots(figsize=(6.8, 4.0))
-    tan = np.linspace(m.mu_s + 1e-4, m.mu_2 - 1e-4, 400)
-    h_stop = l0_over_d * (m.mu_2 - tan) / (tan - m.mu_s)
-    ax.plot(tan, h_stop, "k--", lw=1.3, label=f"$h_{{stop}}/d$, $L_0/d$ = {l0_over_d:g}\n(inclined plane)")
-    for i, (w, group) in enumerate(_by_width(rows).items()):
-        ax.plot(tan, w * (tan - m.mu_s) / m.mu_w, "-", color=f"C{i}", lw=1)
-        ax.plot(
-            [r["tan_theta"] for r in group],
-            [r["h"] for r in group],
-            MARKERS.get(w, "o"),
-            color=f"C{i}",
-            mfc="none",
-            ms=5,
-            label=f"heap, W* = {w:g}",
-        )
-    ax.set_yscale("log")
-    ax.set_xlim(m.mu_s - 0.005, 0.56)
-    ax.set_ylim(0.5, 2000)
-    title = "fig. 16: heap lines and the plane's h_stop"
-    return _finish(fig, ax, path, "tan θ", "h / d", title, loc="upper left", bbox_to_anchor=(1.01, 1.0))

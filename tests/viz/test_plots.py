@@ -130,7 +130,7 @@ def test_heaptransient_plot_names_a_directory_that_is_no_run(tmp_path, capsys):
 
 
 @pytest.mark.parametrize(
-    "scenario, figure", [("plane_vs_pile", "fig14_plane_vs_pile.png"), ("fig9_profiles", "fig09_profiles.png")]
+    "scenario, figure", [("plane_vs_pile", "fig16_plane_vs_pile.png"), ("fig10_profiles", "fig10_profiles.png")]
 )
 def test_run_all_draws_the_scenario_s_comparison_figure(tmp_path, capsys, scenario, figure):
     out = tmp_path / "all"
