@@ -1,7 +1,7 @@
 r"""Run a fed scene in time: :func:`simulate_fed` returns a :class:`~heaptransient.run.result.Result`.
 
 The phases are built by :mod:`heaptransient.column.fed_setup` and run by the one driver loop
-(:mod:`heaptransient.run.driver`) that runs a fixed scene's one phase too. The feed (:mod:`heaptransient.theory.feed`) drives one column (:mod:`heaptransient.column.fed_model`)
+(:mod:`heaptransient.run.driver`) that runs a fixed scene's one phase too. The feed (:mod:`heaptransient.theory.feed`) drives one column (:class:`heaptransient.column.model.FedColumnPDE`)
 stepped by the py-pde solver ``"heap-fed"`` (:mod:`heaptransient.solvers.fed`). A run
 has one or two phases:
 

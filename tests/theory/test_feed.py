@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import quad
 
 from heaptransient import Scene, SceneError
-from heaptransient.column.fed_model import stress_pressure_derivative
+from heaptransient.column.effects.stress import stress_pressure_derivative
 from heaptransient.column.fed_setup import build_pde, output_grid, pile_from_plane
 from heaptransient.config.scene import FEED_OVERRIDES, Feed
 from heaptransient.solvers.fed import BorderedJacobian
