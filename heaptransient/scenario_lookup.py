@@ -15,8 +15,9 @@ that the CLI and the scenarios import each other in no cycle.
 from __future__ import annotations
 
 import importlib.util
-import sys
 import types
+import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 from heaptransient.config.scene import Scene, SceneError
@@ -89,14 +90,14 @@ RENAMED = {"fig9_profiles": "fig10_profiles"}
 """Old scenario name -> new one, still accepted with a note on stderr (the figures follow the paper's numbering)."""
 
 
-def find_scenario(spec: str | Path) -> Path:
+def find_scenario(spec: str | Path, note: Callable[[str], None] | None = None) -> Path:
     """Path of scenario ``spec``: a path to a file, else a name (``NAME`` or ``NAME.py``).
 
     Names are looked up in ./scenarios of the current directory (the user's own,
     which win), then in the scenarios installed with the package
     (:func:`installed_scenario_dir`). A name of :data:`RENAMED` that no file has
-    is looked up under its new name, said in one line on stderr. Raises
-    :class:`SceneError` if none exists.
+    is looked up under its new name, said to ``note`` (the CLI prints it on stderr;
+    without one it is a :class:`DeprecationWarning`). Raises :class:`SceneError` if none exists.
     """
     path = Path(spec)
     candidates = [path]
@@ -107,8 +108,12 @@ def find_scenario(spec: str | Path) -> Path:
             return candidate
     new = RENAMED.get(path.stem) if path.parent == Path(".") else None
     if new is not None:
-        print(f"heaptransient: scenario {path.stem!r} is now called {new!r}; running {new!r}", file=sys.stderr)
-        return find_scenario(new + path.suffix)
+        message = f"scenario {path.stem!r} is now called {new!r}; running {new!r}"
+        if note is None:
+            warnings.warn(message, DeprecationWarning, stacklevel=2)
+        else:
+            note(message)
+        return find_scenario(new + path.suffix, note)
     raise SceneError(
         f"scenario {str(spec)!r} not found (looked for {', '.join(map(str, candidates))}); "
         "`heaptransient scenarios` lists the available ones"
@@ -127,13 +132,13 @@ def load_module(path: str | Path) -> types.ModuleType:
     return module
 
 
-def load_scene(spec=None, overrides=()):
-    """The scene of scenario ``spec`` (default scene if None) with ``key=value`` overrides applied."""
+def load_scene(spec=None, overrides=(), note: Callable[[str], None] | None = None):
+    """The scene of scenario ``spec`` (default scene if None) with ``key=value`` overrides applied (``note``: of :func:`find_scenario`)."""
     items = list(overrides)
     if spec is not None and "=" in spec:
         items.insert(0, spec)
         spec = None
-    base = DEFAULT_SCENE if spec is None else load_module(find_scenario(spec)).SCENE
+    base = DEFAULT_SCENE if spec is None else load_module(find_scenario(spec, note)).SCENE
     return base.with_overrides(**parse_overrides(items))
 
 

@@ -8,6 +8,7 @@ the CLI and ``heaptransient steady`` load neither py-pde nor numba.
 
 from __future__ import annotations
 
+import ast
 import itertools
 import json
 import subprocess
@@ -136,3 +137,46 @@ def test_cli_and_steady_load_neither_pde_nor_numba():
     assert report["rc"] in (0, None)
     assert report["after_import"] == [], "import heaptransient.cli loaded " + ", ".join(report["after_import"])
     assert report["after_steady"] == [], "heaptransient steady loaded " + ", ".join(report["after_steady"])
+
+
+PACKAGE = Path(__file__).resolve().parents[1] / "heaptransient"
+
+# the entries that hand the command line to the CLI: ``python -m heaptransient`` and a scenario script
+ENTRIES = {"__main__.py": {"sys.exit"}, "scenarios.py": {"sys.argv"}}
+
+
+def _uses(tree: ast.AST) -> set[str]:
+    """What a module does of printing, exiting and reading argv: ``print``, ``exit``, ``sys.exit``, ``sys.argv``."""
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id in ("print", "exit", "quit"):
+            found.add(node.func.id)
+        if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and node.value.id == "sys":
+            if node.attr in ("exit", "argv"):
+                found.add(f"sys.{node.attr}")
+    return found
+
+
+def test_only_the_cli_prints_reads_argv_or_exits():
+    offenders = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        relative = path.relative_to(PACKAGE)
+        if relative.parts[0] == "cli":
+            continue
+        uses = _uses(ast.parse(path.read_text())) - ENTRIES.get(str(relative), set())
+        if uses:
+            offenders[str(relative)] = sorted(uses)
+    assert not offenders, f"only heaptransient/cli prints, exits or reads argv: {offenders}"
+
+
+# py-pde's FileStorage internals that heaptransient's flushed storage overrides
+PDE_PRIVATE = {"_file", "_times", "_data", "_data_length", "_is_writing", "_open"}
+
+
+def test_py_pde_private_attributes_appear_in_one_storage_module():
+    users = {}
+    for path in sorted(PACKAGE.rglob("*.py")):
+        names = {n.attr for n in ast.walk(ast.parse(path.read_text())) if isinstance(n, ast.Attribute)}
+        if names & PDE_PRIVATE:
+            users[str(path.relative_to(PACKAGE))] = sorted(names & PDE_PRIVATE)
+    assert set(users) == {"output/storage.py"}, users

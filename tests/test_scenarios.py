@@ -143,10 +143,12 @@ def test_the_old_name_fig9_profiles_finds_fig10_profiles_and_says_so(tmp_path, m
     monkeypatch.chdir(tmp_path)  # no ./scenarios here: the installed ones, which are this checkout's
     monkeypatch.setattr(scenario_lookup, "installed_scenario_dir", lambda: ROOT / "scenarios")
     assert not (ROOT / "scenarios" / "fig9_profiles.py").exists()
-    assert find_scenario("fig9_profiles") == ROOT / "scenarios" / "fig10_profiles.py"
-    assert find_scenario("fig9_profiles.py") == ROOT / "scenarios" / "fig10_profiles.py"
-    err = capsys.readouterr().err.splitlines()
-    assert len(err) == 2 and all("'fig9_profiles' is now called 'fig10_profiles'" in line for line in err)
+    with pytest.warns(DeprecationWarning, match="'fig9_profiles' is now called 'fig10_profiles'"):
+        assert find_scenario("fig9_profiles") == ROOT / "scenarios" / "fig10_profiles.py"
+    notes = []
+    assert find_scenario("fig9_profiles.py", note=notes.append) == ROOT / "scenarios" / "fig10_profiles.py"
+    assert notes == ["scenario 'fig9_profiles' is now called 'fig10_profiles'; running 'fig10_profiles'"]
+    assert capsys.readouterr().err == ""  # below the CLI nothing prints
 
     out = tmp_path / "r"
     assert main(["run", "fig9_profiles", "cells=40", "t_end=2", "--json", "--no-plots", "--out", str(out)]) == 0

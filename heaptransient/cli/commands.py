@@ -28,6 +28,11 @@ import json
 import sys
 
 
+def _note(message: str) -> None:
+    """A one-line note to the user on stderr (e.g. a scenario's new name)."""
+    print(f"heaptransient: {message}", file=sys.stderr)
+
+
 def add_run_options(run):
     """Options of ``heaptransient run`` for its output directory."""
     run.add_argument(
@@ -175,10 +180,10 @@ def run_scenes(args):
     from heaptransient.scenario_lookup import find_scenario, load_module, load_scene, parse_overrides
 
     if not args.all:
-        return [load_scene(args.scenario, args.overrides)]
+        return [load_scene(args.scenario, args.overrides, note=_note)]
     if args.scenario is None or "=" in args.scenario:
         raise _usage("--all needs a scenario file that defines SCENES")
-    module = load_module(find_scenario(args.scenario))
+    module = load_module(find_scenario(args.scenario, note=_note))
     scenes = getattr(module, "SCENES", None)
     if not scenes:
         raise _usage(f"--all: scenario {args.scenario!r} defines no SCENES")
@@ -315,7 +320,7 @@ def comparison_figure(spec, results, out_dir):
     """
     from heaptransient.scenario_lookup import find_scenario, load_module
 
-    plot = getattr(load_module(find_scenario(spec)), "plot", None)
+    plot = getattr(load_module(find_scenario(spec, note=_note)), "plot", None)
     if plot is None or getattr(plot, "single_run", False):
         return []
     return list(plot(list(results), out_dir) or [])
@@ -381,7 +386,7 @@ def _sweep(args):
     if spec is not None and "=" in spec:
         items.insert(0, spec)
         spec = None
-    base = load_scene(spec)
+    base = load_scene(spec, note=_note)
     scenes = expand(base, **sweep_axes(items))  # bad names and values fail here, before any run
     if args.out is None:
         if args.overwrite or args.resume:

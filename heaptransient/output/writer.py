@@ -162,7 +162,7 @@ class DiagnosticsTable:
     def __init__(self, path: Path, fields: Sequence[str], *, last_time: float = 0.0) -> None:
         self.path, self.fields = Path(path), tuple(fields)
         self.last_time = last_time
-        self._file: Any = None
+        self._stream: Any = None
         self._writer: Any = None
 
     def _row(self, t: float, values: Mapping[str, float]) -> list[str]:
@@ -177,17 +177,17 @@ class DiagnosticsTable:
 
     def write(self, t: float, values: Mapping[str, float]) -> None:
         """Append the row of time ``t`` and flush it."""
-        if self._file is None:
-            self._file = self.path.open("a", newline="")
-            self._writer = csv.writer(self._file)
+        if self._stream is None:
+            self._stream = self.path.open("a", newline="")
+            self._writer = csv.writer(self._stream)
         self._writer.writerow(self._row(t, values))
-        self._file.flush()
+        self._stream.flush()
         self.last_time = float(t)
 
     def close(self) -> None:
-        if self._file is not None:
-            self._file.close()
-            self._file = None
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
 
 
 class CsvDiagnostics(tracker_base()):  # type: ignore[misc]  # py-pde's TrackerBase, imported when this is defined
