@@ -58,8 +58,10 @@ import os
 import platform
 import statistics
 import time
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -69,6 +71,12 @@ from heaptransient.tools.jsonio import write_json
 from heaptransient.tools.tables import write_table
 
 from .errors import InputError
+
+if TYPE_CHECKING:
+    from scipy.sparse import csr_matrix
+
+    from heaptransient.column.model import HeapFlowPDE
+    from heaptransient.sweep import RunLog
 
 SOLVERS = {
     "heap-trbdf2": {"family": "heap", "method": "trbdf2", "label": "heaptransient TR-BDF2"},
@@ -151,7 +159,7 @@ class Config:
     rtol: float = 1e-4
     sweep: str = "solvers"
 
-    def scene_object(self, t_end):
+    def scene_object(self, t_end: float) -> Scene:
         over = dict(SCENES[self.scene]["overrides"])
         over.update(
             cells=self.cells,
@@ -169,7 +177,7 @@ class Config:
 
 
 # ----------------------------------------------------------------- measuring
-def errors(eq, u):
+def errors(eq: HeapFlowPDE, u: np.ndarray) -> dict[str, float]:
     """Relative errors of profile ``u`` against the closed form: v_surf, q, h, profile (max norm / V_surf)."""
     cf = eq.steady
     v = eq.grid.surface_value(u)
@@ -188,14 +196,14 @@ def errors(eq, u):
 class _Clock:
     """Accumulates wall and CPU time of the blocks it times."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.wall = self.cpu = 0.0
 
-    def __enter__(self):
+    def __enter__(self) -> _Clock:
         self._w, self._c = time.perf_counter(), time.process_time()
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, *exc: object) -> None:
         self.wall += time.perf_counter() - self._w
         self.cpu += time.process_time() - self._c
 
@@ -203,7 +211,7 @@ class _Clock:
 class _Runner:
     """Builds one solver on one PDE and exposes ``stepper``, ``reset`` and ``counters``."""
 
-    def __init__(self, config, scene):
+    def __init__(self, config: Config, scene: Scene) -> None:
         spec = SOLVERS[config.solver]
         self.spec = spec
         self.config = config
@@ -220,7 +228,7 @@ class _Runner:
         self._build()
 
     # solver construction -------------------------------------------------
-    def _build(self):
+    def _build(self) -> None:
         spec, c, eq = self.spec, self.config, self.eq
         v = eq.velocity_scale
         if spec["family"] == "heap":
@@ -254,7 +262,7 @@ class _Runner:
             probe = self.state.copy()
             self.stepper(probe, 0.0, 1e-12)
 
-    def reset(self):
+    def reset(self) -> None:
         """Back to rest at t = 0 with fresh counters (heap: a new stepper, which compiles nothing)."""
         self.state.data[...] = self.u0
         if self.spec["family"] == "heap":
@@ -265,7 +273,7 @@ class _Runner:
         if self.dt0 is not None:
             self.solver.info["dt"] = float(self.dt0)
 
-    def counters(self):
+    def counters(self) -> dict[str, int | None]:
         info = self.solver.info
         if self.spec["family"] == "heap":
             return {
@@ -283,7 +291,7 @@ class _Runner:
         }
 
 
-def tridiagonal_pattern(n):
+def tridiagonal_pattern(n: int) -> csr_matrix:
     """Sparsity pattern of a tridiagonal Jacobian (for solve_ivp's ``jac_sparsity``)."""
     from scipy.sparse import csr_matrix
 
@@ -292,13 +300,13 @@ def tridiagonal_pattern(n):
     return csr_matrix((np.ones(rows.size), (rows, cols)), shape=(n, n))
 
 
-def checkpoints(t_end, per_decade=CHECKPOINTS_PER_DECADE, t_first=0.1):
+def checkpoints(t_end: float, per_decade: int = CHECKPOINTS_PER_DECADE, t_first: float = 0.1) -> np.ndarray:
     """Geometric checkpoint times from ``t_first`` to ``t_end`` (inclusive)."""
     n = max(2, int(math.ceil(per_decade * math.log10(t_end / t_first))) + 1)
     return np.unique(np.append(np.geomspace(t_first, t_end, n), t_end))
 
 
-def _first(times, mask):
+def _first(times: np.ndarray, mask: np.ndarray) -> float | None:
     """First time at which ``mask`` holds (None if never)."""
     idx = np.nonzero(mask)[0]
     return None if idx.size == 0 else float(times[idx[0]])
@@ -313,11 +321,13 @@ QUANTITIES = {
 """Accuracy targets: which errors must be within the tolerance, and whether they must stay there."""
 
 
-def _target_series(ser, worst):
+def _target_series(ser: dict[str, np.ndarray], worst: np.ndarray) -> tuple[tuple[str, np.ndarray, bool], ...]:
     return (("v_surf", ser["err_v_surf"], False), ("v_surf_stays", ser["err_v_surf"], True), ("all_stays", worst, True))
 
 
-def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
+def run_config(
+    config: Config, *, t_end: float, limit: float = 60.0, repeats: int = 3, tolerances: Sequence[float] = TOLERANCES
+) -> tuple[dict[str, Any], list[dict[str, Any]], dict[str, Any]]:
     """Measure ``config``; returns ``(run_row, target_rows, series)`` (see the module docstring)."""
     base = {k: getattr(config, k) for k in KEY_FIELDS}
     row = dict.fromkeys(RUN_FIELDS)
@@ -446,14 +456,14 @@ def run_config(config, *, t_end, limit=60.0, repeats=3, tolerances=TOLERANCES):
     return row, target_rows, {k: v.tolist() for k, v in ser.items()}
 
 
-def target_error(row):
+def target_error(row: dict[str, Any]) -> float | None:
     """The error a target row's quantity refers to, as measured at the end of the clean run."""
     keys = ("err_v_surf",) if str(row["quantity"]).startswith("v_surf") else ("err_v_surf", "err_q", "err_h")
     vals = [row.get(k) for k in keys]
     return None if any(v is None or v == "" for v in vals) else max(float(v) for v in vals)
 
 
-def verify_target(row):
+def verify_target(row: dict[str, Any]) -> dict[str, Any]:
     """Mark a target whose clean re-run missed it (its trajectory differs slightly from the tracked run's).
 
     The clean run stops at the time the tracked run met the target; if its own error there
@@ -468,7 +478,7 @@ def verify_target(row):
 
 
 # ------------------------------------------------------------------- sweeps
-def reference_t_end(scene_name, factor=2.0):
+def reference_t_end(scene_name: str, factor: float = 2.0) -> float:
     """Simulation time to run a scene: ``factor`` × the time the default solver takes to reach steady state."""
     from heaptransient.run.simulation import simulate
 
@@ -483,14 +493,23 @@ STOCK = ("pde-euler", "pde-rk45", "pde-implicit", "pde-scipy", "pde-scipy-sparse
 HEAP = ("heap-trbdf2", "heap-euler")
 
 
-def quick_plan():
+def quick_plan() -> list[Config]:
     """Configurations of the quick mode, in run order (the full plan: ``benchmarks/harness.py``)."""
     return [
         Config("pile", s, "sqrt", 50, 1e-5, 1e-4, "quick") for s in ("heap-trbdf2", "heap-euler", "pde-scipy-sparse")
     ]
 
 
-def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None, skip=None):
+def run_plan(
+    configs: Sequence[Config],
+    *,
+    limit: float,
+    repeats: int,
+    log: Callable[[str], object] = print,
+    t_ends: dict[str, float] | None = None,
+    progress: RunLog | None = None,
+    skip: Callable[[Config, list[Config]], Config | None] | None = None,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], dict[str, Any], dict[str, float]]:
     """Run ``configs`` in order; returns ``(runs, targets, series, t_ends)``.
 
     ``skip(config, capped)``, if given, names a configuration of ``capped`` (those that passed
@@ -564,16 +583,16 @@ def run_plan(configs, *, limit, repeats, log=print, t_ends=None, progress=None, 
     return runs, targets, series, t_ends
 
 
-def _key(c):
+def _key(c: Config) -> str:
     return f"{c.sweep}|{c.scene}|{c.solver}|{c.regularisation}|{c.cells}|{c.eps:g}|{c.rtol:g}"
 
 
-def _fmt(x):
+def _fmt(x: object) -> str:
     return "-" if x is None else (f"{x:.3g}" if isinstance(x, float) else str(x))
 
 
 # ------------------------------------------------------------------- output
-def machine_info():
+def machine_info() -> dict[str, Any]:
     """The machine and the software versions (for docs/performance.md)."""
     import numba
     import pde
@@ -610,7 +629,9 @@ def machine_info():
     return info
 
 
-def write_outputs(out_dir, runs, targets, summary):
+def write_outputs(
+    out_dir: str | Path, runs: list[dict[str, Any]], targets: list[dict[str, Any]], summary: dict[str, Any]
+) -> Path:
     """``runs.csv``, ``targets.csv``, ``summary.json`` in ``out_dir``, each written atomically.
 
     The caller checks ``out_dir`` (:func:`quick` does, before any run): existing files are replaced.
@@ -623,7 +644,9 @@ def write_outputs(out_dir, runs, targets, summary):
     return out_dir
 
 
-def fastest(targets, quantity, tol, solvers, scene="pile"):
+def fastest(
+    targets: Iterable[dict[str, Any]], quantity: str, tol: float, solvers: Iterable[str], scene: str = "pile"
+) -> dict[str, Any] | None:
     """Fastest reached target row (by stepping wall time) among ``solvers``."""
     rows = [
         r
@@ -638,7 +661,14 @@ def fastest(targets, quantity, tol, solvers, scene="pile"):
     return min(rows, key=lambda r: r["stepping_wall_s"]) if rows else None
 
 
-def quick(out_dir, log=print, limit=10.0, *, overwrite=False, resume=False):
+def quick(
+    out_dir: str | Path,
+    log: Callable[[str], object] = print,
+    limit: float = 10.0,
+    *,
+    overwrite: bool = False,
+    resume: bool = False,
+) -> dict[str, Any]:
     """The quick mode: a handful of small runs (< 30 s), CSV + JSON into ``out_dir``; returns the summary.
 
     ``out_dir`` is checked before any run: it must be writable, and one that holds files

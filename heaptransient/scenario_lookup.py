@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import importlib.util
 import types
+from collections.abc import Iterable
 from pathlib import Path
 
 from heaptransient.config.scene import Scene, SceneError
@@ -24,9 +25,9 @@ DEFAULT_SCENE = Scene(name="default")
 """A pile at W* = 57 fed at Q* = 31.5 (θ ≈ 25.00°), the paper's glass beads, from rest."""
 
 
-def parse_overrides(items):
+def parse_overrides(items: Iterable[str]) -> dict[str, str]:
     """``["width=19", "flux=1"]`` -> ``{"width": "19", "flux": "1"}``; a key given twice is an error."""
-    out = {}
+    out: dict[str, str] = {}
     for item in items:
         key, sep, value = item.partition("=")
         key = key.strip()
@@ -107,7 +108,7 @@ def find_scenario(spec: str | Path) -> Path:
 def load_module(path: str | Path) -> types.ModuleType:
     """Execute the scenario file ``path`` as a module and return it; SceneError unless it defines a SCENE."""
     spec = importlib.util.spec_from_file_location(f"heaptransient_scenario_{Path(path).stem}", path)
-    if spec is None:  # not a Python source file name
+    if spec is None or spec.loader is None:  # not a Python source file name
         raise SceneError(f"scenario file {path}: not a Python file (NAME.py)")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -116,7 +117,7 @@ def load_module(path: str | Path) -> types.ModuleType:
     return module
 
 
-def load_scene(spec=None, overrides=()):
+def load_scene(spec: str | None = None, overrides: Iterable[str] = ()) -> Scene:
     """The scene of scenario ``spec`` (default scene if None) with ``key=value`` overrides applied."""
     items = list(overrides)
     if spec is not None and "=" in spec:

@@ -13,7 +13,9 @@ own figure: ``heaptransient run NAME --all`` calls it with the Results of all it
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 # the lookup lives in heaptransient.scenario_lookup (the CLI imports it there; this module imports the CLI)
 from .scenario_lookup import (  # noqa: F401
@@ -29,9 +31,15 @@ from .scenario_lookup import (  # noqa: F401
     parse_overrides,
 )
 
+if TYPE_CHECKING:
+    from heaptransient.run.fed_result import FedResult
+    from heaptransient.run.simulation import Result
+
+    AnyResult = Result | FedResult
+
 
 # ------------------------------------------------ pieces shared by the scripts
-def plot_result(result, out_dir):
+def plot_result(result: AnyResult, out_dir: str | Path) -> list[Path]:
     """profile.png, timeseries.png, kymograph.png of one Result into ``out_dir`` (a scenario's ``plot``).
 
     A fed run's time series add θ(t) and H(t). It draws one run only (``single_run``):
@@ -46,7 +54,12 @@ def plot_result(result, out_dir):
 plot_result.single_run = True  # type: ignore[attr-defined]
 
 
-def plot_panel(results, out_dir, figure, filename):
+def plot_panel(
+    results: AnyResult | list[AnyResult] | tuple[AnyResult, ...],
+    out_dir: str | Path,
+    figure: Callable[[list[Any], Path], Any],
+    filename: str,
+) -> list[Any]:
     """The paper panel ``figure`` (from :mod:`heaptransient.figures`) of several Results, or one Result's plots."""
     from heaptransient import figures
 
@@ -57,7 +70,7 @@ def plot_panel(results, out_dir, figure, filename):
     return [figure([figures.row_from_result(r) for r in results], out_dir / filename)]
 
 
-def script(path, argv=None):
+def script(path: str | Path, argv: Sequence[str] | None = None) -> int:
     """``python scenarios/NAME.py key=value …`` does what ``heaptransient run NAME key=value …`` does."""
     import sys
 

@@ -21,13 +21,15 @@ import argparse
 import json
 import math
 import sys
+from collections.abc import Mapping
+from typing import Any, NoReturn
 
 from heaptransient.cli import commands
 from heaptransient.errors import UsageError
 from heaptransient.tools.jsonio import jsonable
 
 
-def _float(text):
+def _float(text: str) -> float:
     try:
         value = float(text)
     except ValueError:
@@ -38,11 +40,13 @@ def _float(text):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):
+    subcommands: Mapping[str, argparse.ArgumentParser]  # the top parser's: name -> parser (build_parser)
+
+    def error(self, message: str) -> NoReturn:
         raise UsageError(message)
 
 
-def build_parser():
+def build_parser() -> _Parser:
     from heaptransient import __version__
     from heaptransient.cli.scene_help import scene_fields_help
     from heaptransient.config.scene import Channel, Drive
@@ -96,7 +100,7 @@ def build_parser():
     return parser
 
 
-def _steady(args):
+def _steady(args: argparse.Namespace) -> int:
     from heaptransient.config.scene import Scene
 
     overrides = {"width": args.width, "bottom": args.bottom}
@@ -134,7 +138,7 @@ def _steady(args):
     return 0
 
 
-def _run(args):
+def _run(args: argparse.Namespace) -> int:
     from heaptransient.rundirs import RunInterrupted
 
     if args.resume is not None:
@@ -159,7 +163,7 @@ def _run(args):
     return 0
 
 
-def _report(summary, args):
+def _report(summary: dict[str, Any], args: argparse.Namespace) -> None:
     """Print a run's summary: one JSON object with --json, else the human-readable lines."""
     if args.json:
         print(json.dumps(jsonable(summary)))
@@ -168,7 +172,7 @@ def _report(summary, args):
         print(f"output        {summary['run_dir']}")
 
 
-def _bench(args):
+def _bench(args: argparse.Namespace) -> int:
     from heaptransient import bench
     from heaptransient.sweep import RunsInterrupted
 
@@ -189,7 +193,7 @@ def _bench(args):
     return 0
 
 
-def _resume(args):
+def _resume(args: argparse.Namespace) -> int:
     import sys as _sys
 
     from heaptransient.rundirs import RunInterrupted, resume_run
@@ -210,14 +214,14 @@ def _resume(args):
     return 0
 
 
-def _print_summary(s):
+def _print_summary(s: dict[str, Any]) -> None:
     """The human-readable summary: each dimensional value followed by its SI value (``s["si"]``)."""
     cf, err, si = s["closed_form"], s["errors"], s.get("si", {})
 
-    def rel(key):
+    def rel(key: str) -> str:
         return "" if err.get(key) is None else f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
 
-    def in_si(key, unit, scale=1.0):
+    def in_si(key: str, unit: str, scale: float = 1.0) -> str:
         value = si.get(key)
         return "" if value is None else f" ({value * scale:.4g} {unit})"
 

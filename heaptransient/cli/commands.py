@@ -26,9 +26,18 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from heaptransient.config.scene import Scene
+    from heaptransient.errors import UsageError
+    from heaptransient.run.fed_result import FedResult
+    from heaptransient.run.simulation import Result
 
 
-def add_run_options(run):
+def add_run_options(run: argparse.ArgumentParser) -> None:
     """Options of ``heaptransient run`` for its output directory."""
     run.add_argument(
         "--out", default=None, metavar="DIR", help="run directory (default: runs/<scene>-<overrides>-<timestamp>/)"
@@ -63,7 +72,7 @@ def add_run_options(run):
     )
 
 
-def add_parsers(sub):
+def add_parsers(sub: argparse._SubParsersAction[Any]) -> None:
     """The subcommands scenarios, plot, animate, sweep and figures."""
     sub.add_parser("scenarios", help="list the scenario scripts")
 
@@ -157,14 +166,14 @@ def _workers(text: str) -> int:
     return value
 
 
-def _usage(message):
+def _usage(message: str) -> UsageError:
     from heaptransient.errors import UsageError
 
     return UsageError(message)
 
 
 # ---------------------------------------------------------------- run
-def run_scenes(args):
+def run_scenes(args: argparse.Namespace) -> list[Scene]:
     """The scenes ``heaptransient run`` was asked for (one, or the scenario's SCENES with --all).
 
     With --all, an override may change what all the scenes share (``cells=400``) but
@@ -205,7 +214,9 @@ def acknowledge_stop(signum: int) -> None:
     print(STOP_NOTICE, file=sys.stderr, flush=True)
 
 
-def run_scene(scene, args, out_dir=None):
+def run_scene(
+    scene: Scene, args: argparse.Namespace, out_dir: Path | None = None
+) -> tuple[Result | FedResult, dict[str, Any]]:
     """Run one scene into its directory; returns ``(result, summary)``, the summary with ``run_dir`` and ``si``.
 
     Fixed and fed scenes alike are written by :func:`heaptransient.rundirs.run_to_directory`.
@@ -229,7 +240,7 @@ def run_scene(scene, args, out_dir=None):
     return result, printed_summary(result, run_dir)
 
 
-def printed_summary(result, run_dir):
+def printed_summary(result: Result | FedResult, run_dir: str | Path) -> dict[str, Any]:
     """The summary ``run`` prints: ``result.summary()``, its ``run_dir`` and its SI values (``si``)."""
     from heaptransient.theory.si import si_summary
 
@@ -239,33 +250,31 @@ def printed_summary(result, run_dir):
     return summary
 
 
-def max_memory_bytes(args) -> float | None:
+def max_memory_bytes(args: argparse.Namespace) -> float | None:
     """``--max-memory GB`` in bytes (None: the machine's available memory)."""
     return None if args.max_memory is None else args.max_memory * 1e9
 
 
-def run_out_dirs(args, scenes):
+def run_out_dirs(args: argparse.Namespace, scenes: Sequence[Scene]) -> list[Path | None]:
     """The run directory of each scene, checked before any run starts.
 
     ``--out DIR`` for one run, ``DIR/<scene name>`` for several; None (a new
     ``runs/<scene>-<overrides>-<timestamp>/``) without --out. A directory that holds anything is
     refused unless --overwrite (pointing to --resume when it holds an interrupted run).
     """
-    from pathlib import Path
-
     from heaptransient.tools.paths import check_writable_dir, refuse_existing_dir
 
     if args.out is None:
         check_writable_dir("runs", what="the run directory")
         return [None] * len(scenes)
     out = Path(args.out)
-    dirs = [out] if len(scenes) == 1 else [out / scene.name for scene in scenes]
+    dirs: list[Path | None] = [out] if len(scenes) == 1 else [out / scene.name for scene in scenes]
     for d in dirs:
         refuse_existing_dir(d, overwrite=args.overwrite, what="--out", hint=_run_dir_hint(d))
     return dirs
 
 
-def _run_dir_hint(path):
+def _run_dir_hint(path: Path) -> str:
     """What an existing run directory holds, for the refusal message."""
     from heaptransient.errors import InputError
     from heaptransient.output.files import read_summary
@@ -282,7 +291,7 @@ def _run_dir_hint(path):
 
 
 # ----------------------------------------------------------- scenarios
-def _scenarios(args):
+def _scenarios(args: argparse.Namespace) -> int:
     from heaptransient.scenario_lookup import list_scenarios
 
     entries = list_scenarios()
@@ -296,7 +305,7 @@ def _scenarios(args):
 
 
 # ---------------------------------------------------------------- plot
-def _plot(args):
+def _plot(args: argparse.Namespace) -> int:
     """Redraw a stored run's plots from its files (:func:`heaptransient.output.load_run`); print their paths."""
     from heaptransient.output.rundata import load_run
     from heaptransient.viz.plotting import plot_run
@@ -307,7 +316,7 @@ def _plot(args):
     return 0
 
 
-def comparison_figure(spec, results, out_dir):
+def comparison_figure(spec: str, results: Iterable[Result | FedResult], out_dir: str | Path) -> list[Any]:
     """The scenario's own figure of all its SCENES' ``results`` (its ``plot(results, out_dir)``); its paths.
 
     A scenario whose ``plot`` draws one run only (:func:`heaptransient.scenarios.plot_result`)
@@ -322,9 +331,7 @@ def comparison_figure(spec, results, out_dir):
 
 
 # ------------------------------------------------------------- animate
-def _animate(args):
-    from pathlib import Path
-
+def _animate(args: argparse.Namespace) -> int:
     from heaptransient.output.files import check_run_dir
     from heaptransient.tools.paths import refuse_existing_file
     from heaptransient.viz.animate import animate_run, ffmpeg_path
@@ -417,7 +424,7 @@ def _sweep(args):
 
 
 # ------------------------------------------------------------- figures
-def _figures(args):
+def _figures(args: argparse.Namespace) -> int:
     """The figures into --out, checked before any run; the runs stored as they finish (--resume)."""
     from heaptransient.figures import make_figures
     from heaptransient.sweep import RunsInterrupted
@@ -442,5 +449,11 @@ def _figures(args):
     return 0
 
 
-HANDLERS = {"scenarios": _scenarios, "plot": _plot, "animate": _animate, "sweep": _sweep, "figures": _figures}
+HANDLERS: dict[str, Callable[[argparse.Namespace], int]] = {
+    "scenarios": _scenarios,
+    "plot": _plot,
+    "animate": _animate,
+    "sweep": _sweep,
+    "figures": _figures,
+}
 """Subcommand name -> handler(args) returning the exit status."""

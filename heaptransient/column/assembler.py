@@ -70,7 +70,7 @@ def assemble_column(system: Any, y: np.ndarray, q_in: float, dest: Any, with_jac
 
 
 @overload(protocol.assemble)
-def _assemble(system, y, q_in, dest, with_jac):  # type: ignore[no-untyped-def]  # numba matches the implementation's signature
+def _assemble(system, y, q_in, dest, with_jac):  # type: ignore[no-untyped-def]  # noqa: ANN001  numba compares it, annotations included, with the lambda it returns
     if isinstance(system, types.BaseTuple) and len(system.types) == 3 and system.types[0] == typeof(COLUMN):
         return lambda system, y, q_in, dest, with_jac: assemble_column(system, y, q_in, dest, with_jac)
     return None

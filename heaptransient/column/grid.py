@@ -33,8 +33,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from dataclasses import field as computed
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from pde import CartesianGrid, ScalarField
 
 MAPPINGS = {
     "quadratic": lambda xi: xi * xi,
@@ -96,30 +101,30 @@ class DepthGrid:
         set_(self, "spacing", np.append(np.diff(centres), faces[-1] - centres[-1]))
 
     @cached_property
-    def field_grid(self):
+    def field_grid(self) -> CartesianGrid:
         """The py-pde grid on which fields live (ξ ∈ [0, 1], one cell per depth cell; built once)."""
         from pde import CartesianGrid
 
-        return CartesianGrid([[0.0, 1.0]], [self.cells])
+        return CartesianGrid([(0.0, 1.0)], [self.cells])
 
-    def pde_grid(self):
+    def pde_grid(self) -> CartesianGrid:
         """:attr:`field_grid`."""
         return self.field_grid
 
-    def field(self, values, label="u"):
+    def field(self, values: npt.ArrayLike, label: str = "u") -> ScalarField:
         """A :class:`pde.ScalarField` holding a copy of the cell values ``values``."""
         from pde import ScalarField
 
         return ScalarField(self.field_grid, np.array(values, dtype=float), label=label)
 
-    def integrate(self, values):
+    def integrate(self, values: npt.ArrayLike) -> float | np.ndarray:
         r"""Midpoint-rule integral :math:`\sum_i v_i\,\Delta z_i` (second order); one per row of a (count, cells) array."""
         # a sum along the rows, not a matrix product: BLAS sums a row differently in a (1, N) and a
         # (K, N) product, and a run's in-memory diagnostics must equal those written row by row
         out = np.sum(np.multiply(values, self.widths), axis=-1)
         return float(out) if np.ndim(out) == 0 else out
 
-    def surface_value(self, u):
+    def surface_value(self, u: npt.ArrayLike) -> float | np.ndarray:
         """Value at z = 0, extrapolated linearly in z from the two shallowest centres; one per row of a (count, cells) array."""
         z0, z1 = self.centres[0], self.centres[1]
         u = np.asarray(u)

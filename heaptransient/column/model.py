@@ -28,7 +28,7 @@ stock solvers.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from pde import PDEBase, ScalarField
@@ -41,6 +41,10 @@ from heaptransient.column.surface import FixedSurface, HeapGeometry, InclineGeom
 from heaptransient.errors import InputError
 from heaptransient.solvers.linear import BorderedJacobian
 from heaptransient.solvers.protocol import Border, YieldProblem
+
+if TYPE_CHECKING:
+    from heaptransient.config.scene import Scene
+    from heaptransient.theory.steady import SteadyState
 
 _compiled_sources_checked = False
 
@@ -58,7 +62,7 @@ class ShallowGridError(InputError):
     """The grid does not reach below the flowing layer."""
 
 
-def grid_depth(scene, steady=None):
+def grid_depth(scene: Scene, steady: SteadyState | None = None) -> float:
     """Depth D of the computational domain for ``scene``.
 
     A rigid bottom sets it. On a pile it is ``numerics.depth``, or
@@ -106,12 +110,12 @@ def grid_depth(scene, steady=None):
     return _pile_depth(scene, deepest)
 
 
-def _starts_at_rest(scene):
+def _starts_at_rest(scene: Scene) -> bool:
     run = scene.run
     return run.initial_angle is None and (run.initial == "rest" or run.initial == 0)
 
 
-def _pile_depth(scene, h):
+def _pile_depth(scene: Scene, h: float) -> float:
     """About depth_factor·h, adjusted so that the yield depth h falls exactly on a cell face.
 
     The profile's second derivative jumps at h; with h on a face the discretisation
@@ -120,18 +124,19 @@ def _pile_depth(scene, h):
     num = scene.numerics
     name = resolve_mapping(num.grid, rigid_bottom=False)  # a pile's grid bottom is in the static bed
     mapping = MAPPINGS[name]
-    xi_front = round(_inverse_mapping(name, 1.0 / num.depth_factor) * num.cells)
-    xi_front = min(max(xi_front, 1), num.cells - 1) / num.cells
+    cell_front = round(_inverse_mapping(name, 1.0 / num.depth_factor) * num.cells)
+    xi_front = min(max(cell_front, 1), num.cells - 1) / num.cells
     return h / mapping(xi_front)
 
 
-def _inverse_mapping(name, value):
+def _inverse_mapping(name: str, value: float) -> float:
     return math.sqrt(value) if name == "quadratic" else value
 
 
-def _initial_steady(scene):
+def _initial_steady(scene: Scene) -> SteadyState:
     from heaptransient.theory.steady import steady_state
 
+    assert scene.run.initial_angle is not None  # called only for a scene with an initial angle
     tan0 = math.tan(math.radians(scene.run.initial_angle))
     return steady_state(scene.material, scene.width, tan_theta=tan0, bottom=scene.bottom.depth)
 
@@ -184,7 +189,10 @@ class ColumnPDE(PDEBase):
         self.moving = geometry.extra > 0
         self.effects = tuple(effects)
         self.stress = next(e for e in self.effects if isinstance(e, MuIStress))
-        self.extra = np.array([float(surface0[0]), float(surface0[1])]) if self.moving else np.empty(0)
+        self.extra = np.empty(0)
+        if self.moving:
+            assert surface0 is not None, "a moving surface starts from surface0 = (s, A)"
+            self.extra = np.array([float(surface0[0]), float(surface0[1])])
         reference = geometry.state(self.extra[0]) if self.moving else geometry.state()
         for effect in self.effects:
             effect.reference = reference
@@ -222,7 +230,8 @@ class ColumnPDE(PDEBase):
         assert self._u0 is not None
         return self._u0
 
-    def evolution_rate(self, state: ScalarField, t: float = 0.0) -> ScalarField:
+    # py-pde declares the rate generic in the field type; a column's state is one scalar field
+    def evolution_rate(self, state: ScalarField, t: float = 0.0) -> ScalarField:  # type: ignore[override]
         """du/dt = M⁻¹ F(u) as a field (for py-pde's stock solvers; a fixed surface only)."""
         if self.moving:
             raise NotImplementedError(

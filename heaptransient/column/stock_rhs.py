@@ -19,7 +19,8 @@ as it would be for any py-pde equation.
 from __future__ import annotations
 
 import sys
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numba as nb
 import numpy as np
@@ -31,9 +32,12 @@ from heaptransient.column.assembler import assemble_column
 from heaptransient.column.model import HeapFlowPDE
 from heaptransient.tools.compiled import cached_njit
 
+if TYPE_CHECKING:
+    from pde import ScalarField
+
 
 @cached_njit
-def heap_rate(system, u, mass, out):
+def heap_rate(system: Any, u: np.ndarray, mass: np.ndarray, out: np.ndarray) -> np.ndarray:
     r"""Write :math:`\dot u_i = F_i(u)/M_i` into ``out`` (F of the compiled column ``system``)."""
     unused = np.empty(0)  # no Jacobian (with_jac False)
     assemble_column(system, u, 0.0, (out, np.empty((3, 0)), unused, unused), False)
@@ -47,11 +51,11 @@ freshness.refresh("stock-rhs", [*freshness.column_sources(), sys.modules[__name_
 
 
 @intrinsic
-def _int64_pointer(typingctx, address):
+def _int64_pointer(typingctx: Any, address: Any) -> tuple[Any, Callable[..., Any]]:
     """Reinterpret an integer address as ``int64*`` (a counter the compiled rhs can bump)."""
     sig = types.CPointer(types.int64)(types.intp)
 
-    def codegen(context, builder, signature, args):
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
         return builder.inttoptr(args[0], context.get_value_type(types.CPointer(types.int64)))
 
     return sig, codegen
@@ -77,7 +81,7 @@ class StockHeapFlowPDE(HeapFlowPDE):
         self._system = self.compiled()
         self._mass = self.mass.copy()
 
-    def evolution_rate(self, state, t=0.0):
+    def evolution_rate(self, state: ScalarField, t: float = 0.0) -> ScalarField:  # type: ignore[override]  # as ColumnPDE's
         """du/dt as a field (numpy backend); counted in ``rhs_calls``."""
         self.rhs_calls[0] += 1
         return super().evolution_rate(state, t)
@@ -86,15 +90,15 @@ class StockHeapFlowPDE(HeapFlowPDE):
         """du/dt from the numba kernel (for checks; py-pde uses :meth:`make_evolution_rate`)."""
         return heap_rate(self._system, np.asarray(u, dtype=float), self._mass, np.empty(self.grid.cells))
 
-    def make_evolution_rate(self, state, backend):
+    def make_evolution_rate(self, state: ScalarField, backend: Any) -> Callable[[np.ndarray, float], np.ndarray]:
         """``rhs(state_data, t) -> du/dt``, compiled by py-pde's numba backend (the only one supported)."""
         if getattr(backend, "name", backend) != "numba":
             raise NotImplementedError(f"StockHeapFlowPDE has no {getattr(backend, 'name', backend)} rhs")
         system, mass = self._system, self._mass
         address = self.rhs_calls.ctypes.data  # the array lives as long as the PDE
 
-        def pde_rhs(state_data, t):
-            counter = nb.carray(_int64_pointer(address), 1)
+        def pde_rhs(state_data: np.ndarray, t: float) -> np.ndarray:
+            counter = nb.carray(_int64_pointer(address), 1)  # type: ignore[call-arg]  # numba passes typingctx
             counter[0] += 1
             out = np.empty_like(state_data)
             return heap_rate(system, state_data, mass, out)

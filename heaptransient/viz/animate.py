@@ -14,14 +14,20 @@ where that is unavailable a GIF is written with Pillow.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from heaptransient.output.rundata import RunData, load_run
 
+if TYPE_CHECKING:
+    from matplotlib.artist import Artist
+    from matplotlib.figure import Figure
 
-def ffmpeg_path():
+
+def ffmpeg_path() -> str | None:
     """Path of the ffmpeg binary shipped by imageio-ffmpeg (None if it cannot be found)."""
     try:
         import imageio_ffmpeg
@@ -31,7 +37,7 @@ def ffmpeg_path():
         return None
 
 
-def frame_indices(times, max_frames):
+def frame_indices(times: np.ndarray, max_frames: int) -> np.ndarray:
     """At most ``max_frames`` stored states, evenly spaced in log t when storage is geometric."""
     n = len(times)
     if n <= max_frames:
@@ -45,9 +51,11 @@ def frame_indices(times, max_frames):
     return np.unique(np.append(picks, n - 1))
 
 
-def _blit_frames(fig, frames, draw, animated):
+def _blit_frames(
+    fig: Figure, frames: Iterable[int], draw: Callable[[int], None], animated: Iterable[Artist]
+) -> Iterator[np.ndarray]:
     """Yield each frame's pixels (RGBA array): the static figure is rendered once, the moving artists blitted on it."""
-    canvas = fig.canvas
+    canvas: Any = fig.canvas  # an Agg canvas: it blits and has an RGBA buffer (FigureCanvasBase does neither)
     canvas.draw()
     background = canvas.copy_from_bbox(fig.bbox)
     for i in frames:
@@ -58,7 +66,7 @@ def _blit_frames(fig, frames, draw, animated):
         yield np.asarray(canvas.buffer_rgba())
 
 
-def _even_frame(rgba):
+def _even_frame(rgba: np.ndarray) -> np.ndarray:
     """The frame padded to even width and height (libx264's yuv420p halves both for chroma).
 
     An odd last row or column is repeated once, so the drawn pixels are kept as they
@@ -70,7 +78,7 @@ def _even_frame(rgba):
     return np.pad(rgba, ((0, height % 2), (0, width % 2), (0, 0)), mode="edge")
 
 
-def _write_mp4(path, frames, fps):
+def _write_mp4(path: str | Path, frames: Iterable[np.ndarray], fps: int) -> Path:
     """Pipe RGBA frames (arrays of one size) to ffmpeg as an H.264/yuv420p MP4 at ``path``.
 
     Uses the public generator ``imageio_ffmpeg.write_frames``; ``macro_block_size=1``
@@ -83,7 +91,7 @@ def _write_mp4(path, frames, fps):
 
     path = Path(path)
     writer = None
-    size = None
+    size = (0, 0)  # (width, height), set with the first frame
     done = False
     try:
         for rgba in frames:
@@ -120,7 +128,15 @@ def _write_mp4(path, frames, fps):
     return path
 
 
-def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100):
+def animate_run(
+    source: str | Path | RunData,
+    out: str | Path | None = None,
+    *,
+    fps: int = 20,
+    max_frames: int = 150,
+    fmt: str = "auto",
+    dpi: int = 100,
+) -> Path:
     """Write an animation of a run directory (or a :class:`RunData`); returns the file's path.
 
     ``fmt`` is ``"mp4"``, ``"gif"`` or ``"auto"`` (MP4 when ffmpeg is available).
@@ -198,7 +214,7 @@ def animate_run(source, out=None, *, fps=20, max_frames=150, fmt="auto", dpi=100
     for artist in animated:
         artist.set_animated(True)
 
-    def draw(i):
+    def draw(i: int) -> None:
         line.set_xdata(u[i])
         h = d["h"][i] if "h" in d else np.nan
         h_line.set_ydata([h, h])

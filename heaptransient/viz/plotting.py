@@ -26,9 +26,17 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from types import ModuleType
+
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from heaptransient.output.rundata import RunData
 
 DPI = 100
 FIGURES = ("profile", "timeseries", "kymograph")
@@ -38,7 +46,7 @@ EVENTS = (("t_steady", "steady", "C2"), ("t_arrest", "arrested", "C7"), ("t_acce
 """The summary's event times (key, what happened, colour), marked where they are set."""
 
 
-def _pyplot():
+def _pyplot() -> ModuleType:
     import sys
 
     import matplotlib
@@ -50,12 +58,14 @@ def _pyplot():
     return plt
 
 
-def _margins(width, height, left=0.65, right=0.15, top=0.3, bottom=0.5):
+def _margins(
+    width: float, height: float, left: float = 0.65, right: float = 0.15, top: float = 0.3, bottom: float = 0.5
+) -> dict[str, float]:
     """Subplot margins in inches, fixed: tight_layout would draw every figure twice (a third of plot_run's time)."""
     return {"left": left / width, "right": 1 - right / width, "top": 1 - top / height, "bottom": bottom / height}
 
 
-def _log_time(times):
+def _log_time(times: np.ndarray) -> bool:
     """Log time axis when the stored times span decades (the default geometric storage)."""
     positive = times[times > 0]
     return positive.size > 2 and positive[-1] / positive[0] > 100
@@ -68,12 +78,12 @@ def _finite(value: Any) -> float | None:
     return float(value)
 
 
-def has_steady_state(data) -> bool:
+def has_steady_state(data: RunData) -> bool:
     """Whether the theory gives this run a steady state (and so closed-form references): not above θ2."""
     return data.closed_form.get("regime") != "accelerating"
 
 
-def _depth_limit(data):
+def _depth_limit(data: RunData) -> float:
     h = [_finite(data.closed_form.get("yield_depth")) if has_steady_state(data) else None]
     h += [_finite(data.closed_form.get("h")), _finite(data.closed_form.get("accel_depth"))]
     h = [x for x in h if x is not None and x > 0]
@@ -82,7 +92,7 @@ def _depth_limit(data):
     return min(data.z[-1] * 1.02, 1.3 * max([deepest, *h])) if h or active.size else data.z[-1]
 
 
-def scene_label(data) -> str:
+def scene_label(data: RunData) -> str:
     """What the run is: ``W* = 57, Q* = 31.5, θ = 25.00°`` (θ as reached), the feed, ``z_b* = …`` where set."""
     scene, summary = data.scene, data.summary
     width = scene.get("channel", {}).get("width")
@@ -106,11 +116,11 @@ def scene_label(data) -> str:
     return ", ".join(parts)
 
 
-def _title(ax, data, what):
+def _title(ax: Axes, data: RunData, what: str) -> None:
     ax.set_title(f"{data.name}: {what} ({data.status})\n{scene_label(data)}", fontsize=9)
 
 
-def event_times(data) -> list[tuple[float, str, str]]:
+def event_times(data: RunData) -> list[tuple[float, str, str]]:
     """``(t, label, colour)`` of the run's events: the status's time, or the time an interrupted run reached."""
     out = []
     for key, what, colour in EVENTS:
@@ -122,7 +132,7 @@ def event_times(data) -> list[tuple[float, str, str]]:
     return out
 
 
-def mark_events(ax, data, *, label=True, log_t=False):
+def mark_events(ax: Axes, data: RunData, *, label: bool = True, log_t: bool = False) -> None:
     """Vertical lines at :func:`event_times` (a time 0 on a log axis at the first stored positive time)."""
     positive = data.times[data.times > 0]
     for when, text, colour in event_times(data):
@@ -131,7 +141,18 @@ def mark_events(ax, data, *, label=True, log_t=False):
         ax.axvline(when, color=colour, ls=":", lw=1.2, label=text if label else None)
 
 
-def draw_profile(ax, z, u, *, closed_form=None, h=None, h_cf=None, label="simulation", color="C0", lw=2.0):
+def draw_profile(
+    ax: Axes,
+    z: np.ndarray,
+    u: np.ndarray,
+    *,
+    closed_form: np.ndarray | None = None,
+    h: float | None = None,
+    h_cf: float | None = None,
+    label: str = "simulation",
+    color: str = "C0",
+    lw: float = 2.0,
+) -> None:
     """One velocity profile, depth downward, with the closed form and the yield depths marked."""
     ax.plot(u, z, color=color, lw=lw, label=label, zorder=3)
     if closed_form is not None:
@@ -144,7 +165,7 @@ def draw_profile(ax, z, u, *, closed_form=None, h=None, h_cf=None, label="simula
     ax.set_ylabel("z*  (depth / d)")
 
 
-def _snapshots(times, n):
+def _snapshots(times: np.ndarray, n: int) -> np.ndarray:
     """Indices of about ``n`` stored times before the last, evenly spaced in log t (linear for uniform storage)."""
     if len(times) <= 2:
         return np.arange(len(times) - 1)
@@ -155,7 +176,7 @@ def _snapshots(times, n):
     return picks[picks < len(times) - 1]
 
 
-def profile_figure(data, n_snapshots=8):
+def profile_figure(data: RunData, n_snapshots: int = 8) -> Figure:
     from matplotlib.colors import LogNorm, Normalize
 
     plt = _pyplot()
@@ -198,7 +219,7 @@ def profile_figure(data, n_snapshots=8):
     return fig
 
 
-def _fed_theta_reference(data) -> tuple[np.ndarray | None, float | None]:
+def _fed_theta_reference(data: RunData) -> tuple[np.ndarray | None, float | None]:
     """The closed-form θ(Q) of a fed heap: along the feed Q_in(t) where it varies, and at its final value."""
     final = _finite(data.closed_form.get("theta_deg"))
     feed, scene = data.diagnostics.get("feed"), data.scene
@@ -222,7 +243,7 @@ def _fed_theta_reference(data) -> tuple[np.ndarray | None, float | None]:
     return np.interp(feed, fluxes, angles), final
 
 
-def _panels(data):
+def _panels(data: RunData) -> list[tuple[str, str, float | None]]:
     """(key, axis label, reference value or None) of each time series, in order."""
     d, cf, steady = data.diagnostics, data.closed_form, has_steady_state(data)
     panels = [
@@ -237,7 +258,7 @@ def _panels(data):
     return panels
 
 
-def timeseries_figure(data):
+def timeseries_figure(data: RunData) -> Figure:
     plt = _pyplot()
     d, t = data.diagnostics, data.times
     panels = _panels(data)
@@ -278,7 +299,7 @@ def timeseries_figure(data):
     return fig
 
 
-def _draw_acceleration_bound(ax, data, keep):
+def _draw_acceleration_bound(ax: Axes, data: RunData, keep: np.ndarray) -> None:
     """Above θ2: the slope cos θ (tan θ − μ2), the surface's slowest asymptotic acceleration, from t_accel on."""
     theta = _finite(data.summary.get("theta_deg")) or _finite(data.closed_form.get("theta_deg"))
     mu_2 = data.scene.get("material", {}).get("mu_2")
@@ -296,7 +317,7 @@ def _draw_acceleration_bound(ax, data, keep):
     )
 
 
-def kymograph_figure(data):
+def kymograph_figure(data: RunData) -> Figure:
     plt = _pyplot()
     t, z = data.times, data.z
     log_t = _log_time(t)
@@ -326,7 +347,7 @@ def kymograph_figure(data):
 MAKERS = {"profile": profile_figure, "timeseries": timeseries_figure, "kymograph": kymograph_figure}
 
 
-def plot_run(data, out_dir):
+def plot_run(data: RunData, out_dir: str | Path) -> list[Path]:
     """Save profile.png, timeseries.png and kymograph.png of ``data`` into ``out_dir``; returns the paths."""
     plt = _pyplot()
     out_dir = Path(out_dir)

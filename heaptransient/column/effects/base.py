@@ -132,7 +132,7 @@ def compiled_form(function: Callable[..., Any]) -> Any:
 
 
 @overload(add_terms)
-def _add_terms(p, geo, moving, y, n, dest, with_jac):  # type: ignore[no-untyped-def]  # numba matches the implementation's signature
+def _add_terms(p, geo, moving, y, n, dest, with_jac):  # type: ignore[no-untyped-def]  # noqa: ANN001  numba compares it, annotations included, with the lambda it returns
     if isinstance(p, types.BaseTuple) and len(p.types) > 0:
         impl = _COMPILED.get(p.types[0])
         if impl is not None:
