@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib.util
 import types
 import warnings
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from heaptransient.config.scene import Scene, SceneError
@@ -26,9 +26,9 @@ DEFAULT_SCENE = Scene(name="default")
 """A pile at W* = 57 fed at Q* = 31.5 (θ ≈ 25.00°), the paper's glass beads, from rest."""
 
 
-def parse_overrides(items):
+def parse_overrides(items: Iterable[str]) -> dict[str, str]:
     """``["width=19", "flux=1"]`` -> ``{"width": "19", "flux": "1"}``; a key given twice is an error."""
-    out = {}
+    out: dict[str, str] = {}
     for item in items:
         key, sep, value = item.partition("=")
         key = key.strip()
@@ -123,7 +123,7 @@ def find_scenario(spec: str | Path, note: Callable[[str], None] | None = None) -
 def load_module(path: str | Path) -> types.ModuleType:
     """Execute the scenario file ``path`` as a module and return it; SceneError unless it defines a SCENE."""
     spec = importlib.util.spec_from_file_location(f"heaptransient_scenario_{Path(path).stem}", path)
-    if spec is None:  # not a Python source file name
+    if spec is None or spec.loader is None:  # not a Python source file name
         raise SceneError(f"scenario file {path}: not a Python file (NAME.py)")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -132,7 +132,9 @@ def load_module(path: str | Path) -> types.ModuleType:
     return module
 
 
-def load_scene(spec=None, overrides=(), note: Callable[[str], None] | None = None):
+def load_scene(
+    spec: str | None = None, overrides: Iterable[str] = (), note: Callable[[str], None] | None = None
+) -> Scene:
     """The scene of scenario ``spec`` (default scene if None) with ``key=value`` overrides applied (``note``: of :func:`find_scenario`)."""
     items = list(overrides)
     if spec is not None and "=" in spec:
