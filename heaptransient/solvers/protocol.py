@@ -102,9 +102,6 @@ class Column(Protocol):
     def body_force(self, t: float) -> np.ndarray:
         """The u-independent part of F at time t (gravity, forcing)."""
 
-    def record_exact_residual(self, y: np.ndarray, residual: float) -> None:
-        """Remember the residual of the exact step that ended at y (exact mode)."""
-
 
 @dataclass(frozen=True)
 class YieldProblem:
