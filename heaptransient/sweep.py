@@ -28,6 +28,23 @@ Nothing computed is lost, nothing written is overwritten:
   file in the output directory, one record per finished run.
 - Ctrl-C raises :class:`RunsInterrupted` (a ``KeyboardInterrupt``) saying how
   many runs are stored and how to continue.
+
+A tidy table (:func:`sweep`, ``heaptransient sweep``): one row per run, each swept key
+its own column holding the scene's value of it (``width``, ``flux``, ``cells``, … so that
+``pandas.DataFrame.pivot`` works; ``width`` and ``bottom`` are the summary's columns of
+those names, a swept ``t_end`` is ``t_end_axis`` since ``t_end`` is when the run ended),
+then :data:`SUMMARY_COLUMNS` and :data:`EXTRA_COLUMNS` (the summary's values, in the
+paper's units) and their SI twins (:func:`heaptransient.theory.si.si_summary`, the
+unit in the name: ``h_m``, ``v_surf_m_per_s``, ``v_surf_cf_m_per_s``). A failed run's
+row has its swept keys and scene columns too, its results empty.
+
+On request the final profiles are one xarray Dataset along the swept axes
+(:func:`profiles_dataset`). Grids differ with width (the column's depth follows the
+yield depth), so the profiles are kept exactly as computed on a ragged ``cell``
+dimension: ``u(*axes, cell)`` with a per-run depth coordinate ``z(*axes, cell)``, padded
+with NaN where a run has fewer cells (a sweep over ``cells``, a failed run). No
+interpolation: ``ds.u.sel(width=57, flux=31.5).plot(y="z")`` draws the run's own
+profile. Beside them every numeric column of the table is a variable along the axes.
 """
 
 from __future__ import annotations
@@ -38,11 +55,12 @@ import itertools
 import json
 import math
 import os
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
-from heaptransient.config.scene import Scene
+from heaptransient.config.scene import FEED_OVERRIDES, OVERRIDES, Scene
+from heaptransient.theory.si import KINDS, SUMMARY_KINDS, Scales, si_summary
 from heaptransient.tools.jsonio import dumps
 from heaptransient.tools.paths import (
     AppendOnlyFile,
@@ -86,6 +104,41 @@ SUMMARY_COLUMNS = (
     "wall_time_s",
     "error",
 )
+"""The columns a sweep's table had before it was tidy (all kept, in this order, after the swept keys)."""
+
+EXTRA_COLUMNS = (
+    "kinetic_energy",
+    "residual",
+    "accel_depth",
+    "surface_acceleration",
+    "newton_iterations",
+)
+"""The summary's other scalars (``Result.summary()``), after :data:`SUMMARY_COLUMNS`."""
+
+SI_COLUMNS = (
+    "grain_diameter_m",
+    "gravity_m_per_s2",
+    "grain_density_kg_per_m3",
+    "width_m",
+    "bottom_m",
+    "v_surf_m_per_s",
+    "q_m2_per_s",
+    "h_m",
+    "v_surf_cf_m_per_s",
+    "q_cf_m2_per_s",
+    "h_cf_m",
+    "mass_flow_kg_per_s",
+    "kinetic_energy_J_per_m2",
+    "accel_depth_m",
+    "surface_acceleration_m_per_s2",
+    "t_steady_s",
+    "t_arrest_s",
+    "t_accel_s",
+    "t_end_s",
+)
+"""The SI twins of the summary's values (:func:`heaptransient.theory.si.si_summary`), last in a table."""
+
+_CF_SI = {"v_surf_cf_m_per_s": "v_surf_m_per_s", "q_cf_m2_per_s": "q_m2_per_s"}  # closed_form's SI keys
 
 
 def expand(base=None, **axes):
@@ -95,35 +148,91 @@ def expand(base=None, **axes):
     each scene is named ``<base>[key=value,...]``.
     """
     base = base if base is not None else Scene(name="sweep")
-    keys = list(axes)
-    lists = [v if isinstance(v, (list, tuple)) else [v] for v in axes.values()]
     scenes = []
-    for values in itertools.product(*lists):
-        overrides = dict(zip(keys, values))
+    for overrides in points(axes):
         label = ",".join(f"{k}={v}" for k, v in overrides.items())
         scenes.append(base.with_overrides(name=f"{base.name}[{label}]" if label else base.name, **overrides))
     return scenes
 
 
+def points(axes: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The overrides of each scene of :func:`expand`, in its order (the last key varies fastest)."""
+    keys = list(axes)
+    lists = [v if isinstance(v, (list, tuple)) else [v] for v in axes.values()]
+    return [dict(zip(keys, values)) for values in itertools.product(*lists)]
+
+
+def axis_column(key: str) -> str:
+    """The table column of the swept ``key``: the key itself, but ``t_end_axis`` (``t_end`` is when the run ended)."""
+    return f"{key}_axis" if key in _RESULT_NAMES else key
+
+
+_RESULT_NAMES = {"t_end"}  # override keys that name a result column of another meaning
+
+
+def axis_value(scene: Scene, key: str, given: Any) -> Any:
+    """The value of the swept ``key`` in ``scene`` (as the scene holds it: ``"19"`` -> 19.0), ``given`` as a number for a dimensional key."""
+    if key in OVERRIDES:
+        section, name = OVERRIDES[key]
+        value = getattr(getattr(scene, section), name)
+    elif key in FEED_OVERRIDES:
+        value = None if scene.feed is None else getattr(scene.feed, FEED_OVERRIDES[key])
+    else:  # DIMENSIONAL: width_cm, flux_m2s, mass_flow (the scene holds the converted value)
+        value = None if str(given).strip().lower() in ("none", "null", "off") else float(given)
+    if isinstance(value, (list, tuple)):
+        value = ",".join(map(str, value))  # a table of the feed: one cell
+    return value
+
+
+def table_columns(keys: Sequence[str] = ()) -> list[str]:
+    """The columns of a sweep's table over ``keys``: ``scene``, the swept keys, the summary, its SI twins."""
+    axes = [axis_column(k) for k in keys if axis_column(k) not in SUMMARY_COLUMNS]
+    return ["scene", *axes, *SUMMARY_COLUMNS[1:], *EXTRA_COLUMNS, *SI_COLUMNS]
+
+
+def scene_columns(scene: Scene) -> dict[str, Any]:
+    """The table columns that come from the scene alone (a failed run's row has them too)."""
+    return {
+        "scene": scene.name,
+        "width": scene.channel.width,
+        "bottom": scene.bottom.depth,
+        # a fed scene is driven by its feed (its drive is unused): report the feed at t = 0
+        "flux_in": scene.drive.flux if scene.feed is None else scene.feed.flux,
+        "angle_in": scene.drive.angle if scene.feed is None else None,
+    }
+
+
+def tidy_row(scene: Scene, overrides: Mapping[str, Any], row: Mapping[str, Any]) -> dict[str, Any]:
+    """``row`` with the swept keys of ``overrides`` (:func:`axis_value`) and the scene's columns, for every row."""
+    axes = {axis_column(k): axis_value(scene, k, v) for k, v in overrides.items()}
+    return {**scene_columns(scene), **axes, **row}
+
+
 def summary_row(scene):
-    """Simulate ``scene`` and return its summary as one flat row (keys :data:`SUMMARY_COLUMNS`)."""
+    """Simulate ``scene`` and return its summary as one flat row (:func:`flat_summary`)."""
     from heaptransient.run.simulation import simulate
 
     return flat_summary(simulate(scene).summary(), scene)
 
 
+def profile_row(scene):
+    """:func:`summary_row` plus the final profile: ``z`` (cell centres) and ``u`` (u* at ``t_end``), as lists."""
+    from heaptransient.run.simulation import simulate
+
+    result = simulate(scene)
+    row = flat_summary(result.summary(), scene)
+    row["z"], row["u"] = [float(v) for v in result.z], [float(v) for v in result.u[-1]]
+    return row
+
+
 def flat_summary(s, scene):
-    """One row of scalars from ``Result.summary()``."""
+    """One row of scalars from ``Result.summary()`` ``s``: the values of :data:`SUMMARY_COLUMNS`, :data:`EXTRA_COLUMNS` and :data:`SI_COLUMNS`."""
     cf, err = s["closed_form"], s["errors"]
-    return {
-        "scene": scene.name,
+    pile = s["regime"] == "pile"
+    row = {
+        **scene_columns(scene),
         "status": s["status"],
         "regime": s["regime"],
-        "width": scene.width,
-        "bottom": scene.bottom.depth,
-        # a fed scene is driven by its feed (its drive is unused): report the feed at t = 0
-        "flux_in": scene.drive.flux if scene.feed is None else scene.feed.flux,
-        "angle_in": scene.drive.angle if scene.feed is None else None,
         "theta_deg": s["theta_deg"],
         "tan_theta": math.tan(math.radians(s["theta_deg"])),
         "v_surf": s["v_surf"],
@@ -131,7 +240,7 @@ def flat_summary(s, scene):
         "h": s["h"],
         "v_surf_cf": cf["v_surf"],
         "q_cf": cf["q"],
-        "h_cf": cf["yield_depth"] if s["regime"] == "pile" else cf["h"],
+        "h_cf": cf["yield_depth"] if pile else cf["h"],
         "err_v_surf": err["v_surf"],
         "err_q": err["q"],
         "err_h": err["h"],
@@ -144,7 +253,19 @@ def flat_summary(s, scene):
         "rejected": s["solver"]["rejected"],
         "wall_time_s": s["wall_time_s"],
         "error": None,
+        **{key: s.get(key) for key in EXTRA_COLUMNS if key != "newton_iterations"},
+        "newton_iterations": s["solver"].get("newton_iterations"),
     }
+    si = si_summary(s, scene.material)
+    si_cf = si.get("closed_form", {})
+    for key in SI_COLUMNS:
+        if key == "h_cf_m":
+            row[key] = si_cf.get("yield_depth_m" if pile else "h_m")
+        elif key in _CF_SI:
+            row[key] = si_cf.get(_CF_SI[key])
+        else:
+            row[key] = si.get(key)
+    return row
 
 
 def _call(func, scene):
@@ -323,6 +444,8 @@ class SweepTable:
         (status ``failed``) and are kept too: remove them from the file to run them again.
     columns : the table's columns (a row's other keys are not written).
     what : the option named in messages.
+    overrides : the swept overrides of each scene (:func:`points`); each row is then made tidy
+        (:func:`tidy_row`) before it is stored.
 
     Raises :class:`~heaptransient.errors.InputError` (one line, before any computing) if the
     file cannot be written, exists without ``overwrite``/``resume`` (the message says when
@@ -338,10 +461,12 @@ class SweepTable:
         resume: bool = False,
         columns: Sequence[str] = SUMMARY_COLUMNS,
         what: str = "--out",
+        overrides: Sequence[Mapping[str, Any]] | None = None,
     ):
         _check_flags(overwrite, resume)
         self.path = Path(path)
         self.scenes = list(scenes)
+        self.overrides = None if overrides is None else list(overrides)
         self.columns = list(columns)
         self.what = what
         labels = [s.name for s in self.scenes]
@@ -419,24 +544,41 @@ class SweepTable:
             return f"it holds {len(done)} of the {len(self.scenes)} rows of this sweep: continue it with --resume"
         return "it holds this sweep's complete table"
 
+    def forget(self, labels: Iterable[str]) -> None:
+        """Run the scenes of ``labels`` again although the file holds their rows (call before :meth:`run`)."""
+        for label in labels:
+            self.done.pop(label, None)
+
     def run(
-        self, func: Callable[[Scene], dict] = summary_row, *, scheduler: Any = None, workers: int | None = None
+        self,
+        func: Callable[[Scene], dict] = summary_row,
+        *,
+        scheduler: Any = None,
+        workers: int | None = None,
+        on_row: Callable[[Scene, dict], None] | None = None,
     ) -> list[dict]:
         """Run the scenes not in the file yet, append each row as it finishes; the rows in scene order.
 
         At the start the file is (re)written atomically with the header and the kept rows;
         at the end with all rows in scene order. Ctrl-C raises :class:`RunsInterrupted`; the
-        rows finished until then stay in the file.
+        rows finished until then stay in the file. ``on_row(scene, row)`` is called after a
+        row is stored (the row with all of ``func``'s keys).
         """
         todo = [s for s in self.scenes if s.name not in self.done]
+        given = {s.name: o for s, o in zip(self.scenes, self.overrides)} if self.overrides is not None else None
         new: dict[str, dict] = {}
         # the kept rows only: a row a crash cut short must not have the next one appended to it
         with AppendOnlyFile(self.path, csv_text(self.done.values(), self.columns)) as table:
 
             def store(index, row):
+                scene = todo[index]
+                if given is not None:
+                    row = tidy_row(scene, given[scene.name], row)
                 table.append(csv_text([row], self.columns, header=False))  # on disk before the next run
-                new[todo[index].name] = row
+                new[scene.name] = row
                 self.computed += 1
+                if on_row is not None:
+                    on_row(scene, row)
 
             try:
                 run_sweep(todo, func, scheduler=scheduler, workers=workers, on_row=store)
@@ -573,3 +715,253 @@ class RunLog:
         """The command's outputs are written: the run log is not needed any more."""
         self.close()
         self.path.unlink(missing_ok=True)
+
+
+# ------------------------------------------------------- the tidy sweep
+class SweepResult(NamedTuple):
+    """What :func:`sweep` returns: the tidy table and, when asked for, the final profiles."""
+
+    table: Any  # pandas.DataFrame, one row per run
+    profiles: Any  # xarray.Dataset along the swept axes, or None
+    kept: int = 0  # rows kept from the file (resume), not run again
+
+
+def sweep(
+    base: Scene | None,
+    axes: Mapping[str, Any],
+    *,
+    out: str | Path | None = None,
+    profiles: bool | str | Path = False,
+    overwrite: bool = False,
+    resume: bool = False,
+    scheduler: Any = None,
+    workers: int | None = None,
+) -> SweepResult:
+    """Run the cartesian product of ``axes`` over ``base`` (:func:`expand`); the tidy table and the profiles.
+
+    Parameters
+    ----------
+    out : the CSV file of the table (:class:`SweepTable`: checked before the first run, a row
+        appended as each run finishes, never replaced without ``overwrite``, continued with
+        ``resume``); None keeps the table in memory only.
+    profiles : True for the final profiles as an :class:`xarray.Dataset` (:func:`profiles_dataset`; with
+        ``resume`` every scene is then run again, there being no store of profiles),
+        a path to also write it there as netCDF-4 (``--profiles FILE.nc``: refused if it exists,
+        unless ``overwrite`` or ``resume``). With a path, each finished run's profile is kept at
+        once in ``FILE.nc.partial.jsonl`` (removed when the file is written), so that ``resume``
+        runs only the scenes that have no row or no stored profile.
+
+    Returns a :class:`SweepResult`: ``table`` is the :class:`pandas.DataFrame` of the rows as
+    the CSV holds them (module docstring), in scene order; ``profiles`` the Dataset or None.
+    Raises :class:`~heaptransient.errors.InputError` before any run for bad axes or paths,
+    :class:`RunsInterrupted` on Ctrl-C.
+    """
+    _check_flags(overwrite, resume)
+    if resume and out is None:
+        raise InputError("--resume continues the table in --out FILE: give --out")
+    base = base if base is not None else Scene(name="sweep")
+    given = points(axes)
+    scenes = expand(base, **axes)  # bad names and values fail here, before any run
+    labels = [s.name for s in scenes]
+    twice = sorted({label for label in labels if labels.count(label) > 1})
+    if twice:
+        raise InputError(f"the sweep has more than one scene named {twice[0]!r}: give each value of an axis once")
+    columns = table_columns(list(axes))
+    func = profile_row if profiles is not False else summary_row
+    store = None if profiles is False or profiles is True else _ProfileStore(Path(profiles), labels, overwrite, resume)
+    kept: dict[str, dict] = {} if store is None else dict(store.records)
+    if out is None:
+        rows = run_sweep(scenes, func, scheduler=scheduler, workers=workers)
+        rows = [tidy_row(s, o, r) for s, o, r in zip(scenes, given, rows)]
+    else:
+        table = SweepTable(out, scenes, overwrite=overwrite, resume=resume, columns=columns, overrides=given)
+        if func is profile_row:
+            table.forget([label for label in labels if label not in kept])  # its profile is not stored: run it again
+        if store is not None:
+            store.open()
+
+        def keep(scene: Scene, row: dict) -> None:
+            if "u" in row:
+                value = {"z": row["z"], "u": row["u"]}
+                kept[scene.name] = value if store is None else store.append(scene.name, value)
+
+        try:
+            rows = table.run(func, scheduler=scheduler, workers=workers, on_row=keep)
+        finally:
+            if store is not None:
+                store.close()
+    for row in rows:
+        if row.get("scene") in kept:
+            row.update(kept[row["scene"]])
+    frame = _frame(rows, columns)
+    reused = 0 if out is None else len(table.done)
+    if profiles is False:
+        return SweepResult(frame, None, reused)
+    dataset = profiles_dataset(frame, rows, axes, base)
+    if store is not None:
+        _write_netcdf(dataset, store.target)
+        store.finish()
+    return SweepResult(frame, dataset, reused)
+
+
+def _frame(rows: Iterable[Mapping[str, Any]], columns: Sequence[str]) -> Any:
+    """The table as pandas reads its CSV (so that the returned and the written table are one)."""
+    import pandas as pd
+
+    return pd.read_csv(io.StringIO(csv_text(rows, columns)))
+
+
+class _ProfileStore(RunLog):
+    """``FILE.nc.partial.jsonl``: the final profile of each finished run of ``sweep --profiles FILE.nc``."""
+
+    def __init__(self, target: Path, labels: list[str], overwrite: bool, resume: bool):
+        check_writable_file(target, "--profiles")
+        if target.exists() and not (overwrite or resume):
+            refuse_existing_file(target, overwrite=False, what="--profiles")
+        path = target.with_name(target.name + ".partial.jsonl")
+        header = json.loads(dumps({"command": "sweep --profiles", "scenes": labels}, strict=False))
+        records = self._read(path, header, "--profiles")[1] if resume and path.is_file() else {}
+        super().__init__(path, header, records)
+        self.target = target
+
+
+def profiles_dataset(table: Any, rows: Sequence[Mapping[str, Any]], axes: Mapping[str, Any], base: Scene) -> Any:
+    """The final profiles and the table's numbers as one :class:`xarray.Dataset` along the swept axes.
+
+    ``table`` and ``rows`` are in the order of :func:`expand` (a cartesian product, the last
+    key fastest), so row ``i`` sits at ``numpy.unravel_index(i, shape)``. Dimensions: the
+    swept keys (named by their table columns, :func:`axis_column`), each with the scene's
+    values of it as coordinate (None as NaN on a numeric axis), and ``cell``. Variables:
+    ``u(*axes, cell)`` (u* at each run's end, in √(gd)) on the coordinate ``z(*axes, cell)``
+    (each run's cell centres, depth in d, positive down), NaN beyond a run's cells;
+    ``n_cells(*axes)`` the number of cells of each run; ``scene``, ``status`` and ``regime``
+    as text and every numeric column of ``table`` along the axes. Units and long names as
+    in ``states.nc`` (:mod:`heaptransient.output.layout`): CF's ``units = "1"`` with the
+    paper's ``unit``, the SI one and, unless the grains are swept, ``si_per_unit``; the SI
+    columns carry their SI ``units``.
+    """
+    import numpy as np
+    import xarray as xr
+
+    from heaptransient import __version__
+    from heaptransient.output.files import FORMAT_VERSION
+    from heaptransient.output.layout import CONVENTIONS, QUANTITIES, unit_attrs
+
+    keys = [axis_column(k) for k in axes]
+    shape = tuple(len(v) if isinstance(v, (list, tuple)) else 1 for v in axes.values())
+    swept_grains = bool({"d_mm", "rho_s"} & set(axes))  # then the SI scale differs from run to run
+    scales = Scales.of(base.material)
+
+    def attrs_of(column: str) -> dict[str, Any]:
+        """Long name and units of a column: its kind by name (``_cf`` a closed form, a unit suffix SI)."""
+        name = column.removesuffix("_axis")
+        if name in _SI_UNITS:
+            return {"long_name": name, "units": _SI_UNITS[name]}
+        si = next((k for k in sorted(KINDS.values(), key=lambda k: -len(k.suffix)) if name.endswith(k.suffix)), None)
+        if si is not None and name in SI_COLUMNS:
+            return {"long_name": name, "units": si.si_unit}
+        plain = name.removesuffix("_cf")
+        kind = _COLUMN_KINDS.get(plain)
+        long_name = QUANTITIES.get(plain, (name, None))[0] + (" (closed form)" if name.endswith("_cf") else "")
+        unit = unit_attrs(kind, scales)
+        if swept_grains:
+            unit.pop("si_per_unit", None)
+        return {"long_name": long_name, **unit}
+
+    def grid(values: Any) -> Any:
+        return np.asarray(values).reshape(shape)
+
+    cells = max((len(r["u"]) for r in rows if "u" in r), default=0)
+    z, u = np.full((len(rows), cells), np.nan), np.full((len(rows), cells), np.nan)
+    count = np.zeros(len(rows), dtype=np.int64)
+    for i, row in enumerate(rows):
+        if "u" in row:
+            n = count[i] = len(row["u"])
+            z[i, :n], u[i, :n] = row["z"], row["u"]
+    dims = (*keys, "cell")
+    variables: dict[str, Any] = {
+        "u": (dims, u.reshape(*shape, cells), {**attrs_of("u"), "long_name": "downslope velocity u* at the run's end"}),
+        "n_cells": (
+            keys,
+            grid(count),
+            {"long_name": "number of cells of the run (the rest of cell is NaN)", "units": "1"},
+        ),
+    }
+    for column in table.columns:
+        values = table[column].to_numpy()
+        if column in keys:
+            continue
+        if values.dtype.kind in "fiub":
+            variables[column] = (keys, grid(values.astype(float)), attrs_of(column))
+        elif column in ("scene", "status", "regime", "error"):
+            text = ["" if isinstance(v, float) else str(v) for v in values]  # pandas reads an empty cell as NaN
+            variables[column] = (keys, grid(np.array(text, dtype=str)), {"long_name": column})
+    coords: dict[str, Any] = {
+        "z": (
+            dims,
+            z.reshape(*shape, cells),
+            {**attrs_of("z"), "long_name": "depth below the free surface z* of the cell centres", "positive": "down"},
+        )
+    }
+    for axis, column in enumerate(keys):
+        along = grid(table[column].to_numpy())[tuple(slice(None) if a == axis else 0 for a in range(len(keys)))]
+        if along.dtype == object:
+            along = np.array(["" if isinstance(v, float) else str(v) for v in along], dtype=str)
+        coords[column] = (
+            (column,),
+            along,
+            {**attrs_of(column), "long_name": f"swept scene field {column.removesuffix('_axis')}"},
+        )
+    attrs = {
+        "Conventions": CONVENTIONS,
+        "title": f"heaptransient sweep of {base.name} over {', '.join(axes)}: final profiles and summaries",
+        "source": f"heaptransient {__version__}",
+        "heaptransient_format_version": FORMAT_VERSION,
+        "swept_axes": ",".join(keys),
+        "base_scene": dumps(base.to_dict(), strict=False),
+    }
+    if not swept_grains:
+        attrs.update(grain_diameter_m=scales.d, gravity_m_per_s2=scales.gravity, grain_density_kg_per_m3=scales.rho_s)
+    return xr.Dataset(variables, coords=coords, attrs=attrs)
+
+
+_COLUMN_KINDS = {
+    **SUMMARY_KINDS,
+    "z": "length",
+    "u": "velocity",
+    "flux_in": "flux",
+    "flux": "flux",
+    "grid_depth": "length",
+}
+"""The kind (:data:`heaptransient.theory.si.KINDS`) of the table's dimensional columns in the paper's units."""
+
+_SI_UNITS = {"mass_flow_kg_per_s": "kg s-1", "grain_density_kg_per_m3": "kg m-3", "wall_time_s": "s"}
+"""The UDUNITS of the columns in SI that are not of a kind of :data:`heaptransient.theory.si.KINDS`."""
+
+
+def _write_netcdf(dataset: Any, path: Path) -> Path:
+    """``dataset`` as the netCDF-4 file ``path``, atomically, with the writer of ``states.nc``.
+
+    :func:`heaptransient.output.netcdf.write_layout` writes the layout h5netcdf writes, in
+    a tenth of the time ``Dataset.to_netcdf`` takes for the ~50 variables of a sweep (0.19 s
+    against 1.5 s for 3 × 3 runs); text as variable-length strings, and CF's
+    ``coordinates = "z"`` on the variables along ``cell``, so that xarray reads ``z`` back
+    as a coordinate.
+    """
+    import h5py
+    import numpy as np
+
+    from heaptransient.output.layout import Layout, Variable
+    from heaptransient.output.netcdf import write_layout
+
+    def variable(name: str, extra: dict[str, Any]) -> Variable:
+        data = dataset[name].values
+        if data.dtype.kind in "UO":
+            data = np.array(data.astype(str).tolist(), dtype=h5py.string_dtype())
+        return Variable(dataset[name].dims, data, {**dataset[name].attrs, **extra})
+
+    coords = {name: variable(name, {}) for name in dataset.coords}
+    variables = {
+        name: variable(name, {"coordinates": "z"} if "cell" in dataset[name].dims else {}) for name in dataset.data_vars
+    }
+    return write_layout(path, Layout(dict(dataset.sizes), coords, variables, dict(dataset.attrs)))

@@ -271,4 +271,5 @@ def test_resume_refuses_a_table_that_is_not_part_of_this_sweep(content, fragment
 def test_without_out_the_table_goes_to_stdout(capsys):
     assert main(["sweep", "width=19", "flux=1", "cells=40", "--workers", "1"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith("scene,status,") and len(lines) == 2
+    # the swept keys not in the summary come right after the scene label (width is the summary's own column)
+    assert lines[0].startswith("scene,flux,cells,status,") and len(lines) == 2

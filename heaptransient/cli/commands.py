@@ -9,9 +9,10 @@
     redraw the plots of a stored run, finished or interrupted.
 ``heaptransient animate RUN_DIR [--out FILE] [--gif] [--fps N] [--frames N]``
     MP4 (or GIF) of a stored run.
-``heaptransient sweep [SCENARIO] key=v1,v2 ... [--out FILE [--overwrite | --resume]] [--workers N] [--scheduler ADDR]``
-    the cartesian product of the values, run in parallel, one CSV table (rows
-    appended as the runs finish; ``--resume`` runs only the scenes not in it yet).
+``heaptransient sweep [SCENARIO] key=v1,v2 ... [--out FILE [--overwrite | --resume]] [--profiles FILE.nc] [--workers N] [--scheduler ADDR]``
+    the cartesian product of the values, run in parallel, one tidy CSV table (rows
+    appended as the runs finish; ``--resume`` runs only the scenes not in it yet);
+    ``--profiles`` also the final profiles along the swept axes (netCDF-4).
 ``heaptransient figures [--out figures] [--overwrite | --resume] [--workers N] [--scheduler ADDR]``
     the paper's figures from simulations (the runs are stored as they finish;
     ``--resume`` continues an interrupted call).
@@ -84,7 +85,7 @@ def add_parsers(sub):
     anim.add_argument("--frames", type=int, default=150, help="at most this many frames (default 150)")
     anim.add_argument("--overwrite", action="store_true", help="replace an existing animation file (default: refuse)")
 
-    sweep = sub.add_parser("sweep", help="run a parameter sweep in parallel into one CSV table")
+    sweep = sub.add_parser("sweep", help="run a parameter sweep in parallel into one tidy CSV table")
     sweep.add_argument("scenario", nargs="?", default=None, help="scenario file or name (default: the default scene)")
     sweep.add_argument("axes", nargs="*", help="key=v1,v2,... (cartesian product), e.g. width=19,57 flux=1,31.5")
     _parallel_options(sweep)
@@ -94,9 +95,15 @@ def add_parsers(sub):
         metavar="FILE",
         help="CSV file, a row appended as each run finishes (default: the table on stdout)",
     )
+    sweep.add_argument(
+        "--profiles",
+        default=None,
+        metavar="FILE.nc",
+        help="also write the final profiles u(z) and the table along the swept axes as one netCDF-4 file",
+    )
     add_keep_options(
         sweep,
-        overwrite="replace an existing --out file (default: refuse)",
+        overwrite="replace an existing --out (and --profiles) file (default: refuse)",
         resume="continue the table in --out FILE: run only the scenes that have no row in it yet",
     )
 
@@ -369,12 +376,10 @@ def sweep_axes(items: list[str]) -> dict[str, list[str]]:
 
 
 def _sweep(args):
-    """Run the sweep; with --out its CSV is checked first and written row by row (see SweepTable)."""
-    import io
-
+    """Run the sweep (:func:`heaptransient.sweep.sweep`); with --out its CSV is checked first and written row by row."""
     from heaptransient.errors import InputError
     from heaptransient.scenario_lookup import load_scene
-    from heaptransient.sweep import RunsInterrupted, SweepTable, expand, run_sweep, write_csv
+    from heaptransient.sweep import RunsInterrupted, sweep
 
     items = list(args.axes)
     spec = args.scenario
@@ -382,37 +387,42 @@ def _sweep(args):
         items.insert(0, spec)
         spec = None
     base = load_scene(spec)
-    scenes = expand(base, **sweep_axes(items))  # bad names and values fail here, before any run
-    if args.out is None:
-        if args.overwrite or args.resume:
-            raise InputError(
-                "--overwrite and --resume refer to the table in --out FILE: give --out "
-                "(without it the table goes to stdout)"
-            )
-        try:
-            rows = run_sweep(scenes, scheduler=args.scheduler, workers=args.workers)
-        except KeyboardInterrupt:
-            print(
-                "heaptransient: sweep interrupted; nothing was kept: give --out FILE to store each row "
-                "as its run finishes (and --resume to continue)",
-                file=sys.stderr,
-            )
-            return 130
-        buffer = io.StringIO()
-        write_csv(rows, buffer)
-        sys.stdout.write(buffer.getvalue())
-        return 0 if all(r["status"] != "failed" for r in rows) else 1
-    # the file is checked (writable; not overwritten without --overwrite) before the first run
-    table = SweepTable(args.out, scenes, overwrite=args.overwrite, resume=args.resume)
+    axes = sweep_axes(items)
+    if args.out is None and (args.overwrite or args.resume):
+        raise InputError(
+            "--overwrite and --resume refer to the table in --out FILE: give --out (without it the table goes to stdout)"
+        )
     try:
-        rows = table.run(scheduler=args.scheduler, workers=args.workers)
+        result = sweep(
+            base,
+            axes,
+            out=args.out,
+            profiles=args.profiles or False,
+            overwrite=args.overwrite,
+            resume=args.resume,
+            scheduler=args.scheduler,
+            workers=args.workers,
+        )
     except RunsInterrupted as err:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
-    failed = sum(r["status"] == "failed" for r in rows)
-    notes = [f"{len(table.done)} from the earlier run"] if table.done else []
-    notes += [f"{failed} failed"] if failed else []
-    print(f"wrote {len(rows)} rows to {table.path}" + (f" ({', '.join(notes)})" if notes else ""))
+    except KeyboardInterrupt:
+        print(
+            "heaptransient: sweep interrupted; nothing was kept: give --out FILE to store each row "
+            "as its run finishes (and --resume to continue)",
+            file=sys.stderr,
+        )
+        return 130
+    table = result.table
+    failed = int((table["status"] == "failed").sum())
+    if args.out is None:
+        sys.stdout.write(table.to_csv(index=False))
+    else:
+        notes = [f"{result.kept} from the earlier run"] if result.kept else []
+        notes += [f"{failed} failed"] if failed else []
+        print(f"wrote {len(table)} rows to {args.out}" + (f" ({', '.join(notes)})" if notes else ""))
+    if args.profiles:
+        print(f"wrote the final profiles to {args.profiles}")
     return 0 if not failed else 1
 
 
