@@ -274,3 +274,14 @@ def test_readme_install_sequence_in_a_fresh_venv(tmp_path):
     sh(python, "-m", "pip", "uninstall", "-y", "heaptransient")
     assert _package_files(site) == []
     print("\n".join([*log, f"{time.perf_counter() - start:6.1f} s  total"]))
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists the packages (package-dir maps the scenarios): a folder missing there is missing after `pip install .`."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "heaptransient").rglob("__init__.py")} | {
+        "heaptransient.scenario_scripts"
+    }
+    assert listed == found
