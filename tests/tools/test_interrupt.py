@@ -271,12 +271,13 @@ def _check_stopped_and_resume(out_dir, resume_timeout):
 def test_sigterm_is_acknowledged_within_a_second_and_the_run_resumes(tmp_path):
     """2·10^5 cells: one compiled Newton solve takes about a second; t_end short enough to resume quickly.
 
-    The stop comes after the second stored state (t = 1e-5, so at least one step was taken: the
-    boundary it stops at is > 0 however loaded the machine is) and three intervals before t_end.
+    The stop comes right after the second stored state (t = 1e-5, so at least one step was taken:
+    the boundary it stops at is > 0 however loaded the machine is) and eight intervals before t_end
+    (however fast the machine, the run cannot end first).
     """
     out_dir = tmp_path / "run"
     ack, _, code, err = _stop_mid_run(
-        ["cells=200000", "t_end=5e-5", "t_store=1e-5"], out_dir, after_first_state=0.5, states=2
+        ["cells=200000", "t_end=1e-4", "t_store=1e-5"], out_dir, after_first_state=0.05, states=2
     )
     assert ack < 1.0
     assert code == 130 and "Traceback" not in "\n".join(err)
@@ -285,7 +286,7 @@ def test_sigterm_is_acknowledged_within_a_second_and_the_run_resumes(tmp_path):
     resumed = _check_stopped_and_resume(out_dir, resume_timeout=300)
     # it goes on past the boundary it stopped at, to an end of its own (from rest the 2·10^5-cell
     # column is still slower than the creep velocity here: it may end "arrested" before t_end)
-    assert resumed["status"] != "interrupted" and t_reached < resumed["t_end"] <= 5e-5 * (1 + 1e-12)
+    assert resumed["status"] != "interrupted" and t_reached < resumed["t_end"] <= 1e-4 * (1 + 1e-12)
 
 
 @pytest.mark.slow
