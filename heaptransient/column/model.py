@@ -529,7 +529,13 @@ class HeapFlowPDE(ColumnPDE):
         effects.extend(extra_effects)
         v_ref = steady.v_surf if (steady.v_surf or 0) > 0 and math.isfinite(steady.v_surf) else 1.0
         if not exact:
-            v_ref = max(v_ref, num.creep_velocity(grid.depth))  # no tolerance can ask for less
+            creep = num.creep_velocity(grid.depth)
+            if steady.regime == "arrested":
+                # nothing flows at the end: the run's answer is when peak|u| falls to the creep velocity
+                # u_c (heaptransient.run.events), so the absolute tolerance is rtol·u_c, which places that
+                # crossing to about rtol in time (with atol·1: to atol/u_c, 3 % of the last decay)
+                v_ref = num.rtol * creep / num.atol
+            v_ref = max(v_ref, creep)  # no tolerance can ask for less
         super().__init__(scene, grid, FixedSurface(steady.tan_theta), effects, velocity_scale=v_ref, exact=exact)
         self.steady = steady
         self.tan_theta = steady.tan_theta

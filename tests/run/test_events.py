@@ -41,20 +41,22 @@ def test_arrest_time_does_not_depend_on_the_storage():
         result = simulate(Scene().with_overrides(**SPIN_DOWN, **run))
         assert result.status == "arrested" and result.t_steady is None
         times.append(result.t_arrest)
-    assert max(times) - min(times) < 1e-3, times
+    assert max(times) - min(times) < 1e-4, times  # the floor is 1e-3
 
 
 def test_arrest_time_is_the_crossing_of_an_independent_fixed_step_run():
-    """With the trajectory accurate enough (atol = 1e-7), t_arrest is the crossing to well within 1e-3.
+    """At the default settings, t_arrest is the crossing of a fixed-step run to well within 1e-3 (the floor).
 
-    At the default atol (1e-6 of √(gd): the arrested regime has no steady velocity to
-    scale it) the trajectory itself puts the crossing 0.7–1.0e-3 late (docs/numerics.md).
+    An arrested scene's absolute tolerance is rtol times the creep velocity
+    (:class:`~heaptransient.column.model.HeapFlowPDE`): with atol·1 √(gd) the trajectory itself
+    put the crossing 0.7–1.0e-3 late. The reference (TR-BDF2, dt = 2e-3) is itself 3e-4 early
+    (against rtol = 1e-7, atol = 1e-9: 35.26067; the default run is 4e-5 late).
     """
     reference = _crossing_with_tiny_fixed_steps(Scene().with_overrides(**SPIN_DOWN), dt=2e-3, t_stop=35.6)
     assert 35.0 < reference < 35.5
     for run in (dict(), dict(t_store=1.0), dict(t_end=100.0)):
-        result = simulate(Scene().with_overrides(**SPIN_DOWN, atol=1e-7, **run))
-        assert abs(result.t_arrest - reference) < 1e-3, (run, result.t_arrest, reference)
+        result = simulate(Scene().with_overrides(**SPIN_DOWN, **run))
+        assert abs(result.t_arrest - reference) < 5e-4, (run, result.t_arrest, reference)
 
 
 def test_exact_mode_arrest_is_located_inside_the_step():
