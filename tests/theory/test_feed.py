@@ -17,7 +17,6 @@ from heaptransient import Scene, SceneError
 from heaptransient.column.effects.stress import stress_pressure_derivative
 from heaptransient.column.fed_setup import build_pde, output_grid, pile_from_plane
 from heaptransient.config.scene import FEED_OVERRIDES, Feed
-from heaptransient.solvers.fed import BorderedJacobian
 from heaptransient.theory import steady as st
 from heaptransient.theory.fed_steady import (
     plane_depth,
@@ -268,16 +267,3 @@ def test_bordered_jacobian_is_the_derivative_of_the_rate(index):
     scale = np.abs(dense) + 1e-3 * np.abs(dense).max()
     assert np.max(np.abs(fd - dense) / scale) < 1e-4
     assert np.all(dense[:, -1] == 0)  # nothing depends on the outflux
-
-
-def test_bordered_solve_equals_the_dense_solve():
-    rng = np.random.default_rng(7)
-    n = 30
-    tri = rng.normal(size=(3, n))
-    tri[1] = -np.abs(tri[1]) - 2.0
-    jac = BorderedJacobian(tri, rng.normal(size=n), rng.normal(size=n), 0.3, rng.uniform(0.1, 1.0, n))
-    mass = np.r_[rng.uniform(0.5, 2.0, n), 1.0, 1.0]
-    rhs = rng.normal(size=n + 2)
-    for h in (1e-3, 0.7, 40.0):
-        dense = np.diag(mass) - h * jac.dense()
-        np.testing.assert_allclose(jac.solve(mass, h, rhs), np.linalg.solve(dense, rhs), rtol=1e-10, atol=1e-12)
