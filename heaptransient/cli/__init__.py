@@ -18,7 +18,6 @@ Imports are lazy so that ``steady`` does not pay for py-pde.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from collections.abc import Mapping
@@ -26,7 +25,7 @@ from typing import Any, NoReturn
 
 from heaptransient.cli import commands
 from heaptransient.errors import UsageError
-from heaptransient.tools.jsonio import jsonable
+from heaptransient.tools.jsonio import dumps
 
 
 def _float(text: str) -> float:
@@ -113,7 +112,7 @@ def _steady(args: argparse.Namespace) -> int:
     out = state.to_dict(scene.material)
     out["q"] = state.q
     if args.json:
-        print(json.dumps(jsonable(out)))
+        print(dumps(out))
         return 0
     w = "no side walls" if state.width is None else f"W* = {state.width:g}"
     print(f"regime        {state.regime}  ({w}{'' if state.bottom is None else f', bottom z_b* = {state.bottom:g}'})")
@@ -166,7 +165,7 @@ def _run(args: argparse.Namespace) -> int:
 def _report(summary: dict[str, Any], args: argparse.Namespace) -> None:
     """Print a run's summary: one JSON object with --json, else the human-readable lines."""
     if args.json:
-        print(json.dumps(jsonable(summary)))
+        print(dumps(summary))
     else:
         _print_summary(summary)
         print(f"output        {summary['run_dir']}")
@@ -184,7 +183,7 @@ def _bench(args: argparse.Namespace) -> int:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
     if args.json:
-        print(json.dumps(jsonable(summary)))
+        print(dumps(summary))
         return 0
     speedup = summary["stepping_speedup_1e-3"]
     print(f"wrote {args.out}/runs.csv, targets.csv, summary.json in {summary['wall_s']:.1f} s")

@@ -25,7 +25,6 @@ functions. Heavy imports happen inside the handlers.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
@@ -452,9 +451,9 @@ def _figures(args: argparse.Namespace) -> int:
         print(f"heaptransient: {err}", file=sys.stderr)
         return 130
     if args.json:
-        from heaptransient.tools.jsonio import jsonable
+        from heaptransient.tools.jsonio import dumps
 
-        print(json.dumps(jsonable(report)))
+        print(dumps(report))
         return 0
     for path in report["paths"]:
         print(path)

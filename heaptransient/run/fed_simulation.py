@@ -112,8 +112,10 @@ class FedRecorder(Recorder):
         return {key: [m[key] for m in measured] for key in FIELDS}
 
 
-EVENT_TIME_TOL = 1e-3
-EVENT_FEED_TOL = 1e-5
+# a phase event (nucleation, erosion) is placed to 1e-3 of t, a fixed run's arrest to
+# heaptransient.run.events.EVENT_TIME_TOL (1e-5): two rules for two kinds of event, not one rule twice
+PHASE_TIME_TOL = 1e-3
+PHASE_FEED_TOL = 1e-5
 
 
 class PhaseMonitor:
@@ -122,8 +124,8 @@ class PhaseMonitor:
     Returns a stop reason (``"nucleated"``, ``"eroded"``), ``"refine"`` or None;
     events go to ``events``. A step in which the bottom turns static is refined
     until it is short enough to place the event in time: at most
-    :data:`EVENT_TIME_TOL` of the time reached and, on a ramp, short enough that the
-    feed changes by at most :data:`EVENT_FEED_TOL` of itself. Once the feed has
+    :data:`PHASE_TIME_TOL` of the time reached and, on a ramp, short enough that the
+    feed changes by at most :data:`PHASE_FEED_TOL` of itself. Once the feed has
     stopped for good, a step in which max|u| falls to the creep velocity of the
     layer's depth is refined (:func:`heaptransient.run.events.short_enough`) and
     ``events["t_arrest"]`` interpolated in it (log max|u|), as in a fixed-drive run;
@@ -156,7 +158,7 @@ class PhaseMonitor:
         sched = self.eq.schedule
         k = sched.piece_of_step(t0, t1)
         change = abs(sched.value(t1, k) - sched.value(t0, k))
-        return t1 - t0 > EVENT_TIME_TOL * max(t1, 1.0) or change > EVENT_FEED_TOL * max(sched.value(t1, k), 1e-300)
+        return t1 - t0 > PHASE_TIME_TOL * max(t1, 1.0) or change > PHASE_FEED_TOL * max(sched.value(t1, k), 1e-300)
 
     def _tan(self, y):
         return math.tan(self.eq.geometry.angle(y[self.eq.cells])[0])

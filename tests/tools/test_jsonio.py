@@ -38,7 +38,7 @@ PRINTED = (
 def test_the_encoder_gives_what_the_cli_printed_for_nan_inf_and_numpy_values():
     assert json.dumps(jsonable(VALUES)) == PRINTED
     assert dumps(VALUES) == PRINTED
-    assert cli.jsonable is jsonable and output.jsonable is jsonable  # one encoder, no copies
+    assert cli.dumps is dumps and output.jsonable is jsonable  # one encoder, no copies
 
 
 def test_the_encoder_unwraps_numpy_arrays():
