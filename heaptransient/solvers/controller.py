@@ -36,6 +36,7 @@ from pde.solvers.base import ConvergenceError, SolverBase
 from pde.trackers.base import FinishedSimulation
 
 from heaptransient.solvers.exact_step import ExactEuler
+from heaptransient.solvers.linear import solve_shifted
 from heaptransient.solvers.newton import OK, newton
 from heaptransient.solvers.schemes import STOPPED, TRBDF2, BackwardEuler, Scheme
 from heaptransient.tools import interrupt
@@ -142,6 +143,23 @@ class ColumnSolver(SolverBase):
             return None
         system = (jac, None if border is None else (parts[0], parts[1], self._kappa, self._weights))
         return y, rate, system
+
+    def solve_newton_matrix(self, system: Any, scale: float, raw: np.ndarray) -> np.ndarray | None:
+        """(M − scale·J)⁻¹ raw with J of the last Newton solve (``system`` from :meth:`_newton`); None if singular.
+
+        The schemes filter their raw error estimates through it. This and :meth:`_newton`
+        are the only places that know the linear system's structure (tridiagonal or
+        bordered here): a geometry with another structure overrides the two.
+        """
+        jac, border = system
+        a, c, kappa, weights = (
+            (self._parts[0], self._parts[1], self._kappa, self._weights)
+            if border is not None
+            else (_EMPTY, _EMPTY, 0.0, _EMPTY)
+        )
+        x = np.empty(raw.size)
+        ok = solve_shifted(self.pde.mass, scale, jac, a, c, kappa, weights, raw, x, self._work, True)
+        return x if ok else None
 
     def _step(self, y0: np.ndarray, f0: np.ndarray | None, t: float, dt: float, piece: int | None) -> Any:
         """One step of the scheme: (y1, f1, err), None if a Newton solve failed, :data:`STOPPED` on a stop request."""

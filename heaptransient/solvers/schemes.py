@@ -31,7 +31,6 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from heaptransient.solvers.linear import solve_shifted
 from heaptransient.tools import interrupt
 
 if TYPE_CHECKING:
@@ -42,7 +41,6 @@ D = GAMMA / 2.0
 W1 = 1.0 / (GAMMA * (2.0 - GAMMA))
 W0 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
 C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
-_E = np.empty(0)
 STOPPED = object()
 """What a step returns when a stop was requested between its stages: the step is dropped."""
 
@@ -92,14 +90,7 @@ class Scheme:
 
     def _filter(self, system: Any, scale: float, raw: np.ndarray) -> np.ndarray | None:
         """(M − scale·J)⁻¹ raw, J of the last Newton evaluation (``system`` from ``_newton``)."""
-        jac, border = system
-        s = self.solver
-        a, c, kappa, weights = (
-            (s._parts[0], s._parts[1], s._kappa, s._weights) if border is not None else (_E, _E, 0.0, _E)
-        )
-        x = np.empty(raw.size)
-        ok = solve_shifted(s.pde.mass, scale, jac, a, c, kappa, weights, raw, x, s._work, True)
-        return x if ok else None
+        return self.solver.solve_newton_matrix(system, scale, raw)
 
     def _finish(self, y0: np.ndarray, y1: np.ndarray, f1: np.ndarray, filtered: np.ndarray | None) -> Any:
         if filtered is None or not np.all(np.isfinite(filtered)):
