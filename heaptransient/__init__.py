@@ -8,6 +8,10 @@ steady state is in :mod:`heaptransient.theory.steady`.
 Heavy imports (py-pde, numba) happen on first use of :func:`simulate` or the PDE.
 """
 
+from __future__ import annotations
+
+from typing import Any
+
 from heaptransient.config.scene import Bottom, Channel, Drive, Material, Numerics, Run, Scene, SceneError
 
 __version__ = "0.1.0"
@@ -28,7 +32,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name):
+def __getattr__(name: str) -> Any:
     if name == "simulate":
         from heaptransient.run.simulation import simulate
 
@@ -44,5 +48,5 @@ def __getattr__(name):
     if name == "steady":
         import importlib
 
-        return importlib.import_module(".steady", __name__)
+        return importlib.import_module(".theory.steady", __name__)  # the closed forms, moved there by the re-layout
     raise AttributeError(f"module 'heaptransient' has no attribute {name!r}")

@@ -44,7 +44,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -52,6 +54,11 @@ from heaptransient.config.scene import Scene
 from heaptransient.viz import paper_figures as draw
 
 from .sweep import RunLog, RunsInterrupted, flat_summary, run_sweep
+
+if TYPE_CHECKING:
+    from heaptransient.column.model import HeapFlowPDE
+    from heaptransient.run.result import Result
+    from heaptransient.theory.protocols import Material
 
 PAPER_WIDTHS = (19.0, 57.0, 142.0, 283.0, 570.0)
 """Channel widths W* of the experiment (§2.1)."""
@@ -72,12 +79,12 @@ class FigureCheckError(RuntimeError):
 
 
 # ----------------------------------------------------------------- the runs
-def scaling_scenes():
+def scaling_scenes() -> list[Scene]:
     """The five widths at :data:`PAPER_FLUXES`, from rest (figs. 8, 10–15)."""
     return [Scene(name=f"W{w:g}-Q{q:g}").with_overrides(width=w, flux=q) for w in PAPER_WIDTHS for q in PAPER_FLUXES]
 
 
-def transition_scenes():
+def transition_scenes() -> list[Scene]:
     """Fig. 16: θ = 25°, W* = 57 with no bottom, z_b > h and z_b < h."""
     names = ("no-bottom", "bottom-below-h", "bottom-above-h")
     return [
@@ -86,14 +93,14 @@ def transition_scenes():
     ]
 
 
-def figure_row(scene, samples=14):
+def figure_row(scene: Scene, samples: int = 14) -> dict[str, Any]:
     """Simulate ``scene``; its summary row plus the final profile, the closed form and μ(I) samples."""
     from heaptransient.run.simulation import simulate
 
     return row_from_result(simulate(scene), samples)
 
 
-def row_from_result(result, samples=14):
+def row_from_result(result: Result, samples: int = 14) -> dict[str, Any]:
     """The figure row of a finished run (see :func:`figure_row`)."""
     scene = result.scene
     row = flat_summary(result.summary(), scene)
@@ -104,7 +111,7 @@ def row_from_result(result, samples=14):
     return row
 
 
-def _mu_samples(eq, u, h, samples):
+def _mu_samples(eq: HeapFlowPDE, u: np.ndarray, h: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
     """(I, |τ_balance|/P) on faces of the flowing layer, ``samples`` of them spread evenly in log I."""
     gamma, _, _ = eq.stress.face_stress(u)
     pressure = eq.stress.pressure
@@ -124,7 +131,7 @@ def _mu_samples(eq, u, h, samples):
 
 
 # ------------------------------------------------------------------ checks
-def scaling_deviations(row, material):
+def scaling_deviations(row: Mapping[str, Any], material: Material) -> dict[str, float]:
     """Relative distance of one run's points on figs. 11–14 to the closed-form curves at X = q*/W*^{5/2}."""
     from heaptransient.theory.steady import f1, f2, f3
 
@@ -138,7 +145,8 @@ def scaling_deviations(row, material):
     }
 
 
-def check_steady(rows):
+def check_steady(rows: Sequence[Mapping[str, Any]]) -> None:
+    """Raise :class:`FigureCheckError` naming every run of ``rows`` that did not reach steady state."""
     bad = [
         f"{r['scene']} ({r['status']}{': ' + r['error'] if r.get('error') else ''})"
         for r in rows
@@ -148,11 +156,13 @@ def check_steady(rows):
         raise FigureCheckError(f"figure runs that did not reach steady state: {', '.join(bad)}")
 
 
-def check_scaling_points(rows, material=None, tolerance=TOLERANCE):
+def check_scaling_points(
+    rows: Sequence[Mapping[str, Any]], material: Material | None = None, tolerance: float = TOLERANCE
+) -> dict[str, float]:
     """Largest |relative deviation| per figure; raises :class:`FigureCheckError` above ``tolerance``."""
     material = material or Scene().material
     check_steady(rows)
-    worst = {}
+    worst: dict[str, float] = {}
     for row in rows:
         for key, dev in scaling_deviations(row, material).items():
             if abs(dev) > tolerance:
@@ -163,7 +173,7 @@ def check_scaling_points(rows, material=None, tolerance=TOLERANCE):
     return worst
 
 
-def mu_deviation(rows, material=None):
+def mu_deviation(rows: Sequence[Mapping[str, Any]], material: Material | None = None) -> float:
     """Largest |μ_balance/μ(I) − 1| over the fig. 8 samples."""
     from heaptransient.theory.rheology import friction
 
@@ -186,7 +196,7 @@ def _from_log(row: dict) -> dict:
     return {k: (np.asarray(v, dtype=float) if k in ARRAY_KEYS and v is not None else v) for k, v in row.items()}
 
 
-def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=None) -> list[dict]:
+def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler: Any = None, workers: int | None = None) -> list[dict]:
     """The figure rows of ``scenes`` in their order: those stored in ``log``, the others run now.
 
     Each finished run is stored in ``log`` at once, and every row used is the one
@@ -199,7 +209,7 @@ def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=No
     todo = [s for s in scenes if s.name not in rows]
     log.open()  # the directory and the file exist before the first run
 
-    def store(index, row):
+    def store(index: int, row: dict) -> None:
         name = todo[index].name
         rows[name] = row if row["status"] == "failed" else _from_log(log.append(name, row))
 
@@ -214,7 +224,7 @@ def collect_rows(scenes: list[Scene], log: RunLog, *, scheduler=None, workers=No
 
 
 def draw_figures(
-    out: Path, scaling_rows: list[dict], fig10_rows: list[dict], transition_rows: list[dict], material
+    out: Path, scaling_rows: list[dict], fig10_rows: list[dict], transition_rows: list[dict], material: Material
 ) -> list[Path]:
     """Draw every figure from the rows into ``out`` (existing PNGs of the same names are replaced).
 
@@ -237,7 +247,7 @@ def fig10(rows: list[dict], path: Path) -> Path:
     return draw.fig10(rows, path, FIG10_WIDTHS, FIG10_FLUX)
 
 
-def fig16(rows: list[dict], path: Path, material=None) -> Path:
+def fig16(rows: list[dict], path: Path, material: Material | None = None) -> Path:
     """The fig. 16 panel (plane versus pile) of ``rows`` into ``path``: what scenario scripts draw."""
     from heaptransient.config.scene import Material
 
@@ -247,7 +257,7 @@ def fig16(rows: list[dict], path: Path, material=None) -> Path:
 def make_figures(
     out_dir: str | Path = "figures",
     *,
-    scheduler=None,
+    scheduler: Any = None,
     workers: int | None = None,
     overwrite: bool = False,
     resume: bool = False,

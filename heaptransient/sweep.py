@@ -57,7 +57,7 @@ import math
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, cast
 
 from heaptransient.config.scene import FEED_OVERRIDES, OVERRIDES, Scene
 from heaptransient.theory.si import KINDS, SUMMARY_KINDS, Scales, si_summary
@@ -141,7 +141,7 @@ SI_COLUMNS = (
 _CF_SI = {"v_surf_cf_m_per_s": "v_surf_m_per_s", "q_cf_m2_per_s": "q_m2_per_s"}  # closed_form's SI keys
 
 
-def expand(base=None, **axes):
+def expand(base: Scene | None = None, **axes: Any) -> list[Scene]:
     """Scenes for every combination of the override lists: ``expand(width=[19, 57], flux=[1, 31.5])``.
 
     Values are anything :meth:`Scene.with_overrides` takes (numbers or strings);
@@ -208,14 +208,14 @@ def tidy_row(scene: Scene, overrides: Mapping[str, Any], row: Mapping[str, Any])
     return {**scene_columns(scene), **axes, **row}
 
 
-def summary_row(scene):
+def summary_row(scene: Scene) -> dict[str, Any]:
     """Simulate ``scene`` and return its summary as one flat row (:func:`flat_summary`)."""
     from heaptransient.run.simulation import simulate
 
     return flat_summary(simulate(scene).summary(), scene)
 
 
-def profile_row(scene):
+def profile_row(scene: Scene) -> dict[str, Any]:
     """:func:`summary_row` plus the final profile: ``z`` (cell centres) and ``u`` (u* at ``t_end``), as lists."""
     from heaptransient.run.simulation import simulate
 
@@ -225,7 +225,7 @@ def profile_row(scene):
     return row
 
 
-def flat_summary(s, scene):
+def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
     """One row of scalars from ``Result.summary()`` ``s``: the values of :data:`SUMMARY_COLUMNS`, :data:`EXTRA_COLUMNS` and :data:`SI_COLUMNS`."""
     cf, err = s["closed_form"], s["errors"]
     pile = s["regime"] == "pile"
@@ -268,7 +268,7 @@ def flat_summary(s, scene):
     return row
 
 
-def _call(func, scene):
+def _call(func: Callable[[Scene], dict], scene: Scene) -> dict:
     """``func(scene)``, or a ``failed`` row saying why (runs in the worker)."""
     try:
         return func(scene)
@@ -306,8 +306,9 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise InputError(f"workers = {workers}: must be at least 1 (1 runs the scenes one after the other here)")
     rows: list[dict | None] = [None] * len(scenes)
+    delivered = cast("list[dict]", rows)  # what is returned: every index is delivered first (or this raises)
 
-    def deliver(index, row):
+    def deliver(index: int, row: dict) -> None:
         if isinstance(row, dict) and row.get("status") == "interrupted":
             # py-pde's controller swallows Ctrl-C and returns the run so far: stop the sweep instead of
             # storing a half run as if it were finished (and going on to the next scene)
@@ -320,12 +321,12 @@ def run_sweep(
         return []
     if scheduler is not None:
         _run_dask(scenes, func, scheduler, deliver)
-        return rows
+        return delivered
     workers = min(workers or os.cpu_count() or 1, len(scenes))
     if workers == 1:
         for index, scene in enumerate(scenes):
             deliver(index, _call(func, scene))
-        return rows
+        return delivered
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # Ctrl-C reaches every process of the terminal: the workers ignore it and this process decides
@@ -344,7 +345,7 @@ def run_sweep(
             process.terminate()
         raise
     pool.shutdown()
-    return rows
+    return delivered
 
 
 def _ignore_sigint() -> None:
@@ -354,7 +355,9 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _run_dask(scenes, func, scheduler, deliver):
+def _run_dask(
+    scenes: list[Scene], func: Callable[[Scene], dict], scheduler: Any, deliver: Callable[[int, dict], None]
+) -> None:
     try:
         from dask.distributed import Client, as_completed
     except ImportError:
@@ -370,7 +373,7 @@ def _run_dask(scenes, func, scheduler, deliver):
             f"--scheduler {scheduler!r}: cannot connect to the Dask scheduler ({err}); "
             "check the address, or leave --scheduler out for local processes"
         ) from None
-    futures = []
+    futures: list[Any] = []
     try:
         futures = client.map(_call, [func] * len(scenes), scenes, pure=False)
         index = {future.key: i for i, future in enumerate(futures)}
@@ -385,7 +388,7 @@ def _run_dask(scenes, func, scheduler, deliver):
             client.close()
 
 
-def write_csv(rows, path, columns=None):
+def write_csv(rows: Iterable[Mapping[str, Any]], path: Any, columns: Sequence[str] | None = None) -> Any:
     """Write ``rows`` (dicts) as one CSV table to a path (atomically) or an open text file; returns the path (or file).
 
     Columns are :data:`SUMMARY_COLUMNS` (or ``columns``) then any others the rows have; missing
@@ -398,7 +401,7 @@ def write_csv(rows, path, columns=None):
     return write_table(rows, path, columns)
 
 
-def read_csv(path):
+def read_csv(path: str | Path) -> list[dict[str, str]]:
     """The rows of a table written by :func:`write_csv`, values as strings (empty for None)."""
     with Path(path).open(newline="") as f:
         return list(csv.DictReader(f))
@@ -412,7 +415,7 @@ class RunsInterrupted(KeyboardInterrupt):
     as one line and exits 130.
     """
 
-    def __init__(self, what: str, path: str | Path, stored: int, total: int):
+    def __init__(self, what: str, path: str | Path, stored: int, total: int) -> None:
         super().__init__(
             f"{what} interrupted: {stored} of {total} runs are stored in {path}; "
             "to continue, run the same command again with --resume"
@@ -462,7 +465,7 @@ class SweepTable:
         columns: Sequence[str] = SUMMARY_COLUMNS,
         what: str = "--out",
         overrides: Sequence[Mapping[str, Any]] | None = None,
-    ):
+    ) -> None:
         _check_flags(overwrite, resume)
         self.path = Path(path)
         self.scenes = list(scenes)
@@ -570,7 +573,7 @@ class SweepTable:
         # the kept rows only: a row a crash cut short must not have the next one appended to it
         with AppendOnlyFile(self.path, csv_text(self.done.values(), self.columns)) as table:
 
-            def store(index, row):
+            def store(index: int, row: dict) -> None:
                 scene = todo[index]
                 if given is not None:
                     row = tidy_row(scene, given[scene.name], row)
@@ -603,12 +606,12 @@ class RunLog:
 
     NAME = "progress.jsonl"
 
-    def __init__(self, path: Path, header: dict, records: dict[str, Any]):
+    def __init__(self, path: Path, header: dict, records: dict[str, Any]) -> None:
         self.path = path
         self.header = header
         self.records = records
         """The stored results, by key (those of an earlier, interrupted call with ``resume``)."""
-        self._fh = None
+        self._fh: AppendOnlyFile | None = None
 
     @classmethod
     def prepare(
@@ -701,6 +704,7 @@ class RunLog:
         if self._fh is None:
             self.open()
         line = self._line(key, value)
+        assert self._fh is not None  # opened above
         self._fh.append(line + "\n")
         stored = json.loads(line)["value"]
         self.records[key] = stored
@@ -814,7 +818,7 @@ def _frame(rows: Iterable[Mapping[str, Any]], columns: Sequence[str]) -> Any:
 class _ProfileStore(RunLog):
     """``FILE.nc.partial.jsonl``: the final profile of each finished run of ``sweep --profiles FILE.nc``."""
 
-    def __init__(self, target: Path, labels: list[str], overwrite: bool, resume: bool):
+    def __init__(self, target: Path, labels: list[str], overwrite: bool, resume: bool) -> None:
         check_writable_file(target, "--profiles")
         if target.exists() and not (overwrite or resume):
             refuse_existing_file(target, overwrite=False, what="--profiles")

@@ -33,8 +33,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from heaptransient.config.scene import Scene
     from heaptransient.errors import UsageError
-    from heaptransient.run.fed_result import FedResult
-    from heaptransient.run.simulation import Result
+    from heaptransient.run.result import Result
 
 
 def _note(message: str) -> None:
@@ -225,9 +224,7 @@ def acknowledge_stop(signum: int) -> None:
     print(STOP_NOTICE, file=sys.stderr, flush=True)
 
 
-def run_scene(
-    scene: Scene, args: argparse.Namespace, out_dir: Path | None = None
-) -> tuple[Result | FedResult, dict[str, Any]]:
+def run_scene(scene: Scene, args: argparse.Namespace, out_dir: Path | None = None) -> tuple[Result, dict[str, Any]]:
     """Run one scene into its directory; returns ``(result, summary)``, the summary with ``run_dir`` and ``si``.
 
     Fixed and fed scenes alike are written by :func:`heaptransient.rundirs.run_to_directory`.
@@ -251,7 +248,7 @@ def run_scene(
     return result, printed_summary(result, run_dir)
 
 
-def printed_summary(result: Result | FedResult, run_dir: str | Path) -> dict[str, Any]:
+def printed_summary(result: Result, run_dir: str | Path) -> dict[str, Any]:
     """The summary ``run`` prints: ``result.summary()``, its ``run_dir`` and its SI values (``si``)."""
     from heaptransient.theory.si import si_summary
 
@@ -279,10 +276,10 @@ def run_out_dirs(args: argparse.Namespace, scenes: Sequence[Scene]) -> list[Path
         check_writable_dir("runs", what="the run directory")
         return [None] * len(scenes)
     out = Path(args.out)
-    dirs: list[Path | None] = [out] if len(scenes) == 1 else [out / scene.name for scene in scenes]
+    dirs = [out] if len(scenes) == 1 else [out / scene.name for scene in scenes]
     for d in dirs:
         refuse_existing_dir(d, overwrite=args.overwrite, what="--out", hint=_run_dir_hint(d))
-    return dirs
+    return [*dirs]
 
 
 def _run_dir_hint(path: Path) -> str:
@@ -327,7 +324,7 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def comparison_figure(spec: str, results: Iterable[Result | FedResult], out_dir: str | Path) -> list[Any]:
+def comparison_figure(spec: str, results: Iterable[Result], out_dir: str | Path) -> list[Any]:
     """The scenario's own figure of all its SCENES' ``results`` (its ``plot(results, out_dir)``); its paths.
 
     A scenario whose ``plot`` draws one run only (:func:`heaptransient.scenarios.plot_result`)
@@ -371,11 +368,11 @@ def sweep_axes(items: list[str]) -> dict[str, list[str]]:
 
     axes: dict[str, list[str]] = {}
     for item in items:
-        key, sep, values = item.partition("=")
+        key, sep, text = item.partition("=")
         key = key.strip()
-        if not sep or not key or not values:
+        if not sep or not key or not text:
             raise InputError(f"sweep axis {item!r} is not of the form key=v1,v2,... (e.g. width=19,57)")
-        values = [v.strip() for v in values.split(",") if v.strip()]
+        values = [v.strip() for v in text.split(",") if v.strip()]
         if key in axes:
             joined = ",".join(axes[key] + values)
             raise InputError(f"sweep axis {key!r} given twice: give all values in one, {key}={joined}")

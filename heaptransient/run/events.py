@@ -37,11 +37,15 @@ late on the spin-down of ``tests/run/test_events.py``).
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
+import numpy.typing as npt
 
 from heaptransient.run import diagnostics as diag
+
+if TYPE_CHECKING:
+    from heaptransient.column.model import HeapFlowPDE
 
 EVENT_TIME_TOL = 1e-5
 """Longest step, relative to the time reached (absolute before t = 1), inside which an event time is interpolated."""
@@ -65,7 +69,9 @@ def log_interpolate(t0: float, v0: float, t1: float, v1: float, level: float) ->
     return float(t0 + min(max(frac, 0.0), 1.0) * (t1 - t0))
 
 
-def log_crossing_time(times, values, level: float, after: float = -math.inf) -> float | None:
+def log_crossing_time(
+    times: npt.ArrayLike, values: npt.ArrayLike, level: float, after: float = -math.inf
+) -> float | None:
     """First time at or after ``after`` when ``values`` falls below ``level``, log-interpolated between samples (None if never)."""
     times, values = np.asarray(times, dtype=float), np.asarray(values, dtype=float)
     below = np.nonzero((values < level) & (times >= after))[0]
@@ -89,7 +95,8 @@ class Monitor(Protocol):
     resumed fixed run starts a new monitor from its state).
     """
 
-    def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None: ...
+    # positional-only: the solvers call it so, and a fixed column names its state u, a fed one y
+    def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float, /) -> str | None: ...
 
 
 class FixedRunMonitor:
@@ -101,15 +108,15 @@ class FixedRunMonitor:
     closed form predicts acceleration).
     """
 
-    def __init__(self, eq, u_start: np.ndarray, t_start: float = 0.0):
+    def __init__(self, eq: HeapFlowPDE, u_start: np.ndarray, t_start: float = 0.0) -> None:
         self.eq = eq
         self.creep = diag.creep_velocity(eq)
         self.peak = peak_speed(u_start)
-        self.t_arrest = float(t_start) if self.peak <= self.creep else None
+        self.t_arrest: float | None = float(t_start) if self.peak <= self.creep else None
         a_pred = diag.predicted_surface_acceleration(eq)
         self.accel_level = 0.5 * a_pred if eq.steady.regime == "accelerating" and a_pred > 0 else None
-        self.t_accel = None
-        self.accel = None
+        self.t_accel: float | None = None
+        self.accel: float | None = None
         if self.accel_level is not None:
             self.accel = self.surface_acceleration(u_start, t_start)
             self.t_accel = float(t_start) if self.accel >= self.accel_level else None
@@ -117,7 +124,7 @@ class FixedRunMonitor:
     def surface_acceleration(self, u: np.ndarray, t: float) -> float:
         """:math:`dV_{surf}/dt` of state u: the surface value of :math:`M^{-1}F(u, t)`."""
         eq = self.eq
-        return eq.grid.surface_value(eq.rate(u, t) / eq.mass)
+        return float(eq.grid.surface_value(eq.rate(u, t) / eq.mass))
 
     def __call__(self, u0: np.ndarray, t0: float, u1: np.ndarray, t1: float) -> str | None:
         long_step = not short_enough(t0, t1)
@@ -129,16 +136,17 @@ class FixedRunMonitor:
             if long_step:
                 return "refine"
             t_arrest = log_interpolate(t0, self.peak, t1, peak1, self.creep) if self.creep > 0 else float(t1)
-        accel1, t_accel = self.accel, self.t_accel
-        if self.accel_level is not None:
+        accel0 = accel1 = self.accel
+        t_accel = self.t_accel
+        if self.accel_level is not None and accel0 is not None:  # both set, or neither (__init__)
             accel1 = self.surface_acceleration(u1, t1)
             level = self.accel_level
             if accel1 < level:
                 t_accel = None
-            elif self.accel < level:  # rises to the threshold inside this step
+            elif accel0 < level:  # rises to the threshold inside this step
                 if long_step:
                     return "refine"
-                frac = (level - self.accel) / (accel1 - self.accel)
+                frac = (level - accel0) / (accel1 - accel0)
                 t_accel = float(t0 + frac * (t1 - t0))
         self.peak, self.t_arrest, self.accel, self.t_accel = peak1, t_arrest, accel1, t_accel
         return None

@@ -37,10 +37,21 @@ outflux :math:`\int q\,dt`, whose balance is ``mass_error``.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from heaptransient.column.fed_setup import _tan, _yield_depth, build_pde, output_grid, pile_from_plane, prepare  # noqa: F401
+from heaptransient.column.fed_setup import (
+    _feed_of,
+    _incline_deg,
+    _tan,
+    _yield_depth,
+    build_pde,  # noqa: F401  (kept importable from here, as before the re-layout)
+    output_grid,  # noqa: F401
+    pile_from_plane,
+    prepare,
+)
 from heaptransient.run import status
 from heaptransient.run.driver import Phase, drive, first_dt, solver_options
 from heaptransient.run.events import log_interpolate, peak_speed, short_enough
@@ -48,6 +59,16 @@ from heaptransient.run.recorder import Recorder
 from heaptransient.run.result import FedResult, Result
 from heaptransient.run.steady_stop import SteadyStop
 from heaptransient.theory.fed_steady import threshold_flux
+
+if TYPE_CHECKING:
+    from pde.storage.base import StorageBase
+
+    from heaptransient.column.grid import DepthGrid
+    from heaptransient.column.model import FedColumnPDE
+    from heaptransient.config.scene import Scene
+    from heaptransient.run.driver import Outcome
+    from heaptransient.run.trackers import ProgressBar
+    from heaptransient.theory.feed import FeedSchedule
 
 __all__ = ["FIELDS", "FedRecorder", "FedResult", "PhaseMonitor", "Result", "prepare", "simulate_fed"]
 
@@ -80,26 +101,33 @@ class FedRecorder(Recorder):
 
     fields = FIELDS
 
-    def __init__(self, out_grid, interrupts, storage=None, mass0=0.0, on_record=None):
+    def __init__(
+        self,
+        out_grid: DepthGrid,
+        interrupts: Any,
+        storage: Any = None,
+        mass0: float = 0.0,
+        on_record: Callable[..., None] | None = None,
+    ) -> None:
         super().__init__(interrupts, storage, on_record=on_record)
         self.out_grid, self.mass0 = out_grid, mass0
 
-    def restore(self, times, series, profiles):
+    def restore(self, times: Iterable[float], series: Mapping[str, Iterable[float]], profiles: Iterable[Any]) -> None:
         """Take over the times, diagnostics and profiles stored before a resume."""
         self.times = [float(t) for t in times]
         self.profiles = [np.array(p) for p in profiles]
         self.data = {name: [float(v) for v in series[name]] for name in FIELDS}
 
-    def grid(self, eq):
+    def grid(self, eq: FedColumnPDE) -> DepthGrid:
         return self.out_grid
 
-    def profile(self, eq, u):
+    def profile(self, eq: FedColumnPDE, u: np.ndarray) -> np.ndarray:
         """u on the output depths, zero below the bottom of the layer."""
         z = eq.depths()
         bottom = eq.geometry.scale(eq.surface)[0] * eq.grid.depth
         return np.interp(self.out_grid.centres, np.r_[z, bottom], np.r_[u, 0.0], right=0.0)
 
-    def measure(self, eq, u, t):
+    def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> dict[str, float]:
         """The diagnostics of the state (``eq.diagnose``) with the fed mass and the mass balance."""
         values = eq.diagnose(eq.pack(u), t)
         fed = eq.schedule.cumulative(t)
@@ -108,7 +136,7 @@ class FedRecorder(Recorder):
         values["mass_error"] = abs(balance) / fed if fed > 0 else abs(balance)
         return values
 
-    def diagnose(self, eq, profiles, times, measured):
+    def diagnose(self, eq: FedColumnPDE, profiles: list, times: list, measured: list) -> dict[str, Any]:
         return {key: [m[key] for m in measured] for key in FIELDS}
 
 
@@ -132,38 +160,40 @@ class PhaseMonitor:
     it is removed again if the flow picks up.
     """
 
-    def __init__(self, eq, events):
+    def __init__(self, eq: FedColumnPDE, events: dict[str, float]) -> None:
         self.eq, self.events = eq, events
         m = eq.scene.material
         self.mu_s, self.mu_2 = m.mu_s, m.mu_2
         self.can_arrest = eq.schedule.final <= 0
-        self.peak = None  # max|u| of the last accepted state (arrest)
+        self.peak: float | None = None  # max|u| of the last accepted state (arrest)
         self.plane = eq.geometry.kind == "incline"
         self.h_b = _yield_depth(math.tan(eq.geometry.theta_b), eq.scene.width, m) if self.plane else None
         self.flowed = False
-        self._ratio = None
+        self._ratio: float | None = None
         if self.plane and math.tan(eq.geometry.theta_b) > m.mu_2:
             events.setdefault("t_accel", 0.0)  # a plane above θ2 has no steady state
 
-    def state(self):
+    def state(self) -> dict[str, Any]:
         """What a resumed run's monitor needs of this one (the checkpoint's ``"monitor"``)."""
         return {"flowed": self.flowed, "ratio": self._ratio, "peak": self.peak}
 
-    def restore(self, state):
+    def restore(self, state: dict[str, Any]) -> None:
         """Take over :meth:`state` of an interrupted run's monitor."""
         self.flowed, self._ratio = state["flowed"], state["ratio"]
         self.peak = state.get("peak")  # absent in checkpoints written before arrests were located
 
-    def _too_long(self, t0, t1):
+    def _too_long(self, t0: float, t1: float) -> bool:
         sched = self.eq.schedule
         k = sched.piece_of_step(t0, t1)
         change = abs(sched.value(t1, k) - sched.value(t0, k))
         return t1 - t0 > PHASE_TIME_TOL * max(t1, 1.0) or change > PHASE_FEED_TOL * max(sched.value(t1, k), 1e-300)
 
-    def _tan(self, y):
+    def _tan(self, y: np.ndarray) -> float:
         return math.tan(self.eq.geometry.angle(y[self.eq.cells])[0])
 
-    def _arrest(self, y0, t0, y1, t1):
+    def _arrest(
+        self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float
+    ) -> str | tuple[float | None, float | None, bool]:
         """``"refine"``, or (max|u| at y1, the arrest time or None, whether that time is new) after this step."""
         eq, n = self.eq, self.eq.cells
         if not self.can_arrest or t1 < eq.schedule.last_change:
@@ -179,20 +209,20 @@ class PhaseMonitor:
             return "refine"
         return peak1, log_interpolate(t0, peak0, t1, peak1, creep), True
 
-    def __call__(self, y0, t0, y1, t1):
+    def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None:
         arrest = self._arrest(y0, t0, y1, t1)
-        if arrest == "refine":
+        if isinstance(arrest, str):  # "refine"
             return "refine"
         reason = self._phases(y0, t0, y1, t1)
         if reason != "refine":
             self.peak, t_arrest, changed = arrest
             if changed and t_arrest is None:
                 self.events.pop("t_arrest", None)
-            elif changed:
+            elif changed and t_arrest is not None:
                 self.events["t_arrest"] = t_arrest
         return reason
 
-    def _phases(self, y0, t0, y1, t1):
+    def _phases(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None:
         eq, ev, n = self.eq, self.events, self.eq.cells
         if self.plane:
             r0 = eq.bottom_ratio(y0) if self._ratio is None else self._ratio
@@ -228,7 +258,7 @@ class PhaseMonitor:
 COUNTERS = ("steps", "rejected", "newton_failures", "newton_iterations", "rhs_evaluations")
 
 
-def _add_solver_info(total, info):
+def _add_solver_info(total: dict[str, Any], info: dict[str, Any]) -> dict[str, Any]:
     """Add one phase's solver counters and step history to the run's totals (in place)."""
     for key in COUNTERS:
         total[key] += info.get(key, 0)
@@ -240,8 +270,16 @@ def _add_solver_info(total, info):
 
 
 def simulate_fed(
-    scene, *, storage=None, trackers=(), on_record=None, prepared=None, checkpoint=None, resume=None, progress=False
-):
+    scene: Scene,
+    *,
+    storage: StorageBase | None = None,
+    trackers: Iterable[Any] = (),  # py-pde trackers (those built on tracker_base() have no static type)
+    on_record: Callable[[float, dict[str, float]], None] | None = None,
+    prepared: tuple[FeedSchedule, FedColumnPDE, DepthGrid] | None = None,
+    checkpoint: Callable[[dict[str, Any]], None] | None = None,
+    resume: dict[str, Any] | None = None,
+    progress: bool = False,
+) -> Result:
     """Run the fed ``scene`` from its initial state to steady state, a stop event or ``run.t_end``.
 
     ``storage`` (a py-pde storage) receives u on the fixed output depths at the stored
@@ -290,13 +328,23 @@ def simulate_fed(
 class _FedPlan:
     """The phases of a fed run (:class:`heaptransient.run.driver.Plan`): a heap, or a plane then a pile."""
 
-    def __init__(self, scene, storage, trackers, on_record, prepared, checkpoint, resume, progress):
+    def __init__(
+        self,
+        scene: Scene,
+        storage: Any,
+        trackers: Iterable[Any],
+        on_record: Callable[[float, dict[str, float]], None] | None,
+        prepared: tuple[FeedSchedule, FedColumnPDE, DepthGrid] | None,
+        checkpoint: Callable[[dict[str, Any]], None] | None,
+        resume: dict[str, Any] | None,
+        progress: bool,
+    ) -> None:
         from pde.trackers.interrupts import FixedInterrupts
 
         self.scene, self.storage, self.on_record, self.checkpoint = scene, storage, on_record, checkpoint
         self.schedule, self.eq, self.out_grid = prepared if prepared is not None else prepare(scene)
         self.times = scene.run.store_times()
-        loop = {
+        loop: dict[str, Any] = {  # what a checkpoint carries over (snapshot)
             "events": {},
             "phases": [],
             "notes": [],
@@ -315,7 +363,10 @@ class _FedPlan:
             },
         }
         self.loop = loop
-        self.phase, self.solver_state, self.u_start, self.monitor_state = None, None, None, None
+        self.phase: dict[str, Any] | None = None  # the running phase: kind, t_start
+        self.solver_state: dict[str, Any] | None = None
+        self.u_start: np.ndarray | None = None
+        self.monitor_state: dict[str, Any] | None = None
         eq = self.eq
         if resume is not None:
             loop.update({k: resume[k] for k in ("events", "phases", "notes", "t", "dt", "plane_y", "info")})
@@ -330,14 +381,16 @@ class _FedPlan:
             )
         else:
             self.mass0 = eq.geometry.stored_mass(eq.surface)
-        self.events, self.phases, self.notes = loop["events"], loop["phases"], loop["notes"]
-        self.info_total = loop["info"]
+        self.events: dict[str, float] = loop["events"]
+        self.phases: list[dict[str, Any]] = loop["phases"]
+        self.notes: list[str] = loop["notes"]
+        self.info_total: dict[str, Any] = loop["info"]
         self.recorder = FedRecorder(
             self.out_grid, FixedInterrupts(self.times), storage, mass0=self.mass0, on_record=self._recorded
         )
         if resume is not None:
             self.recorder.restore(*resume["history"])
-        self.bar = None
+        self.bar: ProgressBar | None = None
         self.trackers = list(trackers)
         if progress:
             from heaptransient.run.trackers import ProgressBar
@@ -350,20 +403,27 @@ class _FedPlan:
                 close_on_finalize=False,
             )
             self.trackers.append(self.bar)
-        self.t, self.dt, self.status = loop["t"], loop["dt"], "unfinished"
-        self.monitor = None
-        self.steady_stop = None
+        self.t: float = loop["t"]
+        self.dt: float = loop["dt"]
+        self.status = "unfinished"
+        self.monitor: PhaseMonitor | None = None
+        self.steady_stop: SteadyStop | None = None
         self.resumed = resume is not None
 
     # ------------------------------------------------------------ snapshots
-    def snapshot(self, t_now=None):
+    def snapshot(self, t_now: float | None = None) -> dict[str, Any]:
         """At the last stored time, or at the step boundary a stop ended at: what a resumed run needs."""
         eq, recorder, monitor = self.eq, self.recorder, self.monitor
+        assert monitor is not None, "a snapshot is taken once a phase has started"
         state = getattr(eq, "solver_state", None)
         t_now = recorder.times[-1] if t_now is None else t_now
         current = getattr(eq, "solver_info", None) or {}
-        at_step = state is not None and state["t"] == t_now
-        y = np.array(state["y"]) if at_step else eq.pack(recorder.last_u)
+        step_state = state if state is not None and state["t"] == t_now else None  # a stop ended at t_now
+        if step_state is not None:
+            y = np.array(step_state["y"])
+        else:
+            assert recorder.last_u is not None, "a snapshot follows a stored state"
+            y = eq.pack(recorder.last_u)
         return {
             "t": t_now,
             "y": y,
@@ -376,23 +436,23 @@ class _FedPlan:
             "dt": self.loop["dt"],
             "info": _add_solver_info({**self.loop["info"]}, current),
             "monitor": monitor.state(),
-            "solver_state": state if at_step else None,
+            "solver_state": step_state,
         }
 
-    def _recorded(self, t, values, *, phase_change=False):
+    def _recorded(self, t: float, values: dict[str, float], *, phase_change: bool = False) -> None:
         if self.on_record is not None:
             self.on_record(t, values)
         if self.checkpoint is not None and not phase_change:
             self.checkpoint(self.snapshot())
 
     # --------------------------------------------------------------- phases
-    def first(self):
+    def first(self) -> Phase:
         scene, eq, schedule = self.scene, self.eq, self.schedule
         if (
             not self.resumed
             and eq.geometry.kind == "incline"
-            and eq.surface >= _yield_depth(_tan(scene.feed.incline), scene.width, scene.material)
-            and schedule.value(0.0) >= threshold_flux(_tan(scene.feed.incline), scene.width, scene.material)
+            and eq.surface >= _yield_depth(_tan(_incline_deg(scene)), scene.width, scene.material)
+            and schedule.value(0.0) >= threshold_flux(_tan(_incline_deg(scene)), scene.width, scene.material)
         ):
             self.notes.append(
                 "the initial layer is at least as deep as the yield depth h(θ_b) and the feed exceeds "
@@ -403,7 +463,7 @@ class _FedPlan:
             self.eq, self.loop["plane_y"] = _pile(eq, eq.pack(eq.make_state().data), self.out_grid)
         return self._next_phase()
 
-    def _next_phase(self):
+    def _next_phase(self) -> Phase:
         from pde.trackers.interrupts import FixedInterrupts
 
         eq, t, recorder = self.eq, self.t, self.recorder
@@ -441,7 +501,7 @@ class _FedPlan:
             options=solver_options(eq, self.scene.numerics),
         )
 
-    def after(self, outcome):
+    def after(self, outcome: Outcome) -> Phase | None:
         eq, recorder, scene = self.eq, self.recorder, self.scene
         stopped = getattr(eq, "solver_state", None)
         if (
@@ -459,6 +519,7 @@ class _FedPlan:
         solver_info = outcome.info
         _add_solver_info(self.info_total, solver_info)
         t = self.t = float(solver_info.get("t_reached", self.t))
+        assert self.phase is not None and self.steady_stop is not None, "set when the phase started"
         self.phases.append({**self.phase, "t_end": t})
         self.phase = None
         stop = outcome.stop
@@ -473,7 +534,7 @@ class _FedPlan:
         recorder.record(eq, outcome.final.data, t, phase_change=True)
         self.dt = self.loop["dt"] = max(solver_info.get("dt_last", 1e-3), 1e-6)
         if stop == "nucleated":
-            feed = scene.feed
+            feed = _feed_of(scene)
             if scene.width is not None and feed.column_position < scene.width / scene.material.mu_w:
                 self.status = "nucleated"
                 self.notes.append(
@@ -493,6 +554,6 @@ class _FedPlan:
         return None
 
 
-def _pile(plane, y, out_grid):
+def _pile(plane: FedColumnPDE, y: np.ndarray, out_grid: DepthGrid) -> tuple[FedColumnPDE, np.ndarray]:
     """The pile continuing the plane state ``y``, and ``y`` (what a resumed run rebuilds it from)."""
     return pile_from_plane(plane, y, out_grid), np.array(y)

@@ -60,9 +60,13 @@ import os
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from heaptransient.errors import InputError
 from heaptransient.tools.paths import _first_existing_parent
+
+if TYPE_CHECKING:
+    from heaptransient.config.scene import Scene
 
 BASE = 250e6
 """Bytes of a run before it has any cell: the interpreter, numpy, numba, py-pde, h5py."""
@@ -123,7 +127,7 @@ def format_bytes(value: float) -> str:
     return f"{value:.0f} B"
 
 
-def stored_states(scene) -> int:
+def stored_states(scene: Scene) -> int:
     """Upper bound of the states the run stores: every store time (a fed run: and its two phase changes).
 
     Counted without listing them when there are very many (a tiny ``t_store``):
@@ -137,7 +141,7 @@ def stored_states(scene) -> int:
     return count + (2 if scene.feed is not None else 0)
 
 
-def _rates(scene, plots: bool, states_in_memory: bool, animate: bool = False) -> tuple[float, float]:
+def _rates(scene: Scene, plots: bool, states_in_memory: bool, animate: bool = False) -> tuple[float, float]:
     """(bytes per cell, bytes per stored value) of the memory estimate."""
     if scene.feed is not None:  # an in-memory storage holds another copy of the recorder's profiles
         per_cell, per_stored = FED_PER_CELL, FED_PER_STORED + (8.0 if states_in_memory else 0.0)
@@ -147,7 +151,7 @@ def _rates(scene, plots: bool, states_in_memory: bool, animate: bool = False) ->
     return per_cell, per_stored
 
 
-def estimate(scene, *, plots: bool = False, animate: bool = False, states_in_memory: bool = False) -> Estimate:
+def estimate(scene: Scene, *, plots: bool = False, animate: bool = False, states_in_memory: bool = False) -> Estimate:
     """Peak memory and output sizes of running ``scene`` (module docstring: the formula and its constants).
 
     ``plots`` / ``animate``: the run draws its plots / its animation at the end (from
@@ -203,7 +207,7 @@ def free_disk(out_dir: str | Path) -> float:
 
 
 def check_fits(
-    scene,
+    scene: Scene,
     out_dir: str | Path | None,
     *,
     max_memory: float | None = None,
@@ -253,7 +257,7 @@ def check_fits(
 
 
 def _memory_message(
-    scene, est: Estimate, limit: float, override: bool, *, plots: bool, animate: bool, states_in_memory: bool
+    scene: Scene, est: Estimate, limit: float, override: bool, *, plots: bool, animate: bool, states_in_memory: bool
 ) -> str:
     """The one line of a run that does not fit: led by the field to change (cells, or the store times)."""
     have = (

@@ -15,6 +15,8 @@ acceleration are located inside the steps by
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -25,26 +27,36 @@ from heaptransient.run.recorder import FixedRecorder
 from heaptransient.run.result import FedResult, Result
 from heaptransient.run.steady_stop import SteadyStop
 
+if TYPE_CHECKING:
+    from pde import ScalarField
+    from pde.storage.base import StorageBase
+
+    from heaptransient.column.grid import DepthGrid
+    from heaptransient.column.model import FedColumnPDE
+    from heaptransient.config.scene import Scene
+    from heaptransient.run.driver import Outcome
+    from heaptransient.theory.feed import FeedSchedule
+
 __all__ = ["FedResult", "Result", "simulate"]
 
 
 def simulate(
-    scene,
+    scene: Scene,
     *,
-    storage=None,
-    trackers=(),
-    resume=None,
-    on_record=None,
-    checkpoint=None,
-    progress=False,
-    prepared=None,
-    eq=None,
-    state=None,
-    t_start=0.0,
-    solver_state=None,
-    history=None,
+    storage: StorageBase | None = None,
+    trackers: Iterable[Any] = (),  # py-pde trackers (those built on tracker_base() have no static type)
+    resume: tuple[dict[str, Any], Sequence[Any]] | None = None,
+    on_record: Callable[[float, dict[str, float]], None] | None = None,
+    checkpoint: Callable[[dict[str, Any]], None] | None = None,
+    progress: bool = False,
+    prepared: tuple[FeedSchedule, FedColumnPDE, DepthGrid] | None = None,
+    eq: HeapFlowPDE | None = None,
+    state: ScalarField | None = None,
+    t_start: float = 0.0,
+    solver_state: dict[str, Any] | None = None,
+    history: Sequence[Any] | None = None,
     max_memory: float | None = None,
-):
+) -> Result:
     """Run ``scene``, fixed or fed, from its initial condition (or a snapshot) to steady state or ``run.t_end``.
 
     Parameters
@@ -131,7 +143,16 @@ def simulate(
 class _FixedPlan:
     """The one phase of a fixed-drive run: stored states, their diagnostics, the caller's trackers, the steady stop."""
 
-    def __init__(self, eq, state, t_start, storage, trackers, solver_state, last_stored=-math.inf):
+    def __init__(
+        self,
+        eq: HeapFlowPDE,
+        state: ScalarField,
+        t_start: float,
+        storage: StorageBase,
+        trackers: Iterable[Any],
+        solver_state: dict[str, Any] | None,
+        last_stored: float = -math.inf,
+    ) -> None:
         from pde.trackers.interrupts import FixedInterrupts
 
         run = eq.scene.run
@@ -139,7 +160,7 @@ class _FixedPlan:
         if t_start > 0:  # ``last_stored``: the last time the interrupted run stored
             times = run.times_still_to_store(t_start, last_stored)
 
-        def interrupts():  # one stateful interrupt object per tracker
+        def interrupts() -> FixedInterrupts:  # one stateful interrupt object per tracker
             return FixedInterrupts(times)
 
         self.recorder = FixedRecorder(eq, interrupts(), storage)
@@ -157,14 +178,16 @@ class _FixedPlan:
             options=solver_options(eq, eq.scene.numerics),
         )
 
-    def first(self):
+    def first(self) -> Phase:
         return self.phase
 
-    def after(self, outcome):
+    def after(self, outcome: Outcome) -> Phase | None:
         return None
 
 
-def _stored_profiles(storage, cells: int, t_start: float, history_u=None, last_stored: float = -math.inf) -> np.ndarray:
+def _stored_profiles(
+    storage: Any, cells: int, t_start: float, history_u: Any = None, last_stored: float = -math.inf
+) -> np.ndarray:
     """The profiles ``history_u`` followed by the states stored since ``t_start``, as one (count, cells) array.
 
     A storage appended to after a resume holds the states of the interrupted run too

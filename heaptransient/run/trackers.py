@@ -11,31 +11,47 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from pde.trackers.base import TrackerBase
+
+    from heaptransient.column.model import ColumnPDE
 
 
-def tracker_base():
+def tracker_base() -> type[TrackerBase]:
     """py-pde's ``TrackerBase``, imported when a tracker class is defined (importing this module loads py-pde)."""
     from pde.trackers.base import TrackerBase
 
     return TrackerBase
 
 
-class ProgressBar(tracker_base()):
+class ProgressBar(tracker_base()):  # type: ignore[misc]  # py-pde's TrackerBase, imported when this is defined
     """A tqdm bar (on stderr) of the way to steady state, updated in simulation time.
 
     Progress is the larger of t/t_end and the fraction of the way, in
     log(residual), from the first residual down to ``run.steady_tol``.
     """
 
-    def __init__(self, eq, interrupts, *, residual=None, close_on_finalize=True):
+    def __init__(
+        self,
+        eq: ColumnPDE,
+        interrupts: Any,
+        *,
+        residual: Callable[[np.ndarray, float], float] | None = None,
+        close_on_finalize: bool = True,
+    ) -> None:
         super().__init__(interrupts=interrupts)
         self.eq = eq
         self.residual = residual if residual is not None else eq.residual  # residual(u, t)
         self.close_on_finalize = close_on_finalize  # False: one bar over several solves (a fed run's phases)
-        self.bar = None
-        self._r0 = None
+        self.bar: Any = None  # the tqdm bar, from the first initialize to close
+        self._r0: float | None = None
 
-    def initialize(self, field, info=None):
+    def initialize(self, field: Any, info: dict[str, Any] | None = None) -> float:
         from tqdm.auto import tqdm
 
         if self.bar is not None:
@@ -49,7 +65,7 @@ class ProgressBar(tracker_base()):
         )
         return super().initialize(field, info)
 
-    def handle(self, field, t):
+    def handle(self, field: Any, t: float) -> None:
         run = self.eq.scene.run
         res = self.residual(field.data, t)
         frac = t / run.t_end if run.t_end > 0 else 1.0
@@ -62,12 +78,12 @@ class ProgressBar(tracker_base()):
         self.bar.set_postfix_str(f"t*={t:.4g} residual={res:.2e}", refresh=False)
         self.bar.refresh()
 
-    def finalize(self, info=None):
+    def finalize(self, info: dict[str, Any] | None = None) -> None:
         super().finalize(info)
         if self.close_on_finalize:
             self.close()
 
-    def close(self):
+    def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
             self.bar = None
@@ -85,17 +101,18 @@ class Throttle:
     ``interval`` behind.
     """
 
-    def __init__(self, write, interval=0.5):
+    def __init__(self, write: Callable[[Any], object], interval: float = 0.5) -> None:
         self.write, self.interval = write, interval
-        self.pending, self._last = None, None
+        self.pending: Any = None
+        self._last: float | None = None
 
-    def offer(self, item):
+    def offer(self, item: Any) -> None:
         self.pending = item
         now = time.monotonic()
         if self._last is None or now - self._last >= self.interval:
             self.flush()
 
-    def flush(self):
+    def flush(self) -> None:
         if self.pending is not None:
             item, self.pending = self.pending, None
             self.write(item)

@@ -55,7 +55,7 @@ def check() -> None:
 class _Watch:
     """The state of one :func:`graceful` block: the acknowledgement and the signals seen."""
 
-    def __init__(self, on_request: Callable[[int], None] | None):
+    def __init__(self, on_request: Callable[[int], None] | None) -> None:
         self.on_request = on_request
         self.seen = 0  # stop signals read from the wakeup socket by the watcher thread
         self.handled = 0  # calls of the Python handler

@@ -139,7 +139,7 @@ class AppendOnlyFile:
     machine. Used for a sweep's table and for the run logs of figures and bench.
     """
 
-    def __init__(self, path: str | Path, kept: str):
+    def __init__(self, path: str | Path, kept: str) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.path, kept)

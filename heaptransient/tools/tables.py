@@ -10,19 +10,19 @@ from __future__ import annotations
 
 import csv
 import io
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 from heaptransient.tools.paths import atomic_write_text
 
 
-def cells(row: dict, columns: Sequence[str]) -> list:
+def cells(row: Mapping[str, Any], columns: Sequence[str]) -> list:
     """The CSV cells of ``row`` (None as empty); keys beyond ``columns`` are dropped."""
     return ["" if row.get(k) is None else row.get(k) for k in columns]
 
 
-def csv_text(rows: Iterable[dict], columns: Sequence[str], *, header: bool = True) -> str:
+def csv_text(rows: Iterable[Mapping[str, Any]], columns: Sequence[str], *, header: bool = True) -> str:
     """The table as text: the header (unless ``header=False``), then one line per row."""
     buffer = io.StringIO(newline="")
     writer = csv.writer(buffer)
@@ -33,7 +33,7 @@ def csv_text(rows: Iterable[dict], columns: Sequence[str], *, header: bool = Tru
     return buffer.getvalue()
 
 
-def write_table(rows: Iterable[dict], path: Any, columns: Sequence[str]) -> Any:
+def write_table(rows: Iterable[Mapping[str, Any]], path: Any, columns: Sequence[str]) -> Any:
     """Write ``rows`` with ``columns`` to an open text file, or to a path atomically (its folder made); returns it."""
     text = csv_text(rows, columns)
     if hasattr(path, "write"):

@@ -12,6 +12,9 @@ here runs a simulation; matplotlib is imported at the first drawing (Agg backend
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 
@@ -19,18 +22,29 @@ from heaptransient.theory.rheology import friction
 from heaptransient.theory.steady import f1, f2, f3, max_flux, velocity_profile
 from heaptransient.viz.plotting import _pyplot
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from heaptransient.theory.protocols import Material
+
+Row = Mapping[str, Any]
+"""A figure row (module docstring)."""
+PathT = TypeVar("PathT", str, Path)
+"""The path a figure is saved at, returned as given."""
+
 MARKERS = {19.0: "o", 57.0: "s", 142.0: "D", 283.0: "v", 570.0: "^"}  # the paper's symbols of the five widths
 DPI = 100
 
 
-def _save(fig, path):
+def _save(fig: Figure, path: PathT) -> PathT:
     plt = _pyplot()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
 
 
-def _finish(fig, ax, path, xlabel, ylabel, title, **legend):
+def _finish(fig: Figure, ax: Axes, path: PathT, xlabel: str, ylabel: str, title: str, **legend: Any) -> PathT:
     """Label ``ax``, title it (10 pt), add its legend (7 pt, placed by ``legend``), lay out, save at ``path``, close."""
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
@@ -40,19 +54,20 @@ def _finish(fig, ax, path, xlabel, ylabel, title, **legend):
     return _save(fig, path)
 
 
-def _even_in_depth(z, zmax, n=22):
+def _even_in_depth(z: np.ndarray, zmax: float, n: int = 22) -> np.ndarray:
     """Indices of the cells nearest to n depths evenly spaced over [0, zmax] (the grid clusters at the surface)."""
     return np.unique([int(np.argmin(np.abs(z - x))) for x in np.linspace(z[0], zmax, n)])
 
 
-def _by_width(rows):
-    out = {}
+def _by_width(rows: Sequence[Row]) -> dict[float, list[Row]]:
+    """The rows grouped by their width, in the order of the rows."""
+    out: dict[float, list[Row]] = {}
     for r in rows:
         out.setdefault(r["width"], []).append(r)
     return out
 
 
-def fig8(rows, path, material):
+def fig8(rows: Sequence[Row], path: PathT, material: Material) -> PathT:
     r"""Fig. 8, the friction law: :math:`\mu(I) = \mu_s + (\mu_2 - \mu_s)/(I_0/I + 1)` with the (I, |τ|/P) samples of the rows."""
     plt = _pyplot()
     m = material
@@ -73,7 +88,7 @@ def fig8(rows, path, material):
     return _finish(fig, ax, path, "I", "μ = |τ|/P", title, loc="lower right", bbox_to_anchor=(1.0, 0.06))
 
 
-def fig10(rows, path, widths, flux):
+def fig10(rows: Sequence[Row], path: PathT, widths: Sequence[float], flux: float) -> PathT:
     """Fig. 10, the profiles V*(z*) at Q* = ``flux``: closed form (eq. formulv3) and simulation, one colour per width.
 
     ``widths`` orders the colours; the line styles are the paper's (19 dashed, 57 dotted, 283 solid).
@@ -94,7 +109,16 @@ def fig10(rows, path, widths, flux):
     return _finish(fig, ax, path, "$V^*$", "$z^*$", f"fig. 10: profiles at Q* = {flux:g}", loc="lower right")
 
 
-def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc=(0.1, 0.55, 0.35, 0.35)):
+def _scaling_figure(
+    rows: Sequence[Row],
+    path: PathT,
+    material: Material,
+    ylabel: str,
+    title: str,
+    value: Callable[[Row], float],
+    curve: Callable[[float], float],
+    inset_loc: tuple[float, float, float, float] = (0.1, 0.55, 0.35, 0.35),
+) -> PathT:
     r"""One of figs. 11–13: ``value(row)`` against :math:`X = Q^*/W^{*5/2}` over ``curve(X)`` up to :math:`X_{max}` (eq. Qmax).
 
     Log axes, with a lin-lin inset at ``inset_loc`` (axes fractions).
@@ -129,25 +153,25 @@ def _scaling_figure(rows, path, material, ylabel, title, value, curve, inset_loc
     return _finish(fig, ax, path, "$Q^*/W^{*5/2}$", ylabel, title, loc="lower right")
 
 
-def fig11(rows, path, material):
+def fig11(rows: Sequence[Row], path: PathT, material: Material) -> PathT:
     r"""Fig. 11: :math:`\tan\theta` against X over :math:`f_1(X)` (eq. scaling)."""
     tan, curve = (lambda r: r["tan_theta"]), (lambda x: f1(x, material))
     return _scaling_figure(rows, path, material, "tan θ", "fig. 11: slope against scaled flux", tan, curve)
 
 
-def fig12(rows, path, material):
+def fig12(rows: Sequence[Row], path: PathT, material: Material) -> PathT:
     r"""Fig. 12: :math:`V^*_{surf}/W^{*3/2}` against X over :math:`f_2(0, X)` (eq. scaling)."""
     v, curve = (lambda r: r["v_surf"] / r["width"] ** 1.5), (lambda x: float(f2(0.0, x, material)))
     return _scaling_figure(rows, path, material, "$V^*_{surf}/W^{*3/2}$", "fig. 12: surface velocity", v, curve)
 
 
-def fig13(rows, path, material):
+def fig13(rows: Sequence[Row], path: PathT, material: Material) -> PathT:
     r"""Fig. 13: :math:`h^*/W^*` against X over :math:`f_3(X)` (eq. scaling)."""
     h, curve = (lambda r: r["h"] / r["width"]), (lambda x: f3(x, material))
     return _scaling_figure(rows, path, material, "$h^*/W^*$", "fig. 13: flowing thickness", h, curve)
 
 
-def fig14(rows, path, material):
+def fig14(rows: Sequence[Row], path: PathT, material: Material) -> PathT:
     r"""Fig. 14: :math:`h^*/W^*` against :math:`\tan\theta` over the line :math:`(\tan\theta - \mu_s)/\mu_w` (eq. htheta)."""
     plt = _pyplot()
     m = material
@@ -168,7 +192,7 @@ def fig14(rows, path, material):
     return _finish(fig, ax, path, "tan θ", "h* / W*", "fig. 14: thickness against slope", loc="upper left")
 
 
-def fig15(rows, path, material, l0_over_d):
+def fig15(rows: Sequence[Row], path: PathT, material: Material, l0_over_d: float) -> PathT:
     r"""Fig. 15: the heap lines :math:`h/d = W^*(\tan\theta - \mu_s)/\mu_w` with the rows, and the plane's threshold.
 
     The threshold of a flow on an inclined plane (Forterre & Pouliquen 2003):
@@ -198,7 +222,7 @@ def fig15(rows, path, material, l0_over_d):
     return _finish(fig, ax, path, "tan θ", "h / d", title, loc="upper left", bbox_to_anchor=(1.01, 1.0))
 
 
-def fig16(rows, path, material, angle, width):
+def fig16(rows: Sequence[Row], path: PathT, material: Material, angle: float, width: float) -> PathT:
     """Fig. 16 at θ = ``angle``, W* = ``width``: the three rows (no bottom, z_b > h, z_b < h) side by side.
 
     Each panel: the simulated and the closed-form profile; with a bottom, the semi-infinite
