@@ -8,8 +8,10 @@ outflux are unknowns too):
 ``fixed``
     ``t``; the profile ``u``; ``solver_state``: None (stored before the first step) or
     ``{"t", "dt_next"}`` and, in the exact-yield mode, the previous increment ``du``
-    with its step ``dt_prev`` — so that a resumed run takes exactly the steps the
-    uninterrupted one takes;
+    with its step ``dt_prev``; with a step state, the event monitor's memory ``monitor``
+    (``peak``, ``t_arrest``, ``accel``, ``t_accel``: a checkpoint without it — format 0, or
+    written before 2026-12-16 — starts a new monitor from the stored state) — so that a
+    resumed run takes exactly the steps the uninterrupted one takes and sees the same events;
 ``fed``
     ``t``; the state vector ``y`` (u, surface, outflux); the phase, the plane state
     ``plane_y`` a pile nucleated from, the events, phases and notes so far, the phase
@@ -203,6 +205,15 @@ def _check_fixed(path: Path, snap: dict[str, Any]) -> None:
                 f"its increment du ({size} values, for {u.size} cells) or its step "
                 f"dt_prev does not fit its profile: {damaged}",
             )
+    monitor = snap.get("monitor")
+    if monitor is not None and not (
+        isinstance(monitor, dict)
+        and is_number(monitor.get("peak"))
+        and all(monitor.get(k) is None or is_number(monitor[k]) for k in ("t_arrest", "accel", "t_accel"))
+    ):
+        raise RunFileError(
+            path, f"its event monitor's memory (peak, t_arrest, accel, t_accel) is not numbers: {damaged}"
+        )
     if state is not None and not math.isfinite(state["dt_next"]):
         snap["solver_state"] = None
 

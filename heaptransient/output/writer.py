@@ -243,7 +243,11 @@ def fixed_snapshot(eq: Any, u: np.ndarray, t: float) -> dict[str, Any]:
         du = state.get("du")
         if du is not None and np.size(du):
             solver.update(du=np.array(du), dt_prev=float(state["dt_prev"]))
-    return {"t": float(t), "u": np.array(u), "solver_state": solver}
+    snapshot = {"t": float(t), "u": np.array(u), "solver_state": solver}
+    monitor = getattr(eq, "monitor", None)
+    if solver is not None and monitor is not None and hasattr(monitor, "state"):
+        snapshot["monitor"] = monitor.state()  # the event monitor's memory of the solver's last step
+    return snapshot
 
 
 class CheckpointTracker(tracker_base()):  # type: ignore[misc]  # py-pde's TrackerBase, imported when this is defined

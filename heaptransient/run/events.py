@@ -121,6 +121,22 @@ class FixedRunMonitor:
             self.accel = self.surface_acceleration(u_start, t_start)
             self.t_accel = float(t_start) if self.accel >= self.accel_level else None
 
+    def state(self) -> dict[str, float | None]:
+        """What the monitor remembers of the last step it accepted (a checkpoint keeps it)."""
+        return {"peak": self.peak, "t_arrest": self.t_arrest, "accel": self.accel, "t_accel": self.t_accel}
+
+    def restore(self, memory: dict[str, float | None]) -> None:
+        """Take over the memory of the monitor of an interrupted run (:meth:`state`): the resumed run sees what it saw.
+
+        A resumed run's solver goes on from where the interrupted one was, which may lie
+        after the stored time it resumes at (stored states are interpolated between steps):
+        a monitor built from the stored state would compare the next step with that state.
+        """
+        peak = memory["peak"]
+        assert peak is not None
+        self.peak = float(peak)
+        self.t_arrest, self.accel, self.t_accel = memory["t_arrest"], memory["accel"], memory["t_accel"]
+
     def surface_acceleration(self, u: np.ndarray, t: float) -> float:
         """:math:`dV_{surf}/dt` of state u: the surface value of :math:`M^{-1}F(u, t)`."""
         eq = self.eq

@@ -107,10 +107,12 @@ def simulate(
         )
     if on_record is not None or checkpoint is not None or progress or prepared is not None:
         raise ValueError("a fixed scene takes its CSV rows, checkpoints and progress bar as trackers")
+    monitor_state = None
     if resume is not None:
         snapshot, history = resume
         eq = eq or HeapFlowPDE(scene)
         state, t_start, solver_state = eq.make_state(snapshot["u"]), snapshot["t"], snapshot["solver_state"]
+        monitor_state = snapshot.get("monitor")
     import pde
 
     eq = eq or HeapFlowPDE(scene)
@@ -119,6 +121,8 @@ def simulate(
     # the last time the interrupted run stored (without its history: t_start itself, as it always was)
     last_stored = float(history[0][-1]) if history is not None and len(history[0]) else t_start
     plan = _FixedPlan(eq, state, t_start, storage, trackers, solver_state, last_stored)
+    if monitor_state is not None:
+        plan.monitor.restore(monitor_state)
     (outcome,), wall = drive(plan)
     final, solver_info = outcome.final, outcome.info
     times, series = plan.recorder.arrays()

@@ -108,6 +108,12 @@ class ColumnSolver(SolverBase):
         self._kappa: float = 0.0 if self._border is None else self._border.kappa
         self._weights: np.ndarray = _EMPTY if self._border is None else self._border.weights
         self._work = np.empty(5 * n)
+        self._absolute: np.ndarray | None = None
+        # the compiled steps run on this class's linear systems, not on those a subclass brings
+        self._fused = (
+            type(self)._newton is ColumnSolver._newton
+            and type(self).solve_newton_matrix is ColumnSolver.solve_newton_matrix
+        )
 
     def check_column(self, pde: Column) -> None:
         """Refuse a column this configuration cannot step (TypeError naming the solver)."""
@@ -128,7 +134,7 @@ class ColumnSolver(SolverBase):
         The whole iteration is one compiled call (:func:`heaptransient.solvers.newton.newton`)
         on the column's compiled assembler; ``t_feed`` (default t) is when the feed is taken.
         """
-        pde, info, counts, border = self.pde, self.info, self._counts, self._border
+        pde, counts, border = self.pde, self._counts, self._border
         rate, jac, parts = np.empty_like(y), self._jac, self._parts
         counts[:] = 0
         q_in = 0.0 if border is None else pde.feed(t if t_feed is None else t_feed, piece)
@@ -136,9 +142,7 @@ class ColumnSolver(SolverBase):
             pde.compiled(t), y, const, scale, pde.mass, sc, self.newton_tol, self.newton_max_iter,
             q_in, self._kappa, self._weights, rate, jac, parts, counts,
         )  # fmt: skip
-        info["newton_iterations"] += int(counts[0])
-        info["rhs_evaluations"] += int(counts[1])
-        info["jacobian_evaluations"] += int(counts[2])
+        self.count_newton(counts)
         if status != OK:
             return None
         system = (jac, None if border is None else (parts[0], parts[1], self._kappa, self._weights))
@@ -161,8 +165,31 @@ class ColumnSolver(SolverBase):
         ok = solve_shifted(self.pde.mass, scale, jac, a, c, kappa, weights, raw, x, self._work, True)
         return x if ok else None
 
+    def count_newton(self, counts: np.ndarray) -> None:
+        """Add a compiled Newton's (iterations, F evaluations, J evaluations) to ``info``."""
+        info = self.info
+        info["newton_iterations"] += int(counts[0])
+        info["rhs_evaluations"] += int(counts[1])
+        info["jacobian_evaluations"] += int(counts[2])
+
+    def absolute_scale(self, y0: np.ndarray) -> np.ndarray:
+        """The absolute part of the error scales at y0: the column's ``error_scale`` with rtol = 0 (fixed for a run
+        on a fixed surface)."""
+        if self._border is not None or self._absolute is None:
+            base = self.pde.error_scale(y0, None, self.atol, 0.0)
+            if self._border is not None:
+                return base
+            self._absolute = base
+        return self._absolute
+
     def _step(self, y0: np.ndarray, f0: np.ndarray | None, t: float, dt: float, piece: int | None) -> Any:
-        """One step of the scheme: (y1, f1, err), None if a Newton solve failed, :data:`STOPPED` on a stop request."""
+        """One step of the scheme: (y1, f1, err), None if a Newton solve failed, :data:`STOPPED` on a stop request.
+
+        On the column's own linear systems the scheme's compiled twin (``Scheme.fused``) takes it;
+        a subclass with other linear algebra (its own :meth:`_newton`) runs the Python form on its hooks.
+        """
+        if self._fused and f0 is not None:
+            return self.scheme.fused(y0, f0, t, dt, piece)
         return self.scheme.step(y0, f0, t, dt, piece)
 
     def error_norm(self, estimate: np.ndarray, sc: np.ndarray) -> float:

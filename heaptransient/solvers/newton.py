@@ -116,13 +116,16 @@ def newton(
     jac: np.ndarray,
     border: tuple[np.ndarray, np.ndarray],
     counts: np.ndarray,
+    evaluated: bool = False,
 ) -> int:
     """Solve M y - scale·F(y) - const = 0 in place from ``y``; ``rate``, ``jac``, ``border`` end at the solution.
 
     ``weights`` are the flux weights w of a moving surface (their size is N), ``kappa``
     its κ; a state of N values is a fixed surface. Returns :data:`OK` or :data:`FAILED`
     (no convergence in ``max_iter``, a singular or non-finite step). ``counts`` +=
-    (Newton iterations, F evaluations, J evaluations).
+    (Newton iterations, F evaluations, J evaluations). With ``evaluated``, ``rate`` and
+    ``jac`` already hold F(y) and J(y) (a fixed surface whose previous stage ended at y,
+    on the same compiled column): the first evaluation is skipped.
     """
     m = y.size
     n = jac.shape[1]
@@ -130,9 +133,13 @@ def newton(
     res, res_new, delta, trial, work = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(5 * n)
     a, c = border
     dest = (rate, jac, a, c)
-    _residual(system, y, const, scale, mass, q_in, kappa, weights, dest, True, res)
-    counts[1] += 1
-    counts[2] += 1
+    if evaluated and m == n:
+        for i in range(m):
+            res[i] = mass[i] * y[i] - scale * rate[i] - const[i]
+    else:
+        _residual(system, y, const, scale, mass, q_in, kappa, weights, dest, True, res)
+        counts[1] += 1
+        counts[2] += 1
     for _ in range(max_iter):
         for i in range(m):
             res_new[i] = -res[i]

@@ -22,6 +22,14 @@ so that stiff, decayed components do not force small steps.
     mass is booked exactly too. With the drive off it never raises the kinetic energy.
 
 The exact-yield step (:class:`heaptransient.solvers.exact_step.ExactEuler`) is a third scheme.
+
+Each regularised scheme has two forms side by side: ``step`` in Python on the
+controller's hooks (``_newton``, ``solve_newton_matrix``: any linear structure, e.g. a
+second geometry's sparse Newton), and its compiled twin (:func:`trbdf2_first`,
+:func:`trbdf2_second`, :func:`euler_step`) that the column's controller calls instead
+(:meth:`fused`): the same operations in the same order on the compiled Newton, so a step
+costs no Python between its stages. The two agree to round-off (the error norm's sum
+runs in another order) and take the same Newton iterations (tests/solvers/test_schemes.py).
 """
 
 from __future__ import annotations
@@ -31,7 +39,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from heaptransient.solvers.linear import solve_shifted
+from heaptransient.solvers.newton import FAILED, OK, newton
 from heaptransient.tools import interrupt
+from heaptransient.tools.compiled import cached_njit
 
 if TYPE_CHECKING:
     from heaptransient.solvers.controller import ColumnSolver
@@ -69,6 +80,10 @@ class Scheme:
     def accept(self, y0: np.ndarray, y1: np.ndarray, f1: Any, t1: float, dt: float, piece: int | None) -> float:
         """The step y0 → y1 is accepted; returns the steady residual to record."""
         return self.solver.pde.step_residual(y1, t1, piece, f1)
+
+    def fused(self, y0: np.ndarray, f0: np.ndarray, t: float, dt: float, piece: int | None) -> Any:
+        """:meth:`step` by the compiled twin on the column's compiled Newton (None: the scheme has none)."""
+        return self.step(y0, f0, t, dt, piece)
 
     def counters(self) -> dict[str, Any]:
         """Extra ``info`` counters of the scheme."""
@@ -121,6 +136,31 @@ class TRBDF2(Scheme):
         raw = 2.0 * C_ERR * dt * (f0 / GAMMA - fg / (GAMMA * (1.0 - GAMMA)) + f1 / (1.0 - GAMMA))
         return self._finish(y0, y1, f1, self._filter(system, D * dt, raw))
 
+    def fused(self, y0: np.ndarray, f0: np.ndarray, t: float, dt: float, piece: int | None) -> Any:
+        s = self.solver
+        pde, counts, base = s.pde, s._counts, s.absolute_scale(y0)
+        q_g, q_1 = (0.0, 0.0) if s._border is None else (pde.feed(t + GAMMA * dt, piece), pde.feed(t + dt, piece))
+        m = y0.size
+        yg, fg, y1, f1 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+        counts[:] = 0
+        first = pde.compiled(t + GAMMA * dt)
+        status = trbdf2_first(
+            first, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
+            q_g, s._kappa, s._weights, yg, fg, s._jac, s._parts, counts,
+        )  # fmt: skip
+        s.count_newton(counts)
+        counts[:] = 0
+        if status == OK and interrupt.requested:  # a stage takes seconds on 10^6 cells: stop at the step's start
+            return STOPPED
+        if status == OK:
+            system = pde.compiled(t + dt)
+            status, err = trbdf2_second(
+                system, y0, f0, yg, fg, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
+                q_1, s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, system is first,
+            )  # fmt: skip
+        s.count_newton(counts)
+        return (y1, f1, err) if status == OK else None
+
 
 class BackwardEuler(Scheme):
     """The backward-Euler step (module docstring)."""
@@ -137,3 +177,117 @@ class BackwardEuler(Scheme):
             return None
         y1, f1, system = out
         return self._finish(y0, y1, f1, self._filter(system, dt, 0.5 * dt * (f1 - f0)))
+
+    def fused(self, y0: np.ndarray, f0: np.ndarray, t: float, dt: float, piece: int | None) -> Any:
+        s = self.solver
+        pde, counts = s.pde, s._counts
+        q_in = 0.0 if s._border is None else pde.feed(t + 0.5 * dt, piece)
+        y1, f1 = np.empty(y0.size), np.empty(y0.size)
+        counts[:] = 0
+        status, err = euler_step(
+            pde.compiled(t + dt), y0, f0, dt, pde.mass, s.absolute_scale(y0), s.rtol, s.newton_tol,
+            s.newton_max_iter, q_in, s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work,
+        )  # fmt: skip
+        s.count_newton(counts)
+        return (y1, f1, err) if status == OK else None
+
+
+# ------------------------------------------------------------------ compiled twins
+@cached_njit
+def _scale_into(base: np.ndarray, rtol: float, y0: np.ndarray, y1: np.ndarray, sc: np.ndarray) -> None:
+    """sc = base + rtol·max(|y0|, |y1|): the column's ``error_scale`` with its absolute part ``base``."""
+    for i in range(sc.size):
+        sc[i] = base[i] + rtol * max(abs(y0[i]), abs(y1[i]))
+
+
+@cached_njit
+def _filtered_norm(
+    mass: np.ndarray, scale: float, jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], kappa: float,
+    weights: np.ndarray, raw: np.ndarray, base: np.ndarray, rtol: float, y0: np.ndarray, y1: np.ndarray,
+    work: np.ndarray,
+) -> tuple[int, float]:  # fmt: skip
+    """(status, err): the controller's ``error_norm`` of (M − scale·J)⁻¹ raw with the scales of (y0, y1)."""
+    m, n = raw.size, jac.shape[1]
+    x, sc = np.empty(m), np.empty(m)
+    if not solve_shifted(mass, scale, jac, parts[0], parts[1], kappa, weights, raw, x, work, True):
+        return FAILED, 0.0
+    for i in range(m):
+        if not math.isfinite(x[i]):
+            return FAILED, 0.0
+    _scale_into(base, rtol, y0, y1, sc)
+    total = 0.0
+    for i in range(n):
+        r = x[i] / sc[i]
+        total += r * r
+    if m == n:
+        return OK, math.sqrt(total / n)
+    r = x[n] / sc[n]  # the surface variable s; the outflux A is not error-controlled
+    return OK, math.sqrt((total + r * r) / (n + 1))
+
+
+@cached_njit
+def trbdf2_first(
+    system: Any, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray, base: np.ndarray, rtol: float,
+    tol: float, max_iter: int, q_in: float, kappa: float, weights: np.ndarray, yg: np.ndarray, fg: np.ndarray,
+    jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray,
+) -> int:  # fmt: skip
+    """The trapezoidal stage of :meth:`TRBDF2.step`: yg, F(yg) from y0, F0 (Newton from y0)."""
+    m = y0.size
+    sc, const = np.empty(m), np.empty(m)
+    _scale_into(base, rtol, y0, y0, sc)
+    hd = D * dt
+    for i in range(m):
+        const[i] = mass[i] * y0[i] + hd * f0[i]
+        yg[i] = y0[i]
+    return newton(system, yg, const, hd, mass, sc, tol, max_iter, q_in, kappa, weights, fg, jac, parts, counts)
+
+
+@cached_njit
+def trbdf2_second(
+    system: Any, y0: np.ndarray, f0: np.ndarray, yg: np.ndarray, fg: np.ndarray, dt: float, mass: np.ndarray,
+    base: np.ndarray, rtol: float, tol: float, max_iter: int, q_in: float, kappa: float, weights: np.ndarray,
+    y1: np.ndarray, f1: np.ndarray, jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray,
+    work: np.ndarray, same_column: bool,
+) -> tuple[int, float]:  # fmt: skip
+    """The BDF2 stage and the filtered error of :meth:`TRBDF2.step`: (status, err); y1, F(y1) in place.
+
+    ``same_column``: the stage's compiled column is the first stage's (no explicit time
+    dependence), so for a fixed surface F(yg) and J(yg) — where the first stage's Newton
+    ended, still in ``fg`` and ``jac`` — are the second's first evaluation, bit for bit.
+    """
+    m = y0.size
+    sc, const, raw = np.empty(m), np.empty(m), np.empty(m)
+    _scale_into(base, rtol, y0, y0, sc)
+    hd = D * dt
+    for i in range(m):
+        const[i] = mass[i] * (W1 * yg[i] - W0 * y0[i])
+        y1[i] = yg[i]
+        f1[i] = fg[i]
+    status = newton(system, y1, const, hd, mass, sc, tol, max_iter, q_in, kappa, weights, f1, jac, parts, counts, same_column)  # fmt: skip
+    if status != OK:
+        return FAILED, 0.0
+    k, g2, g3 = 2.0 * C_ERR * dt, GAMMA * (1.0 - GAMMA), 1.0 - GAMMA
+    for i in range(m):
+        raw[i] = k * (f0[i] / GAMMA - fg[i] / g2 + f1[i] / g3)
+    return _filtered_norm(mass, hd, jac, parts, kappa, weights, raw, base, rtol, y0, y1, work)
+
+
+@cached_njit
+def euler_step(
+    system: Any, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray, base: np.ndarray, rtol: float,
+    tol: float, max_iter: int, q_in: float, kappa: float, weights: np.ndarray, y1: np.ndarray, f1: np.ndarray,
+    jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray, work: np.ndarray,
+) -> tuple[int, float]:  # fmt: skip
+    """:meth:`BackwardEuler.step` compiled: (status, err); y1, F(y1) in place."""
+    m = y0.size
+    sc, const, raw = np.empty(m), np.empty(m), np.empty(m)
+    _scale_into(base, rtol, y0, y0, sc)
+    for i in range(m):
+        const[i] = mass[i] * y0[i]
+        y1[i] = y0[i]
+    if newton(system, y1, const, dt, mass, sc, tol, max_iter, q_in, kappa, weights, f1, jac, parts, counts) != OK:
+        return FAILED, 0.0
+    half = 0.5 * dt
+    for i in range(m):
+        raw[i] = half * (f1[i] - f0[i])
+    return _filtered_norm(mass, dt, jac, parts, kappa, weights, raw, base, rtol, y0, y1, work)

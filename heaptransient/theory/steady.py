@@ -79,6 +79,9 @@ _SERIES_TERMS = 64  # ratio x/b <= 1/2: 0.5**64 ~ 5e-20
 def _integrals(x: npt.ArrayLike, a: float, b: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     r"""Return :math:`(\mathcal A(x), \mathcal B(x))` for arrays ``x`` in [0, a], scalars a > 0, b >= 0."""
     x = np.asarray(x, dtype=float)
+    if x.ndim == 0:  # the flux and the root of θ(Q) call it with one x: floats, no array passes
+        value_a, value_b = _integrals_at(float(x), a, b)
+        return np.array(value_a), np.array(value_b)
     use_series = x <= 0.5 * b
     # series in (-x/b)^j, p = j + 3/2 for A and j + 5/2 for B
     xs = np.where(use_series, x, 0.0)
@@ -103,6 +106,31 @@ def _integrals(x: npt.ArrayLike, a: float, b: float) -> tuple[npt.NDArray[np.flo
     cl_a = (a + b) * (2.0 * u - 2.0 * sb * at) - (2.0 / 3.0) * u**3
     cl_b = (a + b) * 2.0 * (u**3 / 3.0 - b * u + b * sb * at) - 0.4 * u**5
     return np.where(use_series, ser_a, cl_a), np.where(use_series, ser_b, cl_b)
+
+
+def _integrals_at(x: float, a: float, b: float) -> tuple[float, float]:
+    """:func:`_integrals` at one x, operation for operation (the series stops once its terms no longer count)."""
+    if x <= 0.5 * b:
+        bs = b if b > 0 else 1.0
+        ratio = -x / bs
+        power, sum_a, sum_b = 1.0, 0.0, 0.0
+        for j in range(_SERIES_TERMS):
+            pa = j + 1.5
+            pb = j + 2.5
+            sum_a += power * (a / pa - x / (pa + 1.0))
+            sum_b += power * (a / pb - x / (pb + 1.0))
+            power = power * ratio
+            if power == 0.0:  # x = 0 (or underflow): every further term is exactly zero
+                break
+        pref = x**1.5 / bs
+        return pref * sum_a, pref * x * sum_b
+    u = math.sqrt(x)
+    sb = math.sqrt(b)
+    at = math.atan2(u, sb)
+    return (
+        (a + b) * (2.0 * u - 2.0 * sb * at) - (2.0 / 3.0) * u**3,
+        (a + b) * 2.0 * (u**3 / 3.0 - b * u + b * sb * at) - 0.4 * u**5,
+    )
 
 
 # ------------------------------------------------------------ elementary laws

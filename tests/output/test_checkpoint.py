@@ -60,7 +60,10 @@ def _fixed_snapshot(rng, *, stepped=True, exact=True):
         state = {"t": 0.1 + 0.2, "dt_next": 1e-3 / 3}
         if exact:
             state.update(du=rng.standard_normal(40), dt_prev=2.0 / 3.0)
-    return {"t": 0.1 + 0.2, "u": u, "solver_state": state}
+    snapshot = {"t": 0.1 + 0.2, "u": u, "solver_state": state}
+    if stepped:  # the event monitor's memory, with the step state
+        snapshot["monitor"] = {"peak": 1.0 / 3.0, "t_arrest": None, "accel": -0.0, "t_accel": 2.5e-300}
+    return snapshot
 
 
 def _equal(a, b):
@@ -177,6 +180,8 @@ def test_the_unversioned_format_of_622578a_reads_as_the_same_snapshot(tmp_path, 
     write_format_0(tmp_path / "old.npz", kind, snap)
     with np.load(tmp_path / "old.npz", allow_pickle=False) as ck:
         assert "format_version" not in ck.files  # it is the old layout
+    if kind == "fixed":
+        snap.pop("monitor", None)  # a fixed run's monitor memory is newer than that format
     assert _equal(read_checkpoint(tmp_path / "old.npz", kind), snap)
 
 
@@ -231,3 +236,12 @@ def test_the_checkpoint_of_the_other_kind_of_run_is_of_different_runs(tmp_path, 
     with pytest.raises(RunFileError) as info:
         read_checkpoint(path, read)
     _one_line(info.value, path, f"checkpoint of a {written} run", "different runs")
+
+
+@pytest.mark.parametrize("memory", [{"peak": None}, {"peak": 1.0, "t_arrest": "soon"}, [1.0]])
+def test_a_damaged_monitor_memory_is_refused_naming_it(tmp_path, memory):
+    snap = _fixed_snapshot(np.random.default_rng(4))
+    snap["monitor"] = memory
+    write_checkpoint(tmp_path / "checkpoint.npz", "fixed", snap)
+    with pytest.raises(RunFileError, match="event monitor"):
+        read_checkpoint(tmp_path / "checkpoint.npz", "fixed")

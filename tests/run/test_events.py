@@ -115,3 +115,21 @@ def test_a_status_carries_only_its_own_times(overrides, status, own):
         assert key in summary
         assert (summary[key] is not None) == (key in own), (key, summary[key])
     assert (summary["accel_depth"] is not None) == (status == "accelerating")
+
+
+def test_a_restored_monitor_decides_as_the_one_it_was_saved_from():
+    """A resumed run's monitor takes over the memory of the interrupted run's (checkpointed with its step state)."""
+    eq = HeapFlowPDE(Scene().with_overrides(cells=30, width=57, angle=20, initial_angle=25))
+    u = eq.initial_velocity()
+    creep = diag.creep_velocity(eq)
+    steps = [(0.0, u), (1.0, 0.5 * u), (2.0, u * creep / peak_speed(u) * 0.5)]  # flowing, slower, below creep
+    saved = FixedRunMonitor(eq, u, 0.0)
+    for (t0, u0), (t1, u1) in zip(steps[:1], steps[1:2]):
+        assert saved(u0, t0, u1, t1) is None
+    memory = saved.state()
+    restored = FixedRunMonitor(eq, steps[1][1] * 0.0, 1.0)  # built from another state: at rest, "arrested" at 1
+    assert restored.t_arrest == 1.0
+    restored.restore(memory)
+    assert restored.state() == memory and restored.t_arrest is None
+    (t0, u0), (t1, u1) = steps[1], steps[2]
+    assert restored(u0, t0, u1, t1) == saved(u0, t0, u1, t1) == "refine"  # the fall to creep lies in a long step

@@ -176,7 +176,7 @@ def test_a_stop_between_stored_times_is_checkpointed_and_resumes_as_the_uninterr
     if where == "between steps":  # set before the 40th step: stopped at its start
         _stop_after(monkeypatch, solver.ImplicitHeapSolver, "_step", 40)
     else:  # set inside the first stage of the 40th step (TR-BDF2): the step is dropped
-        _stop_after(monkeypatch, solver.ImplicitHeapSolver, "_newton", 79)
+        _stop_after(monkeypatch, solver.ImplicitHeapSolver, "count_newton", 79)
     with pytest.raises(RunInterrupted) as err:
         run_to_directory(Scene().with_overrides(**SCENE), tmp_path, plots=False)
     monkeypatch.undo()

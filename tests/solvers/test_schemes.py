@@ -1,0 +1,91 @@
+"""The regularised schemes' two forms: the compiled twin takes the Python form's step, operation for operation."""
+
+import numpy as np
+import pytest
+
+import heaptransient.solvers.fed  # noqa: F401  (registers "heap-fed")
+import heaptransient.solvers.implicit  # noqa: F401  (registers "heap-implicit")
+from heaptransient.column.fed_setup import build_pde
+from heaptransient.column.model import HeapFlowPDE
+from heaptransient.config.scene import Scene
+from heaptransient.solvers.controller import ColumnSolver
+from heaptransient.solvers.fed import FedHeapSolver
+from heaptransient.solvers.implicit import ImplicitHeapSolver
+from heaptransient.solvers.schemes import STOPPED
+from heaptransient.tools import interrupt
+
+
+def _fixed():
+    return HeapFlowPDE(Scene().with_overrides(cells=40, width=57, angle=25))
+
+
+def _fed():
+    return build_pde(Scene().with_overrides(cells=40, width=57, feed=31.5))
+
+
+def _solver(kind, eq, method):
+    """A solver whose column has run from rest to t = 2 (a flowing state; the fed surface moving)."""
+    solver = (ImplicitHeapSolver if kind == "fixed" else FedHeapSolver)(eq, method=method)
+    state = eq.make_state()
+    solver.make_stepper(state, dt=1e-3)(state, 0.0, 2.0)
+    return solver, eq.pack(state.data)
+
+
+@pytest.mark.parametrize("kind", ["fixed", "fed"])
+@pytest.mark.parametrize("method", ["trbdf2", "euler"])
+@pytest.mark.parametrize("dt", [1e-3, 0.5, 40.0])
+def test_the_compiled_twin_takes_the_python_step(kind, method, dt):
+    eq = _fixed() if kind == "fixed" else _fed()
+    solver, y0 = _solver(kind, eq, method)
+    t = 2.0
+    piece = eq.piece_of_step(t, t + dt)
+    f0 = eq.rate(y0, t, piece)
+    solver.info.update(newton_iterations=0, rhs_evaluations=0, jacobian_evaluations=0)
+    python = solver.scheme.step(y0, f0, t, dt, piece)
+    counts_python = (solver.info["newton_iterations"], solver.info["rhs_evaluations"])
+    solver.info.update(newton_iterations=0, rhs_evaluations=0, jacobian_evaluations=0)
+    fused = solver.scheme.fused(y0, f0, t, dt, piece)
+    counts_fused = (solver.info["newton_iterations"], solver.info["rhs_evaluations"])
+    assert python is not None and fused is not None
+    # on a fixed surface the BDF2 stage starts where the trapezoidal one ended: one F and J fewer
+    saved = 1 if (kind, method) == ("fixed", "trbdf2") else 0
+    assert counts_fused == (counts_python[0], counts_python[1] - saved) and counts_python[0] > 0
+    np.testing.assert_array_equal(fused[0], python[0])  # the same Newton iterates, bit for bit
+    np.testing.assert_array_equal(fused[1], python[1])
+    assert fused[2] == pytest.approx(python[2], rel=1e-13, abs=1e-300)  # the error norm sums in another order
+
+
+def test_the_controller_takes_the_compiled_form_only_on_its_own_linear_algebra():
+    class OwnNewton(ImplicitHeapSolver):
+        name = ""
+
+        def _newton(self, *args, **kwargs):
+            return ColumnSolver._newton(self, *args, **kwargs)
+
+    eq = _fixed()
+    assert ImplicitHeapSolver(eq)._fused
+    assert not OwnNewton(eq)._fused
+
+
+def test_a_stop_request_between_the_compiled_stages_drops_the_step(monkeypatch):
+    eq = _fixed()
+    solver, y0 = _solver("fixed", eq, "trbdf2")
+    monkeypatch.setattr(interrupt, "requested", True)
+    assert solver.scheme.fused(y0, eq.rate(y0, 2.0), 2.0, 0.1, None) is STOPPED
+
+
+def test_a_whole_run_is_the_same_by_either_form():
+    """Steps, Newton iterations and the final state of a relaxation from rest, compiled against Python."""
+    runs = {}
+    for fused in (True, False):
+        eq = _fixed()
+        state = eq.make_state()
+        solver = ImplicitHeapSolver(eq)
+        solver._fused = fused
+        stepper = solver.make_stepper(state, dt=1e-3)
+        stepper(state, 0.0, 200.0)
+        runs[fused] = (solver.info["steps"], solver.info["newton_iterations"], state.data.copy())
+    assert runs[True][:2] == runs[False][:2]
+    # each step is the same to the last bit but for the error norm (summed in another order, 1e-16):
+    # over ~90 adaptive steps that round-off feeds back through the step sizes to ~1e-10
+    np.testing.assert_allclose(runs[True][2], runs[False][2], rtol=1e-9, atol=0)
