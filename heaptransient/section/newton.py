@@ -1,0 +1,190 @@
+r"""The section's Newton solve: the column's Newton with a sparse Newton matrix.
+
+It solves :math:`R(y) = My - hF(y) - c = 0` exactly as the compiled column Newton
+(:func:`heaptransient.solvers.newton.newton`) does — the same full step unless it
+overshoots the minimum along δ (:math:`g(1) > |g(0)|/2`, :math:`g(\lambda) = \delta\cdot R(y + \lambda\delta)`),
+then the Illinois regula falsi of :func:`~heaptransient.solvers.newton.falsi_point` and
+:func:`~heaptransient.solvers.newton.falsi_update`; the same convergence test (RMS of
+λδ/sc ≤ tol) — with F and its Jacobian from the compiled
+:func:`heaptransient.section.operator.section_force` and the direction from a sparse
+solve of :math:`(M - hJ)\delta = -R` (:class:`NewtonMatrix`).
+
+The Newton matrix is a non-singular M-matrix-like operator (M positive, −hJ with a
+negative semi-definite symmetric part) but not symmetric (the tangential gradients):
+``"lu"`` factorises it with SuperLU (its pattern is fixed, so the fill-reducing ordering is
+the only set-up); ``"amg"`` runs GMRES preconditioned by a pyamg smoothed-aggregation
+hierarchy, built at the first iteration of a Newton solve and reused by the later ones
+(only the values change, slowly); ``"auto"`` chooses by size (:data:`AMG_FROM`).
+
+With ``reuse`` (the ``"chord"`` Newton of :class:`~heaptransient.section.solver.SectionSolver`)
+the factorisation is kept while h is unchanged — across the iterations, the two stages of a
+TR-BDF2 step (both have M − dhJ) and the error filter — and refreshed with the current J when an
+update fails to shrink by :data:`CHORD_CONTRACTION` or a solve fails. The residual, the line
+search and the convergence test are unchanged; only the direction comes from an older J.
+
+Measured (``benchmarks/section_newton_cost.py``, W* = 57, γ̇ε = 10⁻³, graded grids): SuperLU
+costs 1 ms at 500 cells, 20 ms at 8700, 320 ms at 7·10⁴ (∝ cells^1.28), the assembly of F
+and J 7 ms at 7·10⁴ (∝ cells^1.0); the AMG-GMRES solve is 10–100× slower at every size (the
+viscosity varies by 10³ across the yield surface and the graded cells are anisotropic: the
+aggregation preconditioner needs hundreds of GMRES iterations), so ``"auto"`` is SuperLU.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from heaptransient.solvers.newton import FAILED, OK, falsi_point, falsi_update
+
+AMG_FROM = math.inf
+"""Cells from which ``"auto"`` uses the AMG-preconditioned GMRES instead of SuperLU: never (measured, module docstring)."""
+LINEAR_SOLVERS = ("auto", "lu", "amg")
+CHORD_CONTRACTION = 0.3
+"""With a kept factorisation (``reuse``): an update larger than this fraction of the previous one refreshes it."""
+
+
+class NewtonMatrix:
+    """:math:`A = \\mathrm{diag}(M) - hJ` on the operator's CSR pattern, and solves with it.
+
+    ``operator`` is a :class:`~heaptransient.section.operator.SectionOperator`; ``linear`` one of
+    :data:`LINEAR_SOLVERS`.
+    """
+
+    def __init__(self, operator: Any, mass: np.ndarray, linear: str = "auto", reuse: bool = False) -> None:
+        if linear not in LINEAR_SOLVERS:
+            raise ValueError(f"linear = {linear!r} is not known; choose one of {', '.join(LINEAR_SOLVERS)}")
+        self.operator, self.mass = operator, mass
+        self.kind = ("amg" if mass.size >= AMG_FROM else "lu") if linear == "auto" else linear
+        self.values = np.empty(operator.nonzeros)
+        self._amg: Any = None
+        self.setups = 0
+        self.reuse = reuse and self.kind == "lu"
+        """Keep the factorisation while the scale h is the same (chord Newton; :func:`sparse_newton` refreshes it)."""
+        self._factor: tuple[float, Any] | None = None
+        self.factorisations = 0
+
+    def refresh(self) -> None:
+        """Forget a kept factorisation: the next :meth:`solve` factorises the Jacobian it is given."""
+        self._factor = None
+
+    def matrix(self, scale: float, jac: np.ndarray) -> Any:
+        """A as a CSR matrix (its values in :attr:`values`)."""
+        from scipy.sparse import csr_matrix
+
+        op = self.operator
+        np.multiply(jac, -scale, out=self.values)
+        self.values[op.diagonal] += self.mass
+        n = self.mass.size
+        return csr_matrix((self.values, op.indices, op.indptr), shape=(n, n))
+
+    def new_solve(self) -> None:
+        """A new Newton solve begins: the next :meth:`solve` builds a fresh preconditioner."""
+        self._amg = None
+
+    def solve(self, scale: float, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        """A⁻¹ rhs for the Jacobian values ``jac``; None if singular or not converged."""
+        if self.kind == "lu":
+            return self._lu(scale, jac, rhs)
+        return self._krylov(self.matrix(scale, jac), rhs)
+
+    def _lu(self, scale: float, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        from scipy.sparse import csc_matrix
+        from scipy.sparse.linalg import splu
+
+        kept = self._factor
+        if kept is not None and kept[0] == scale:
+            lu = kept[1]
+        else:
+            a = self.matrix(scale, jac)
+            op = self.operator
+            # the CSR arrays of A read as CSC are Aᵀ: factorise that and solve the transposed system
+            transposed = csc_matrix((a.data, op.indices, op.indptr), shape=a.shape)
+            try:
+                lu = splu(transposed, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+            except RuntimeError:  # exactly singular
+                return None
+            self.factorisations += 1
+            self._factor = (scale, lu) if self.reuse else None
+        x = lu.solve(rhs, trans="T")
+        return x if np.all(np.isfinite(x)) else None
+
+    def _krylov(self, a: Any, rhs: np.ndarray) -> np.ndarray | None:
+        import pyamg
+        from scipy.sparse.linalg import gmres
+
+        if self._amg is None:
+            self._amg = pyamg.smoothed_aggregation_solver(a, symmetry="nonsymmetric", max_coarse=500)
+            self.setups += 1
+        x, info = gmres(a, rhs, M=self._amg.aspreconditioner(cycle="V"), rtol=1e-12, atol=0.0, restart=40, maxiter=10)
+        if info != 0 or not np.all(np.isfinite(x)):
+            return None
+        return np.asarray(x)
+
+
+def sparse_newton(
+    operator: Any,
+    matrix: NewtonMatrix,
+    y: np.ndarray,
+    const: np.ndarray,
+    scale: float,
+    mass: np.ndarray,
+    sc: np.ndarray,
+    tol: float,
+    max_iter: int,
+    counts: np.ndarray,
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """Solve M y − scale·F(y) − const = 0 in place from ``y`` (module docstring).
+
+    Returns (:data:`~heaptransient.solvers.newton.OK` or ``FAILED``, F(y), the Jacobian's
+    values at y); ``counts`` += (Newton iterations, F evaluations, J evaluations).
+    """
+    rate, jac = operator.force_and_jacobian(y)
+    res = mass * y - scale * rate - const
+    counts[1] += 1
+    counts[2] += 1
+    matrix.new_solve()
+    last_norm = math.inf
+    for _ in range(max_iter):
+        delta = matrix.solve(scale, jac, -res)
+        counts[0] += 1
+        if delta is None or not math.isfinite(float(np.dot(delta, delta))):
+            return FAILED, rate, jac
+        g0 = float(np.dot(delta, res))  # < 0: descent
+        lam = 1.0
+        trial = y + delta
+        rate, jac = operator.force_and_jacobian(trial)
+        res_new = mass * trial - scale * rate - const
+        counts[1] += 1
+        counts[2] += 1
+        g1 = float(np.dot(delta, res_new))
+        if g0 < 0 and g1 > 0.5 * abs(g0):
+            # regula falsi on the increasing g(λ) = δ·R(y + λδ)
+            lo, g_lo, hi, g_hi, side = 0.0, g0, 1.0, g1, 0
+            for _ in range(30):
+                lam = falsi_point(lo, g_lo, hi, g_hi)
+                trial = y + lam * delta
+                res_new = mass * trial - scale * operator.force(trial) - const
+                counts[1] += 1
+                value = float(np.dot(delta, res_new))
+                if abs(value) <= 0.5 * abs(g0):
+                    break
+                lo, g_lo, hi, g_hi, side = falsi_update(lo, g_lo, hi, g_hi, side, lam, value)
+            trial = y + lam * delta
+            rate, jac = operator.force_and_jacobian(trial)
+            res_new = mass * trial - scale * rate - const
+            counts[1] += 1
+            counts[2] += 1
+        if not np.all(np.isfinite(res_new)):
+            return FAILED, rate, jac
+        norm = math.sqrt(float(np.mean((lam * delta / sc) ** 2)))
+        y[:] = trial
+        res = res_new
+        if norm <= tol:
+            return OK, rate, jac
+        if matrix.reuse and norm > CHORD_CONTRACTION * last_norm:
+            matrix.refresh()  # a kept factorisation that no longer contracts: the next solve takes the current J
+        last_norm = norm
+    matrix.refresh()
+    return FAILED, rate, jac
