@@ -19,15 +19,22 @@ For a velocity profile u on the grid of a :class:`~heaptransient.column.model.He
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import numpy.typing as npt
+
+if TYPE_CHECKING:
+    from heaptransient.column.model import HeapFlowPDE as ColumnPDE  # a fixed column: its angle is known
+    from heaptransient.config.scene import Numerics
 
 STATUSES = ("steady", "arrested", "accelerating", "unfinished", "interrupted")
 
 FIELDS = ("v_surf", "q", "h", "kinetic_energy", "dissipation", "gravity_power", "residual")
 
 
-def front_depth(eq, u):
+def front_depth(eq: ColumnPDE, u: np.ndarray) -> float:
     r"""Depth where the moving layer meets exactly static cells (exact mode).
 
     Near a yield front the profile is :math:`u \approx c(h-z)^2`, so :math:`\sqrt u` is
@@ -47,7 +54,7 @@ def front_depth(eq, u):
     return float(z[k] + rb * (z[k] - z[k - 1]) / (ra - rb))
 
 
-def _exact_stress_ratio(eq, u):
+def _exact_stress_ratio(eq: ColumnPDE, u: np.ndarray) -> np.ndarray:
     """|τ|/P on the faces of an exact-mode profile: μs + ψ'(γ̇)/P where sheared, ≤ μs where rigid."""
     m = eq.scene.material
     padded = np.append(u, 0.0)
@@ -56,7 +63,7 @@ def _exact_stress_ratio(eq, u):
     return np.where(gamma > 0, m.mu_s + (m.mu_2 - m.mu_s) * gamma / (scale + gamma), 0.0)
 
 
-def yield_depth(eq, u):
+def yield_depth(eq: ColumnPDE, u: np.ndarray) -> float:
     """Deepest depth at which |τ|/P reaches μs (0 when the whole column is below it).
 
     Regularised modes: linear interpolation of |τ|/P − μs between faces. Exact mode:
@@ -81,13 +88,13 @@ def yield_depth(eq, u):
     return float(_yield_depth_rows(eq, tau[None, :])[0])
 
 
-def diagnose(eq, u, t=0.0):
+def diagnose(eq: ColumnPDE, u: npt.ArrayLike, t: float = 0.0) -> dict[str, float]:
     """All scalar diagnostics of profile ``u`` (a dict keyed by :data:`FIELDS`)."""
     rows = diagnose_rows(eq, np.asarray(u)[None, :], np.array([t]))
     return {key: float(values[0]) for key, values in rows.items()}
 
 
-def _row_forces(eq, profiles, times):
+def _row_forces(eq: ColumnPDE, profiles: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     r"""F of every row of ``profiles`` (count, cells), and the dissipation of each row.
 
     Each effect adds its numpy form (:meth:`~heaptransient.column.effects.base.Effect.contribute`)
@@ -112,7 +119,7 @@ def _row_forces(eq, profiles, times):
     return force, dissipation
 
 
-def _yield_depth_rows(eq, tau):
+def _yield_depth_rows(eq: ColumnPDE, tau: np.ndarray) -> np.ndarray:
     """:func:`yield_depth` of every row from its face stresses (regularised modes)."""
     mu_s = eq.scene.material.mu_s
     ratio = np.abs(tau) / eq.stress.pressure
@@ -131,7 +138,9 @@ def _yield_depth_rows(eq, tau):
     return out
 
 
-def diagnose_rows(eq, profiles, times, residuals=None):
+def diagnose_rows(
+    eq: ColumnPDE, profiles: npt.ArrayLike, times: npt.ArrayLike, residuals: Sequence[float] | None = None
+) -> dict[str, np.ndarray]:
     """:func:`diagnose` of every row of ``profiles`` (count, cells) at ``times``, as arrays keyed by :data:`FIELDS`.
 
     ``residuals`` are the steady residuals of the rows when already known (the
@@ -141,7 +150,7 @@ def diagnose_rows(eq, profiles, times, residuals=None):
     times = np.asarray(times, dtype=float)
     grid, m = eq.grid, eq.scene.material
     force, dissipation = _row_forces(eq, profiles, times)
-    q = grid.integrate(profiles)
+    q = np.asarray(grid.integrate(profiles))
     if eq.exact:
         h = np.array([yield_depth(eq, u) for u in profiles])
     else:
@@ -151,17 +160,17 @@ def diagnose_rows(eq, profiles, times, residuals=None):
     elif residuals is None:
         residuals = np.sqrt(np.sum(force * force / grid.widths, axis=-1) / grid.depth) / (eq.phi * eq.sin_theta)
     return {
-        "v_surf": grid.surface_value(profiles),
+        "v_surf": np.asarray(grid.surface_value(profiles)),
         "q": q,
         "h": h,
-        "kinetic_energy": 0.5 * m.phi * grid.integrate(profiles * profiles),
+        "kinetic_energy": 0.5 * m.phi * np.asarray(grid.integrate(profiles * profiles)),
         "dissipation": dissipation,
         "gravity_power": m.phi * eq.sin_theta * q,
         "residual": np.asarray(residuals, dtype=float),
     }
 
 
-def creep_velocity(eq):
+def creep_velocity(eq: ColumnPDE) -> float:
     """Velocity below which the regularised flow counts as arrested (creep of the static bed)."""
     num = eq.scene.numerics
     if eq.exact:
@@ -169,7 +178,7 @@ def creep_velocity(eq):
     return num.creep_velocity(eq.grid.depth)
 
 
-def late_acceleration(times, v_surf, fraction=0.2):
+def late_acceleration(times: npt.ArrayLike, v_surf: npt.ArrayLike, fraction: float = 0.2) -> float | None:
     """Mean surface acceleration over the last ``fraction`` of the run's duration (None if too short)."""
     times, v_surf = np.asarray(times), np.asarray(v_surf)
     if times.size < 3:
@@ -180,16 +189,16 @@ def late_acceleration(times, v_surf, fraction=0.2):
     return float(np.polyfit(times[window], v_surf[window], 1)[0])
 
 
-def first_time(times, mask):
+def first_time(times: npt.ArrayLike, mask: npt.ArrayLike) -> float | None:
     """First time from which ``mask`` holds to the end (``None`` if it does not hold at the end)."""
-    mask = np.asarray(mask, dtype=bool)
+    times, mask = np.asarray(times, dtype=float), np.asarray(mask, dtype=bool)
     if mask.size == 0 or not mask[-1]:
         return None
     bad = np.nonzero(~mask)[0]
     return float(times[0] if bad.size == 0 else times[bad[-1] + 1])
 
 
-def predicted_surface_acceleration(eq):
+def predicted_surface_acceleration(eq: ColumnPDE) -> float:
     r"""Asymptotic surface acceleration of an unbalanced layer, :math:`\cos\theta(\tan\theta - \mu_2)` (0 below θ2).
 
     At the surface P → 0, so I → ∞ and μ → μ2 from below: the surface accelerates
@@ -199,13 +208,13 @@ def predicted_surface_acceleration(eq):
     return max(0.0, eq.cos_theta * (eq.tan_theta - m.mu_2))
 
 
-def relative_error(value, reference):
+def relative_error(value: float, reference: float | None) -> float | None:
     if reference is None or not math.isfinite(reference) or reference == 0:
         return None
     return float(value / reference - 1.0)
 
 
-def solver_summary(info, numerics, grid_depth):
+def solver_summary(info: Mapping[str, Any], numerics: Numerics, grid_depth: float) -> dict[str, Any]:
     """The ``"solver"`` entry of a run summary: counts of the solver's ``info`` and the numerics used."""
     return {
         "method": info.get("method"),

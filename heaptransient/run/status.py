@@ -121,6 +121,8 @@ def _stored_arrest_time(result: Any, creep: float) -> float | None:
     """The arrest crossing between the stored states around it (a resumed run that started arrested)."""
     peak = np.maximum(np.max(result.u, axis=1), -np.min(result.u, axis=1))
     first = diag.first_time(result.times, peak <= creep)
+    if first is None:  # not at rest at the end (the caller found the last state arrested: not reached)
+        return None
     i = int(np.searchsorted(result.times, first))
     if i == 0 or creep <= 0:
         return first

@@ -61,7 +61,7 @@ if TYPE_CHECKING:
 class FluxAboveMaximum(InputError):
     """No steady flow carries the flux: above Q_max the surface steepens past θ2 and the layer accelerates."""
 
-    def __init__(self, q: float, q_max: float, width: float | None):
+    def __init__(self, q: float, q_max: float, width: float | None) -> None:
         where = "without side walls" if width is None else f"for W* = {width:g}"
         super().__init__(
             f"flux = {q:.6g} exceeds the largest steady flux Q_max = {q_max:.6g} {where}: no surface angle "
