@@ -44,17 +44,16 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
+import numpy.typing as npt
 
 from heaptransient.errors import InputError
 from heaptransient.theory.rheology import inertial_number
 from heaptransient.theory.units import GRAVITY
 
 if TYPE_CHECKING:
-    import numpy.typing as npt
-
     from heaptransient.theory.protocols import Material
 
 
@@ -76,61 +75,54 @@ _SERIES_TERMS = 64  # ratio x/b <= 1/2: 0.5**64 ~ 5e-20
 
 
 # ---------------------------------------------------------------- integrals
-def _integrals(x: npt.ArrayLike, a: float, b: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    r"""Return :math:`(\mathcal A(x), \mathcal B(x))` for arrays ``x`` in [0, a], scalars a > 0, b >= 0."""
-    x = np.asarray(x, dtype=float)
-    if x.ndim == 0:  # the flux and the root of θ(Q) call it with one x: floats, no array passes
-        value_a, value_b = _integrals_at(float(x), a, b)
-        return np.array(value_a), np.array(value_b)
-    use_series = x <= 0.5 * b
-    # series in (-x/b)^j, p = j + 3/2 for A and j + 5/2 for B
-    xs = np.where(use_series, x, 0.0)
+Value = TypeVar("Value", float, npt.NDArray[np.float64])
+
+
+def _series(x: Value, a: float, b: float) -> tuple[Value, Value]:
+    r"""(A, B) by their series in :math:`(-x/b)^j` (:math:`p = j + 3/2` for A, :math:`j + 5/2` for B): x ≤ b/2.
+
+    The same operations on a float or elementwise on an array (x = 0 gives 0).
+    """
     bs = b if b > 0 else 1.0
-    ratio = -xs / bs
-    power = np.ones_like(xs)
-    sum_a = np.zeros_like(xs)
-    sum_b = np.zeros_like(xs)
+    ratio = -x / bs
+    power = x * 0.0 + 1.0
+    sum_a = x * 0.0
+    sum_b = x * 0.0
     for j in range(_SERIES_TERMS):
         pa = j + 1.5
         pb = j + 2.5
-        sum_a += power * (a / pa - xs / (pa + 1.0))
-        sum_b += power * (a / pb - xs / (pb + 1.0))
+        sum_a += power * (a / pa - x / (pa + 1.0))
+        sum_b += power * (a / pb - x / (pb + 1.0))
         power = power * ratio
-    pref = xs**1.5 / bs
-    ser_a = pref * sum_a
-    ser_b = pref * xs * sum_b
-    # closed form (a - s)/(b + s) = (a + b)/(b + s) - 1, used where b < 2x
-    u = np.sqrt(np.where(use_series, 0.0, x))
+    pref = x**1.5 / bs
+    return pref * sum_a, pref * x * sum_b
+
+
+def _closed(u: Value, a: float, b: float) -> tuple[Value, Value]:
+    r"""(A, B) in closed form at :math:`u = \sqrt x` (:math:`(a - s)/(b + s) = (a + b)/(b + s) - 1`): b < 2x."""
     sb = math.sqrt(b)
     at = np.arctan2(u, sb)
-    cl_a = (a + b) * (2.0 * u - 2.0 * sb * at) - (2.0 / 3.0) * u**3
-    cl_b = (a + b) * 2.0 * (u**3 / 3.0 - b * u + b * sb * at) - 0.4 * u**5
-    return np.where(use_series, ser_a, cl_a), np.where(use_series, ser_b, cl_b)
-
-
-def _integrals_at(x: float, a: float, b: float) -> tuple[float, float]:
-    """:func:`_integrals` at one x, operation for operation (the series stops once its terms no longer count)."""
-    if x <= 0.5 * b:
-        bs = b if b > 0 else 1.0
-        ratio = -x / bs
-        power, sum_a, sum_b = 1.0, 0.0, 0.0
-        for j in range(_SERIES_TERMS):
-            pa = j + 1.5
-            pb = j + 2.5
-            sum_a += power * (a / pa - x / (pa + 1.0))
-            sum_b += power * (a / pb - x / (pb + 1.0))
-            power = power * ratio
-            if power == 0.0:  # x = 0 (or underflow): every further term is exactly zero
-                break
-        pref = x**1.5 / bs
-        return pref * sum_a, pref * x * sum_b
-    u = math.sqrt(x)
-    sb = math.sqrt(b)
-    at = math.atan2(u, sb)
     return (
         (a + b) * (2.0 * u - 2.0 * sb * at) - (2.0 / 3.0) * u**3,
         (a + b) * 2.0 * (u**3 / 3.0 - b * u + b * sb * at) - 0.4 * u**5,
     )
+
+
+def _integrals(x: npt.ArrayLike, a: float, b: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    r"""Return :math:`(\mathcal A(x), \mathcal B(x))` for arrays ``x`` in [0, a], scalars a > 0, b >= 0.
+
+    The series where x ≤ b/2, the closed form elsewhere (each where it does not cancel).
+    One x (the flux, the root of θ(Q)) is computed on floats: no array passes.
+    """
+    x = np.asarray(x, dtype=float)
+    if x.ndim == 0:
+        xv = float(x)
+        va, vb = _series(xv, a, b) if xv <= 0.5 * b else _closed(math.sqrt(xv), a, b)
+        return np.array(va, dtype=float), np.array(vb, dtype=float)
+    use_series = x <= 0.5 * b
+    ser_a, ser_b = _series(np.where(use_series, x, 0.0), a, b)
+    cl_a, cl_b = _closed(np.sqrt(np.where(use_series, 0.0, x)), a, b)
+    return np.where(use_series, ser_a, cl_a), np.where(use_series, ser_b, cl_b)
 
 
 # ------------------------------------------------------------ elementary laws
