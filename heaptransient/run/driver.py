@@ -40,6 +40,8 @@ class Phase:
     resume_state: dict | None = None
     options: dict = field(default_factory=dict)
     """The solver (``solver``, ``method``) and its tolerances (``rtol``, ``atol``)."""
+    first_step: float | None = None
+    """The solver's first step, when it is not ``dt`` (:func:`first_dt`)."""
 
 
 @dataclass
@@ -86,16 +88,17 @@ def solver_options(eq: Any, numerics: Any) -> dict[str, Any]:
     return {"solver": "heap-implicit", "method": numerics.method, **tolerances}
 
 
-def first_dt(dt: float, t: float, later: np.ndarray, resumed: bool) -> float:
+def first_dt(dt: float, t: float, later: np.ndarray) -> float:
     """The dt handed to py-pde for a phase starting at t before the stored times ``later``.
 
-    py-pde fires a tracker within half of this dt of its time: from a resumed t that
-    is not a stored time it must be smaller than the gap to the next one, or the next
-    stored time fires at t (a duplicate row, a missing state). The resumed solver takes
-    its step size from its solver state, so only an unresumed phase starts with ``dt``.
+    py-pde fires a tracker within half of this dt of its time, so it must be smaller
+    than the gap to the next stored time, or that stored time fires at t (a duplicate
+    row, a missing state): from a resumed t that is not a stored time, and at the start
+    of a fed run's next phase, whose first step is the last one of the phase before
+    (given to the solver as ``Phase.first_step``).
     """
     ahead = later[later > t]  # a resume at a stored time not yet stored stores t itself first
-    if not resumed or not len(ahead):
+    if not len(ahead):
         return dt
     return min(dt, 1e-3 * (ahead[0] - t))
 
@@ -111,6 +114,7 @@ def solve_phase(phase: Phase) -> Outcome:
         tracker=phase.trackers,
         ret_info=True,
         resume_state=phase.resume_state,
+        **({} if phase.first_step is None else {"first_step": phase.first_step}),
         **phase.options,
     )
     # py-pde's controller catches Ctrl-C, finalises the trackers and returns what it has

@@ -494,11 +494,12 @@ class _FedPlan:
             state,
             t,
             self.scene.run.t_end,
-            first_dt(self.dt, t, later, self.solver_state is not None),
+            first_dt(self.dt, t, later),
             [recorder, *self.trackers, self.steady_stop],
             monitor,
             resume_state=self.solver_state,
             options=solver_options(eq, self.scene.numerics),
+            first_step=self.dt,
         )
 
     def after(self, outcome: Outcome) -> Phase | None:

@@ -175,11 +175,12 @@ class _FixedPlan:
             state,
             t_start,
             run.t_end,
-            first_dt(1e-4, t_start, times, t_start > 0),
+            first_dt(1e-4, t_start, times),
             [self.recorder, *trackers, self.stop],
             self.monitor,
             resume_state=solver_state,
             options=solver_options(eq, eq.scene.numerics),
+            first_step=1e-4,
         )
 
     def first(self) -> Phase:

@@ -80,6 +80,7 @@ class ColumnSolver(SolverBase):
         newton_tol: float = 1e-3,
         newton_max_iter: int = 25,
         resume_state: dict[str, Any] | None = None,
+        first_step: float | None = None,
     ) -> None:
         super().__init__(pde, backend="numpy")  # type: ignore[arg-type]  # a Column is a PDEBase
         if not hasattr(pde, "compiled"):
@@ -99,6 +100,9 @@ class ColumnSolver(SolverBase):
         self.dt_min, self.dt_max = dt_min, dt_max
         self.newton_tol, self.newton_max_iter = newton_tol, newton_max_iter
         self.resume_state = resume_state  # solver_state of an interrupted run, to continue it exactly
+        # the first step when it is not py-pde's dt: py-pde fires a tracker within dt/2 of its time,
+        # so the dt it is given must stay below the gap to the next stored time
+        self.first_step = first_step
         self._counts = np.zeros(3, dtype=np.int64)
         self._border = pde.border
         n = pde.cells
@@ -240,7 +244,7 @@ class ColumnSolver(SolverBase):
             history_t=[],
             history_residual=[],
             dt_last=float(dt),
-            dt_next=float(dt),
+            dt_next=float(dt if self.first_step is None else self.first_step),
             dt_max_accepted=0.0,
             stop=None,
             event_refinements=0,

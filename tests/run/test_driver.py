@@ -8,7 +8,7 @@ from pde.trackers.interrupts import FixedInterrupts
 from heaptransient import Scene
 from heaptransient.column.fed_setup import build_pde
 from heaptransient.column.model import HeapFlowPDE
-from heaptransient.run.driver import Phase, drive, first_dt, solver_options
+from heaptransient.run.driver import Phase, drive, first_dt, solve_phase, solver_options
 
 SCENE = Scene().with_overrides(cells=30, t_end=4.0)
 
@@ -56,12 +56,30 @@ def test_phases_that_go_on_from_each_other_take_the_steps_of_one_solve_landing_a
     assert outcomes[-1].t_reached == 4.0 and outcomes[-1].stop is None
 
 
-def test_a_resumed_phase_starts_with_a_dt_below_the_gap_to_its_next_stored_time():
+def test_py_pde_is_handed_a_dt_below_the_gap_to_the_next_stored_time():
     later = np.array([3.0, 4.0])
-    assert first_dt(1e-4, 2.5, later, resumed=False) == 1e-4
-    assert first_dt(1e-4, 2.5, later, resumed=True) == 1e-4
-    assert first_dt(1e-4, 2.99999, later, resumed=True) == pytest.approx(1e-3 * 1e-5)
-    assert first_dt(1e-4, 2.99999, later[:0], resumed=True) == 1e-4
+    assert first_dt(1e-4, 2.5, later) == 1e-4
+    assert first_dt(1e-4, 2.99999, later) == pytest.approx(1e-3 * 1e-5)
+    assert first_dt(1e-4, 2.99999, later[:0]) == 1e-4
+    assert first_dt(50.0, 1985.1, np.array([1990.0])) == pytest.approx(1e-3 * 4.9)
+
+
+def test_a_phase_with_a_long_first_step_stores_the_next_time_at_that_time():
+    """A fed run's next phase starts with the last step of the one before (here 0.5): py-pde, given that
+    as its dt, fired the stored time 0.1 at the phase's start t = 0 (a row at 0, none at 0.1)."""
+    import pde
+
+    eq = HeapFlowPDE(SCENE)
+    later = np.array([0.1, 0.6])
+    storage = pde.MemoryStorage()
+    phase = Phase(
+        eq, eq.make_state(), 0.0, 0.6, first_dt(0.5, 0.0, later), [storage.tracker(FixedInterrupts(later))],
+        None, options=solver_options(eq, SCENE.numerics), first_step=0.5,
+    )  # fmt: skip
+    outcome = solve_phase(phase)
+    assert storage.times == pytest.approx([0.1, 0.6], abs=1e-12)
+    assert outcome.info["history_t"][0] <= 0.1 + 1e-12  # the first step was the long one, cut at the stored time
+    assert outcome.info["dt_max_accepted"] >= 0.1 - 1e-12
 
 
 def test_each_column_gets_its_solver():
