@@ -117,6 +117,8 @@ def run_to_directory(
     """
     from heaptransient.run.resources import check_fits
 
+    if animate and scene.numerics.model == "section":
+        raise InputError("--animate: a section run (model=section) has no animation yet; run it without --animate")
     run_dir = new_run_dir(scene, out_dir, root, overwrite=overwrite, label=label)
     # building the column allocates a dozen arrays per cell: 10^9 cells were killed by the OOM killer there
     check_fits(scene, run_dir, max_memory=max_memory, plots=plots, animate=animate)
@@ -272,8 +274,10 @@ def _write_netcdf(run_dir: Path, finished: tuple[Any, dict[str, Any], Any] | Non
 
 
 def _column(scene: Any) -> _FixedColumn | _FedColumn:
-    """The column of ``scene``, built (and so checked): fed if it has a feed, else fixed."""
-    return _FixedColumn(scene) if scene.feed is None else _FedColumn(scene)
+    """The column of ``scene``, built (and so checked): fed if it has a feed, a section, or else fixed."""
+    if scene.feed is not None:
+        return _FedColumn(scene)
+    return _SectionColumn(scene) if scene.numerics.model == "section" else _FixedColumn(scene)
 
 
 class _FixedColumn:
@@ -286,8 +290,9 @@ class _FixedColumn:
         from heaptransient.run.diagnostics import FIELDS
 
         self.scene, self.eq = scene, HeapFlowPDE(scene)
-        self.fields = FIELDS
+        self.fields: tuple[str, ...] = FIELDS
         self.cells = self.eq.grid.centres.size
+        self.diagnose: Any = None  # the column's rows (heaptransient.run.diagnostics.diagnose)
         self.info = storage_info(scene, self.eq.grid.centres, self.eq.grid.faces, self.eq.steady)
 
     def check_checkpoint(self, snapshot: dict[str, Any], path: Path) -> None:
@@ -314,7 +319,7 @@ class _FixedColumn:
             t0, stored = resume[0]["t"], resume[1][0]
             times = self.scene.run.times_still_to_store(t0, float(stored[-1]) if len(stored) else -math.inf)
         trackers = [
-            CsvDiagnostics(eq, out.table, FixedInterrupts(times)),
+            CsvDiagnostics(eq, out.table, FixedInterrupts(times), self.diagnose),
             CheckpointTracker(eq, out.checkpoints, FixedInterrupts(times)),
         ]
         bar = ProgressBar(eq, FixedInterrupts(times)) if progress else None
@@ -333,6 +338,30 @@ class _FixedColumn:
             out.checkpoints.offer(fixed_snapshot(eq, final.data, t_reached))
             out.checkpoints.flush()
         return result, t_reached
+
+
+class _SectionColumn(_FixedColumn):
+    """The cross-channel section (:class:`~heaptransient.section.heap.HeapSectionPDE`), run as a fixed surface.
+
+    ``states.h5`` holds the fields u(y, z) (N_y, N_z) with their depths and across-channel
+    positions (``y``, ``y_faces``) beside the column's attributes, ``states.nc`` u(t, y, z), its
+    plots ``section.png`` and ``timeseries.png``; the checkpoint u(y, z) flat. The animation, of depth
+    profiles, is not made for it (yet: :func:`run_to_directory` refuses ``animate``).
+    """
+
+    def __init__(self, scene: Any) -> None:
+        from heaptransient.run.section_diagnostics import FIELDS, diagnose
+        from heaptransient.section.heap import HeapSectionPDE
+
+        eq = HeapSectionPDE(scene)
+        self.scene, self.eq = scene, eq  # type: ignore[assignment]  # the section, run as a fixed surface
+        self.diagnose = diagnose
+        grid = eq.grid
+        self.fields = FIELDS
+        self.cells = grid.cells
+        depth = grid.depth
+        info = storage_info(scene, depth.centres, depth.faces, self.eq.steady)
+        self.info = {**info, "y": grid.y_centres.tolist(), "y_faces": grid.y_faces.tolist(), "model": "section"}
 
 
 class _FedColumn:

@@ -130,6 +130,26 @@ CASES: list[Case] = [
     Case("angle and flux together", ("run", "flux=1", "angle=25"), says=("drive.angle", "drive.flux")),
     Case("no walls and no bottom", ("run", "width=none"), says=("bottom.depth", "rigid bottom")),
     Case("grid shallower than the layer", ("run", "grid_depth=10"), says=("numerics.depth = 10", "grid_depth=")),
+    Case(
+        "section without side walls",
+        ("run", "model=section", "width=none", "bottom=20"),
+        says=("channel.width", "width="),
+    ),
+    Case(
+        "section too coarse for the wall layer",
+        ("run", "model=section", "width=570", "flux=1", "cells_y=8"),
+        says=("numerics.cells_y = 8", "wall layer", "cells_y ≥ 30"),
+    ),  # fmt: skip
+    Case("section with a feed", ("run", "model=section", "feed=31.5"), says=("feed = 31.5", "feed=none")),
+    Case(
+        "section with exact yield",
+        ("run", "model=section", "regularisation=exact"),
+        says=("numerics.regularisation", "regularised stress"),
+    ),  # fmt: skip
+    Case("no-slip walls on the column", ("run", "wall=noslip"), says=("channel.wall = 'noslip'", "model=section")),
+    Case(
+        "odd cells_y on the half channel", ("run", "model=section", "cells_y=9"), says=("numerics.cells_y = 9", "even")
+    ),
     Case("unknown scenario", ("run", "no_such_scenario"), says=("no_such_scenario", "not found")),
     Case(
         "exact yield on a fed heap",
@@ -243,6 +263,13 @@ CASES: list[Case] = [
     # resources
     Case("10⁹ cells", ("run", "cells=1e9"), says=("cells = 1000000000", "memory", "--max-memory"), group=LIMITS),
     Case("10⁹ cells, fed", ("run", "feed=31.5", "cells=1e9"), says=("cells = 1000000000", "memory"), group=LIMITS),
+    Case("animate a section", ("run", "model=section", "--animate"), says=("--animate", "model=section")),
+    Case(
+        "10⁸ cells in a section",
+        ("run", "model=section", "cells=1e5", "cells_y=2000"),
+        says=("cells_y = 2000", "memory"),
+        group=LIMITS,
+    ),  # fmt: skip
     Case("a state every 1e-6", ("run", "t_store=1e-6"), says=("t_store", "t_end"), group=LIMITS),
     Case(
         "--max-memory not positive", ("run", "--max-memory", "0"), says=("max_memory = 0", "--max-memory"), group=LIMITS

@@ -235,3 +235,28 @@ def test_a_resume_from_a_stored_time_stores_every_later_time_once(tmp_path, kind
     np.testing.assert_array_equal(rows["t"], ref_rows["t"])
     np.testing.assert_array_equal(rows["v_surf"], ref_rows["v_surf"])
     np.testing.assert_array_equal(resumed.times, reference.times)
+
+
+def test_a_section_run_stops_keeps_its_states_and_resumes_as_the_uninterrupted_run(tmp_path):
+    """model=section: a stop (as SIGTERM) after the 12th row, then --resume: the uninterrupted run, bit for bit."""
+    from heaptransient.output.writer import DiagnosticsTable
+
+    scene = Scene().with_overrides(
+        model="section", width=19, angle=24, bottom=10, cells=16, cells_y=8, eps=1e-3, t_end=300, steady_tol=1e-6
+    )
+    reference, ref_dir = run_to_directory(scene, tmp_path / "whole", plots=False)
+    assert reference.status == "steady"
+    with stop_after(DiagnosticsTable, "write", 12), pytest.raises(RunInterrupted):
+        run_to_directory(scene, tmp_path / "cut", plots=False)
+    cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert cut["status"] == "interrupted" and cut["states_stored"] >= 12
+    resumed, _ = resume_run(tmp_path / "cut", plots=False)
+    assert resumed.status == "steady" and resumed.t_steady == reference.t_steady
+    np.testing.assert_array_equal(resumed.times, reference.times)
+    np.testing.assert_array_equal(resumed.u, reference.u)
+    rows, ref_rows = (read_diagnostics(d / "diagnostics.csv") for d in (tmp_path / "cut", ref_dir))
+    for key in ("t", "v_surf", "q", "h", "v_wall", "h_wall", "wall_dissipation"):
+        np.testing.assert_array_equal(rows[key], ref_rows[key])
+    storage = pde.FileStorage(tmp_path / "cut" / "states.h5", write_mode="readonly")
+    assert np.asarray(storage.data).shape == (reference.times.size, 4, 16)
+    storage.close()

@@ -217,8 +217,14 @@ def _print_summary(s: dict[str, Any]) -> None:
     """The human-readable summary: each dimensional value followed by its SI value (``s["si"]``)."""
     cf, err, si = s["closed_form"], s["errors"], s.get("si", {})
 
+    section = s.get("model") == "section"  # its "errors" are the 2-D correction to the column's closed form
+
     def rel(key: str) -> str:
-        return "" if err.get(key) is None else f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
+        if err.get(key) is None:
+            return ""
+        if section:
+            return f"  (1-D column {cf[key]:.6g}, section/column − 1 = {err[key]:+.2e})"
+        return f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
 
     def in_si(key: str, unit: str, scale: float = 1.0) -> str:
         value = si.get(key)
@@ -228,10 +234,17 @@ def _print_summary(s: dict[str, Any]) -> None:
     when = {"steady": "t_steady", "arrested": "t_arrest", "accelerating": "t_accel"}.get(s["status"])
     at = "" if when is None or s[when] is None else f" at t* = {s[when]:.6g}{in_si(when + '_s', 's')}"
     print(f"status        {s['status']}{at}   (t_end reached {s['t_end']:.6g}{in_si('t_end_s', 's')})")
-    print(f"theta         {s['theta_deg']:.6f} deg")
-    print(f"V_surf*       {s['v_surf']:.6g}{in_si('v_surf_m_per_s', 'm/s')}{rel('v_surf')}")
-    print(f"q*            {s['q']:.6g}{in_si('q_m2_per_s', 'm²/s')}{rel('q')}")
-    print(f"h*            {s['h']:.6g}{in_si('h_m', 'mm', 1e3)}{rel('h')}")
+    print(f"theta         {s['theta_deg']:.6f} deg" + (f"   ({s['theta_source']})" if section else ""))
+    centre = " on the centre line" if section else ""
+    print(f"V_surf*       {s['v_surf']:.6g}{in_si('v_surf_m_per_s', 'm/s')}{rel('v_surf')}{centre}")
+    print(f"q*            {s['q']:.6g}{in_si('q_m2_per_s', 'm²/s')}{rel('q')}{' width-averaged' if section else ''}")
+    print(f"h*            {s['h']:.6g}{in_si('h_m', 'mm', 1e3)}{rel('h')}{centre}")
+    if section:
+        print(
+            f"wall          V_surf* {s['v_wall']:.6g}{in_si('v_wall_m_per_s', 'm/s')}, "
+            f"h* {s['h_wall']:.6g}{in_si('h_wall_m', 'mm', 1e3)}; "
+            f"{s['wall']} walls take {s['energy']['wall_share']:.3g} of the dissipation"
+        )
     if si:
         flow = si.get("mass_flow_kg_per_s")
         print(

@@ -21,6 +21,7 @@ UNITS = {
     "d_mm": "grain diameter, mm (SI output only)",
     "rho_s": "grain density, kg/m³ (SI output only)",
     "width": "W* = W/d (none: no side walls)",
+    "wall": "side walls: coulomb (sliding, μw) or noslip (section only)",
     "angle": "surface angle, degrees (clears flux)",
     "flux": "Q* per unit width, d√(gd) (clears angle)",
     "bottom": "rigid bottom depth z_b* = z_b/d (none: a pile)",
@@ -34,6 +35,9 @@ UNITS = {
     "depth_factor": "grid depth / yield depth h on a pile",
     "grid_depth": "grid depth D, d (none: depth_factor · h)",
     "grid": "quadratic or uniform cells",
+    "model": "column (1-D, uniform across) or section (u(y, z) between the walls)",
+    "cells_y": "section: cells across the channel (none: 24)",
+    "half": "section: the half channel with a symmetry plane (true/false)",
     "t_end": "final time, √(d/g)",
     "t_store": "storage interval, √(d/g) (none: geometric)",
     "steady_tol": "steady residual, of φ sin θ",
@@ -56,6 +60,8 @@ UNITS = {
 def _text(value: object) -> str:
     if value is None:
         return "none"
+    if isinstance(value, bool):
+        return "true" if value else "false"  # what the command line takes
     if isinstance(value, float):
         return f"{value:.6g}"
     return str(value)

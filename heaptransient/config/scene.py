@@ -157,17 +157,28 @@ class Material:
         return math.degrees(math.atan(self.mu_2))
 
 
+WALLS = ("coulomb", "noslip")
+"""Side-wall conditions: Coulomb sliding (smooth glass, the paper's) or no slip (rough walls; the section only)."""
+
+
 @dataclass(frozen=True)
 class Channel:
-    """Channel between two smooth side walls; ``width`` is W* = W/d, ``None`` for no side walls."""
+    """Channel between two side walls; ``width`` is W* = W/d, ``None`` for no side walls.
+
+    ``wall`` is the side walls' condition (:data:`WALLS`): ``"coulomb"`` (sliding friction
+    μw P, the column's and the section's) or ``"noslip"`` (u = 0 on the walls; the
+    cross-channel section only).
+    """
 
     width: float | None = 57.0
+    wall: str = "coulomb"
 
     def __post_init__(self) -> None:
         # the continuum model needs at least a grain across; beyond 1e7 grains use width=None
         # (or inf: walls infinitely far apart are no walls)
         width = _infinite_is_none(self.width)
         _freeze(self, "width", _number("channel.width", width, lo=1, hi=1e7, lo_incl=True, hi_incl=True, optional=True))
+        _choice("channel.wall", self.wall, WALLS)
 
     @classmethod
     def from_cm(cls, width_cm: float, material: Material) -> Channel:
@@ -207,6 +218,18 @@ class Bottom:
         _freeze(self, "depth", _number("bottom.depth", _infinite_is_none(self.depth), lo=0, optional=True))
 
 
+MODELS = ("column", "section")
+"""The models a scene can run: the paper's column, or the cross-channel section."""
+DEFAULT_CELLS_Y = 24
+"""The section's default cells across the channel (12 on the half channel)."""
+MIN_CELLS_Y = 8
+"""The fewest cells across the channel: four on each half, the wall cell at most W/16 wide (graded)."""
+WALL_GRADING = 0.5
+"""The section's y-grading towards the walls (:class:`heaptransient.section.grid.SectionGrid`): wall cells half a uniform one."""
+WALL_LAYER_CELLS = 2.0
+"""A wall layer must hold this many wall cells: the wall cell at most h/2 wide (h the closed-form flowing depth)."""
+
+
 @dataclass(frozen=True)
 class Numerics:
     """How to discretise and integrate.
@@ -235,6 +258,17 @@ class Numerics:
         grid bottom, where a layer set moving forms a boundary layer; see
         :mod:`heaptransient.column.grid`), ``"quadratic"`` (z = D ξ², graded at the surface
         only) or ``"uniform"``.
+    model
+        ``"column"`` (default: the paper's 1-D column, uniform across the channel) or
+        ``"section"`` (the cross-channel section u(y, z, t) between the side walls,
+        :mod:`heaptransient.section`; ``cells`` in depth, ``cells_y`` across).
+    cells_y
+        the section's cells across the whole channel (graded towards the walls); ``half``
+        keeps the wall half, ``cells_y/2`` cells, so ``cells_y`` must then be even.
+        ``None``: :data:`DEFAULT_CELLS_Y`.
+    half
+        the section on the half channel 0 ≤ y ≤ W/2 with a symmetry plane at W/2 (the
+        flow between two equal walls is symmetric): half the cells, the same solution.
     """
 
     cells: int = 200
@@ -247,6 +281,9 @@ class Numerics:
     depth_factor: float = 1.25
     depth: float | None = None
     grid: str = "graded"
+    model: str = "column"
+    cells_y: int | None = None
+    half: bool = True
 
     def __post_init__(self) -> None:
         if isinstance(self.cells, (bool, np.bool_)) or not isinstance(self.cells, numbers.Integral) or self.cells < 4:
@@ -261,6 +298,27 @@ class Numerics:
         _freeze(self, "depth_factor", _number("numerics.depth_factor", self.depth_factor, lo=1))
         _freeze(self, "depth", _number("numerics.depth", self.depth, lo=0, optional=True))
         _choice("numerics.grid", self.grid, ("graded", "quadratic", "uniform"))
+        _choice("numerics.model", self.model, MODELS)
+        if self.cells_y is not None:
+            n = self.cells_y
+            if isinstance(n, (bool, np.bool_)) or not isinstance(n, numbers.Integral) or n < MIN_CELLS_Y:
+                _fail("numerics.cells_y", n, f"must be an integer ≥ {MIN_CELLS_Y} (cells across the channel)")
+            _freeze(self, "cells_y", int(n))
+        if not isinstance(self.half, (bool, np.bool_)):
+            _fail("numerics.half", self.half, "must be true or false")
+        _freeze(self, "half", bool(self.half))
+        if self.half and self.cells_y is not None and self.cells_y % 2:
+            _fail(
+                "numerics.cells_y",
+                self.cells_y,
+                "must be even with half=true (the half channel holds cells_y/2 cells); or set half=false",
+            )
+
+    @property
+    def section_cells_y(self) -> int:
+        """Cells across the section's grid: ``cells_y`` (default :data:`DEFAULT_CELLS_Y`), halved when ``half``."""
+        n = DEFAULT_CELLS_Y if self.cells_y is None else self.cells_y
+        return n // 2 if self.half else n
 
     @property
     def wall_velocity_scale(self) -> float:
@@ -456,6 +514,7 @@ OVERRIDES = {
     "d_mm": ("material", "d_mm"),
     "rho_s": ("material", "rho_s"),
     "width": ("channel", "width"),
+    "wall": ("channel", "wall"),
     "angle": ("drive", "angle"),
     "flux": ("drive", "flux"),
     "bottom": ("bottom", "depth"),
@@ -469,6 +528,9 @@ OVERRIDES = {
     "depth_factor": ("numerics", "depth_factor"),
     "grid_depth": ("numerics", "depth"),
     "grid": ("numerics", "grid"),
+    "model": ("numerics", "model"),
+    "cells_y": ("numerics", "cells_y"),
+    "half": ("numerics", "half"),
     "t_end": ("run", "t_end"),
     "t_store": ("run", "t_store"),
     "steady_tol": ("run", "steady_tol"),
@@ -530,6 +592,10 @@ class Scene:
                 _fail(part, getattr(self, part), f"must be a heaptransient.{cls.__name__}")
         if self.feed is not None:
             self._check_feed()
+        if self.numerics.model == "section":
+            self._check_section()
+        elif self.channel.wall != "coulomb":
+            _fail("channel.wall", self.channel.wall, "no-slip walls need the cross-channel section: set model=section")
         if self.channel.width is None and self.bottom.depth is None:
             _fail(
                 "bottom.depth",
@@ -537,6 +603,40 @@ class Scene:
                 "a channel without side walls (width=None) has no steady state on a "
                 "semi-infinite pile; give a rigid bottom depth (e.g. bottom=20)",
             )
+
+    def _check_section(self) -> None:
+        """What the cross-channel section (numerics.model = 'section') supports, each refusal naming its field."""
+        if self.feed is not None:
+            _fail("feed", self.feed.flux, "the cross-channel section has a fixed surface: remove the feed (feed=none)")
+        if self.channel.width is None:
+            _fail("channel.width", None, "the cross-channel section lies between side walls: give width=… (e.g. 57)")
+        if self.numerics.regularisation == "exact":
+            _fail(
+                "numerics.regularisation",
+                "exact",
+                "the exact-yield step is the column's (a tridiagonal energy); the section needs a "
+                f"regularised stress: choose one of {', '.join(map(repr, REGULARISATIONS))}",
+            )
+        h = self._closed_form_depth()
+        span = self.channel.width * (0.5 if self.numerics.half else 1.0)
+        wall_cell = span * (1.0 - WALL_GRADING) / self.numerics.section_cells_y
+        if h is not None and wall_cell > h / WALL_LAYER_CELLS:
+            need = math.ceil(self.channel.width * (1.0 - WALL_GRADING) * WALL_LAYER_CELLS / h)
+            need += need % 2
+            _fail(
+                "numerics.cells_y",
+                self.numerics.cells_y or DEFAULT_CELLS_Y,
+                f"the grid is too coarse to hold the wall layer: wall cells {wall_cell:.3g} d wide where the "
+                f"flowing layer is h = {h:.3g} d deep; give cells_y ≥ {max(need, MIN_CELLS_Y)}",
+            )
+
+    def _closed_form_depth(self) -> float | None:
+        """The closed form's flowing depth h (the wall layer's scale), None where it has none."""
+        try:
+            h = self.steady().h
+        except InputError:
+            return None  # the drive's own error is raised where the run needs it
+        return float(h) if h is not None and math.isfinite(h) and h > 0 else None
 
     def _check_feed(self) -> None:
         if not isinstance(self.feed, Feed):
@@ -758,6 +858,20 @@ def _parse(key: str, raw: object, kind: object) -> Any:
     if not isinstance(raw, str):
         return raw
     text = raw.strip()
+    if str(kind) == "bool":
+        words = {
+            "true": True,
+            "yes": True,
+            "on": True,
+            "1": True,
+            "false": False,
+            "no": False,
+            "off": False,
+            "0": False,
+        }
+        if text.lower() not in words:
+            raise SceneError(f"{key} = {raw!r} is invalid: must be true or false")
+        return words[text.lower()]
     if text.lower() in ("none", "null", "off"):
         return None
     if "str" in str(kind) and not any(t in str(kind) for t in ("float", "int")):

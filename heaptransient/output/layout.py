@@ -12,6 +12,10 @@ writes it with h5netcdf) and :meth:`RunData.to_xarray
                 closed_form_u(z)   the closed-form steady profile V(z), where one exists
                 v_surf(t), q(t), h(t), …   the diagnostics of the run's kind
 
+A section run (``model=section``) adds the dimension and coordinate ``y`` (distance from
+the side wall, in d; ``y_m`` in m, ``y_bounds``) and stores ``u(t, y, z)``; its
+``closed_form_u(z)`` is the column's.
+
 Dimensionless values carry CF's ``units = "1"`` (UDUNITS would read "d" as a day and
 "g" as a gram) with ``unit`` naming the paper's unit (``"sqrt(g d)"``), ``si_units``
 the SI one and ``si_per_unit`` its value for the scene's grain size
@@ -58,6 +62,11 @@ QUANTITIES: dict[str, tuple[str, str | None]] = {
     "fed_mass": ("volume per unit width fed, integral of Q_in dt", "area"),
     "mass_error": ("relative error of the volume balance", None),
     "peak": ("largest |u*| of the profile", "velocity"),
+    "v_wall": ("surface velocity at the side wall (its slip), section", "velocity"),
+    "h_wall": ("yield depth at the side wall, section", "length"),
+    "bulk_dissipation": ("power dissipated in the bulk per unit area, section", "power"),
+    "wall_dissipation": ("power dissipated by wall friction per unit area, section", "power"),
+    "wall_share": ("wall friction's share of the dissipation, section", None),
 }
 """Long name and kind (:data:`heaptransient.theory.si.KINDS`; None: dimensionless) of each variable."""
 
@@ -131,7 +140,29 @@ def layout(data: RunData) -> Layout:
             {"long_name": "depth below the free surface", "units": "m", "positive": "down"},
         ),
     }
-    variables = {"u": _variable("u", ("t", "z"), data.u, scales)}
+    dims = {"t": t.size, "z": z.size, "nv": 2}
+    if data.y is None:
+        variables = {"u": _variable("u", ("t", "z"), data.u, scales)}
+    else:  # a section: u(t, y, z), y across the channel from the wall
+        y = np.asarray(data.y, dtype=float)
+        dims = {"t": t.size, "y": y.size, "z": z.size, "nv": 2}
+        coords["y"] = Variable(
+            ("y",),
+            y,
+            {
+                "long_name": "distance from the side wall y*",
+                "axis": "Y",
+                **({} if data.y_faces is None else {"bounds": "y_bounds"}),
+                **unit_attrs("length", scales),
+            },
+        )
+        coords["y_m"] = Variable(
+            ("y",), y * scales.factor("length"), {"long_name": "distance from the wall", "units": "m"}
+        )
+        variables = {"u": _variable("u", ("t", "y", "z"), data.u, scales)}
+        if data.y_faces is not None:
+            faces = np.asarray(data.y_faces, dtype=float)
+            variables["y_bounds"] = Variable(("y", "nv"), np.column_stack([faces[:-1], faces[1:]]), {"units": "1"})
     if data.z_faces is not None:
         faces = np.asarray(data.z_faces, dtype=float)
         variables["z_bounds"] = Variable(("z", "nv"), np.column_stack([faces[:-1], faces[1:]]), {"units": "1"})
@@ -143,7 +174,8 @@ def layout(data: RunData) -> Layout:
     events = {key: summary.get(key) for key in ("t_steady", "t_arrest", "t_accel", "t_reached")}
     attrs = {
         "Conventions": CONVENTIONS,
-        "title": f"heaptransient run {data.name}: u(z, t) of a dense granular flow between side walls",
+        "title": f"heaptransient run {data.name}: {'u(z, t)' if data.y is None else 'u(y, z, t)'} of a dense "
+        "granular flow between side walls",
         "source": f"heaptransient {__version__}",
         "references": "Jop, Forterre & Pouliquen, J. Fluid Mech. 541 (2005) 167-192",
         "heaptransient_format_version": FORMAT_VERSION,
@@ -157,4 +189,4 @@ def layout(data: RunData) -> Layout:
         "scene": json.dumps(data.scene),
         "closed_form": json.dumps(data.closed_form),
     }
-    return Layout({"t": t.size, "z": z.size, "nv": 2}, coords, variables, attrs)
+    return Layout(dims, coords, variables, attrs)

@@ -29,7 +29,12 @@ from heaptransient.output.files import NOT_OURS, REMAKE, STATES_NC, check_format
 from heaptransient.output.layout import Layout, layout
 from heaptransient.output.rundata import RunData, load_run
 
-_COORDINATES = {("t", "z"): "t_s z_m", ("t",): "t_s", ("z",): "z_m"}  # CF: the auxiliary (SI) coordinates of a variable
+_COORDINATES = {
+    ("t", "z"): "t_s z_m",
+    ("t", "y", "z"): "t_s y_m z_m",
+    ("t",): "t_s",
+    ("z",): "z_m",
+}  # CF: the auxiliary (SI) coordinates of a variable
 
 
 def write_layout(path: str | Path, lay: Layout) -> Path:
@@ -92,7 +97,7 @@ class NetcdfStates(NamedTuple):
 
     times: np.ndarray
     z: np.ndarray
-    u: np.ndarray  # (len(times), len(z))
+    u: np.ndarray  # (len(times), len(z)); a section's (len(times), len(y), len(z))
     diagnostics: dict[str, np.ndarray]
     attrs: dict[str, Any]
 
@@ -126,8 +131,12 @@ def read_states_nc(path: str | Path) -> NetcdfStates:
             if missing:
                 raise RunFileError(path, f"has no variable {', '.join(missing)}: {foreign}")
             t, z, u = (np.asarray(f.variables[name][...]) for name in ("t", "z", "u"))
-            if f.variables["u"].dimensions != ("t", "z") or t.ndim != 1 or z.ndim != 1:
-                raise RunFileError(path, f"its u is not a variable u(t, z) on 1-D coordinates t and z: {foreign}")
+            dims = ("t", "y", "z") if "y" in f.variables else ("t", "z")  # a section's u(t, y, z)
+            if f.variables["u"].dimensions != dims or t.ndim != 1 or z.ndim != 1:
+                raise RunFileError(
+                    path,
+                    f"its u is not a variable u({', '.join(dims)}) on 1-D coordinates {' and '.join(dims)}: {foreign}",
+                )
             diagnostics = {
                 name: np.asarray(var[...])
                 for name, var in f.variables.items()

@@ -35,13 +35,16 @@ class RunData:
     name: str
     times: np.ndarray
     z: np.ndarray
-    u: np.ndarray  # (len(times), len(z))
+    u: np.ndarray  # (len(times), len(z)); a section's (len(times), len(y), len(z))
     diagnostics: dict
     closed_form_u: np.ndarray | None
     closed_form: dict
     summary: dict = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
     z_faces: np.ndarray | None = None  # the faces of the cells (len(z) + 1), where known
+    y: np.ndarray | None = None
+    """A section's across-channel cell centres (0 at the wall); then u is (len(times), len(y), len(z))."""
+    y_faces: np.ndarray | None = None
 
     def to_xarray(self) -> Any:
         """The states and the diagnostics as one :class:`xarray.Dataset` on the stored times.
@@ -109,6 +112,8 @@ class RunData:
             closed_form=jsonable(closed_form_record(result.closed_form)),
             summary=jsonable(result.summary()),
             scene=jsonable(result.scene.to_dict()),
+            y=getattr(result, "y", None),
+            y_faces=None if getattr(result, "y", None) is None else np.asarray(result.pde.grid.y_faces),
         )
 
 
@@ -177,4 +182,6 @@ def load_run(run_dir: str | Path) -> RunData:
         summary=summary,
         scene=info.get("scene", {}),
         z_faces=None if info.get("z_faces") is None else np.asarray(info["z_faces"]),
+        y=None if info.get("y") is None else np.asarray(info["y"]),
+        y_faces=None if info.get("y_faces") is None else np.asarray(info["y_faces"]),
     )

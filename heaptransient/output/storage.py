@@ -226,7 +226,14 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
     times, data = f.get("times"), f.get("data")
     if not isinstance(times, h5py.Dataset) or not isinstance(data, h5py.Dataset):
         raise RunFileError(path, f"is an HDF5 file without the datasets 'times' and 'data' of stored states: {foreign}")
-    if times.ndim != 1 or data.ndim != 2 or times.dtype.kind != "f" or data.dtype.kind != "f" or data.shape[1] == 0:
+    # profiles u(z), or a section's fields u(y, z) (attribute model = "section", checked below)
+    if (
+        times.ndim != 1
+        or data.ndim not in (2, 3)
+        or times.dtype.kind != "f"
+        or data.dtype.kind != "f"
+        or 0 in data.shape[1:]
+    ):
         raise RunFileError(
             path,
             f"holds 'times' {times.shape} of {times.dtype} and 'data' {data.shape} of "
@@ -239,7 +246,15 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
         except (TypeError, ValueError, RecursionError):
             raise RunFileError(path, f"its attribute {key!r} is not JSON text: {foreign}") from None
     check_format_version(path, info.get("format_version"), "states.h5")
-    cells = data.shape[1]
+    cells = data.shape[-1]
+    if data.ndim == 3:
+        across = info.get("y")
+        if info.get("model") != "section" or not (
+            isinstance(across, list) and len(across) == data.shape[1] and all(is_number(v) for v in across)
+        ):
+            raise RunFileError(
+                path, f"holds 'data' {data.shape} without the {data.shape[1]} positions 'y' of a section: {foreign}"
+            )
 
     def numbers(value: Any) -> bool:
         return isinstance(value, list) and len(value) == cells and all(is_number(v) for v in value)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -193,12 +193,20 @@ class DiagnosticsTable:
 class CsvDiagnostics(tracker_base()):  # type: ignore[misc]  # py-pde's TrackerBase, imported when this is defined
     """A py-pde tracker: the row of :func:`heaptransient.run.diagnostics.diagnose` of each stored state of a fixed run."""
 
-    def __init__(self, eq: Any, table: DiagnosticsTable, interrupts: Any) -> None:
+    def __init__(
+        self,
+        eq: Any,
+        table: DiagnosticsTable,
+        interrupts: Any,
+        diagnose: Callable[[Any, Any, float], dict[str, float]] | None = None,
+    ) -> None:
         super().__init__(interrupts=interrupts)
         self.eq, self.table = eq, table
+        self.diagnose = diag.diagnose if diagnose is None else diagnose
+        """The row of a state: the column's (a section's: :func:`heaptransient.run.section_diagnostics.diagnose`)."""
 
     def handle(self, field: Any, t: float) -> None:
-        self.table.write(t, diag.diagnose(self.eq, field.data, t))
+        self.table.write(t, self.diagnose(self.eq, field.data, t))
 
     def finalize(self, info: Any = None) -> None:
         super().finalize(info)
@@ -231,7 +239,7 @@ class Checkpoints:
 
 
 def fixed_snapshot(eq: Any, u: np.ndarray, t: float) -> dict[str, Any]:
-    """The checkpoint snapshot of a fixed run at time ``t``: the profile and the solver's step state.
+    """The checkpoint snapshot of a fixed run at time ``t``: the profile (a section's field flat) and the solver's step state.
 
     The step state is what the solver left in ``eq.solver_state`` (none before the
     first step): the next step and, in the exact-yield mode, the previous increment.
@@ -243,7 +251,7 @@ def fixed_snapshot(eq: Any, u: np.ndarray, t: float) -> dict[str, Any]:
         du = state.get("du")
         if du is not None and np.size(du):
             solver.update(du=np.array(du), dt_prev=float(state["dt_prev"]))
-    snapshot = {"t": float(t), "u": np.array(u), "solver_state": solver}
+    snapshot = {"t": float(t), "u": np.ravel(u).copy(), "solver_state": solver}  # a section's u(y, z) flat
     monitor = getattr(eq, "monitor", None)
     if solver is not None and monitor is not None and hasattr(monitor, "state"):
         snapshot["monitor"] = monitor.state()  # the event monitor's memory of the solver's last step
@@ -288,10 +296,11 @@ def truncate_run(
     run_dir = Path(run_dir)
     states_path, diag_path = run_dir / STATES, run_dir / DIAGNOSTICS
     states = read_states(states_path)
-    if cells is not None and states.u.shape[1] != cells:
+    stored = int(np.prod(states.u.shape[1:]))  # a section's states are (N_y, N_z) fields
+    if cells is not None and stored != cells:
         raise RunFileError(
             states_path,
-            f"holds states of {states.u.shape[1]} cells where the scene in {SCENE} has "
+            f"holds states of {stored} cells where the scene in {SCENE} has "
             f"{cells}: the files are of different runs; {REMAKE}",
         )
     keep = int(np.searchsorted(states.times, t0, side="right"))

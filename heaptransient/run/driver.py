@@ -71,8 +71,15 @@ class Plan(Protocol):
 
 
 def solver_options(eq: Any, numerics: Any) -> dict[str, Any]:
-    """The py-pde solver of the column ``eq`` and its settings: ``heap-fed`` (moving surface), ``heap-exact`` or ``heap-implicit``."""
+    """The py-pde solver of the column ``eq`` and its settings: ``heap-section`` (the cross-channel section),
+    ``heap-fed`` (moving surface), ``heap-exact`` or ``heap-implicit``."""
     tolerances = {"rtol": numerics.rtol, "atol": numerics.atol}
+    from heaptransient.section.model import SectionPDE
+
+    if isinstance(eq, SectionPDE):
+        from heaptransient.section import solver  # noqa: F401  (registers "heap-section")
+
+        return {"solver": "heap-section", "method": numerics.method, **tolerances}
     if eq.moving:
         from heaptransient.solvers import fed  # noqa: F401  (registers "heap-fed" with py-pde)
 

@@ -108,9 +108,10 @@ class FixedRunMonitor:
     closed form predicts acceleration).
     """
 
-    def __init__(self, eq: HeapFlowPDE, u_start: np.ndarray, t_start: float = 0.0) -> None:
+    def __init__(self, eq: HeapFlowPDE, u_start: np.ndarray, t_start: float = 0.0, creep: float | None = None) -> None:
         self.eq = eq
-        self.creep = diag.creep_velocity(eq)
+        self.creep = diag.creep_velocity(eq) if creep is None else creep
+        """The arrest level: the column's creep velocity (``creep``: another model's, the section's)."""
         self.peak = peak_speed(u_start)
         self.t_arrest: float | None = float(t_start) if self.peak <= self.creep else None
         a_pred = diag.predicted_surface_acceleration(eq)

@@ -11,6 +11,9 @@ then sees each row. What a profile and a diagnostics row are depends on the colu
   grid, diagnosed by :func:`heaptransient.run.diagnostics.diagnose_rows` in blocks of
   ≈ 64 k values (a few microseconds per stored time instead of the ≈ 0.1 ms of
   diagnosing each alone; the same values). Profiles are read back from the storage.
+* a section (:class:`heaptransient.run.section_simulation.SectionRecorder`): the profile is
+  the field u(y, z) on its own py-pde grid, diagnosed state by state
+  (:func:`heaptransient.run.section_diagnostics.diagnose_rows`).
 * a moving surface (:class:`heaptransient.run.fed_simulation.FedRecorder`): the
   profile is u on the run's fixed output depths (zero below the bottom of a thinner
   layer), each state diagnosed as it comes (``block = 1``: the CSV row and the
@@ -110,13 +113,17 @@ class Recorder(TrackerBase):
         """The :class:`~heaptransient.column.grid.DepthGrid` of the stored profiles (the column's)."""
         return eq.grid
 
+    def field_grid(self, eq: Any) -> Any:
+        """The py-pde grid of the stored profiles (the column's: its depth grid's)."""
+        return self.grid(eq).pde_grid()
+
     def _store(self, eq: Any, profile: np.ndarray, t: float) -> None:
         if self.storage is None:
             return
         if self._field is None:
             from pde import ScalarField
 
-            self._field = ScalarField(self.grid(eq).pde_grid(), profile, label="u")
+            self._field = ScalarField(self.field_grid(eq), profile, label="u")
             self.storage.start_writing(self._field)
         self._field.data[...] = profile
         self.storage.append(self._field, float(t))

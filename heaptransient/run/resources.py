@@ -62,6 +62,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from heaptransient.config.scene import DEFAULT_CELLS_Y
 from heaptransient.errors import InputError
 from heaptransient.tools.paths import _first_existing_parent
 
@@ -160,6 +161,8 @@ def estimate(scene: Scene, *, plots: bool = False, animate: bool = False, states
     Nothing is allocated: safe for any number of cells.
     """
     cells = int(scene.numerics.cells)
+    if scene.numerics.model == "section":  # N_y·N_z cells (the column's rates per cell: a lower bound there)
+        cells *= scene.numerics.section_cells_y
     states = stored_states(scene)
     values = float(cells) * states
     per_cell, per_stored = _rates(scene, plots, states_in_memory, animate)
@@ -267,14 +270,16 @@ def _memory_message(
     run = scene.run
     needs = f"this run needs ≈ {format_bytes(est.memory)} of memory ({est.states} stored states of {est.cells} cells)"
     if limit <= BASE:  # a tiny --max-memory: no scene fits
-        return f"cells = {est.cells}: {needs}, {have}; the process alone takes ≈ {format_bytes(BASE)}: give more memory"
+        return (
+            f"{_cells(scene, est)}: {needs}, {have}; the process alone takes ≈ {format_bytes(BASE)}: give more memory"
+        )
     fixes = []
     if (plots or animate) and estimate(scene, states_in_memory=states_in_memory).memory <= limit:
         drop = [option for option, on in (("--no-plots", plots), ("no --animate", animate)) if on]
         fixes.append(f"{' and '.join(drop)} (they draw every stored state)")
     fit = int(max(0.0, limit - BASE) / (per_cell + est.states * per_stored))
     if fit >= 4:
-        lead = f"cells = {est.cells}"
+        lead = _cells(scene, est)
         fixes.append(f"at most ≈ {_two_digits(fit)} cells")
     else:  # no number of cells fits: the stored states are too many
         lead = f"t_store = {run.t_store}, t_end = {run.t_end:g}"
@@ -282,6 +287,16 @@ def _memory_message(
         fixes.append("fewer stored states (a larger t_store, a shorter t_end)")
     tail = "" if override else ", or --max-memory GB to try anyway"
     return f"{lead}: {needs}, {have}; use {', or '.join(fixes)}{tail}"
+
+
+def _cells(scene: Scene, est: Estimate) -> str:
+    """The field a message about the cells leads with: ``cells``, or a section's cells in depth × across."""
+    num = scene.numerics
+    if num.model == "section":
+        return (
+            f"cells = {num.cells}, cells_y = {num.cells_y or DEFAULT_CELLS_Y} ({est.cells} cells in the section's grid)"
+        )
+    return f"cells = {est.cells}"
 
 
 def _two_digits(count: int) -> str:

@@ -123,20 +123,26 @@ class Result:
         out["profile"] = float(np.max(np.abs(self.u[-1] - self.closed_form_profile())) / cf.v_surf)
         return out
 
-    def summary(self) -> dict[str, Any]:
-        """A JSON-ready dict: status, its times, final values, closed form, errors (and a fed run's feed entries)."""
-        cf, fin, info, s = self.closed_form, self.final, self.solver_info, self.scene
-        closed = {"v_surf": cf.v_surf, "q": cf.q, "h": cf.h, "yield_depth": cf.yield_depth}
-        out: dict[str, Any] = {
-            "scene": s.name,
+    def status_entries(self) -> dict[str, Any]:
+        """The head of :meth:`summary`: the scene's name, the status and its times, the closed form's regime."""
+        return {
+            "scene": self.scene.name,
             "status": self.status,
-            "regime": cf.regime,
+            "regime": self.closed_form.regime,
             "t_end": float(self.times[-1]),
             "t_steady": self.t_steady,
             "t_arrest": self.t_arrest,
             "t_accel": self.t_accel,
             "accel_depth": self.accel_depth,
             "surface_acceleration": self.surface_acceleration,
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-ready dict: status, its times, final values, closed form, errors (and a fed run's feed entries)."""
+        cf, fin, info, s = self.closed_form, self.final, self.solver_info, self.scene
+        closed = {"v_surf": cf.v_surf, "q": cf.q, "h": cf.h, "yield_depth": cf.yield_depth}
+        out: dict[str, Any] = {
+            **self.status_entries(),
             "theta_deg": fin["theta"] if self.fed else cf.theta_deg,
             "width": s.width,
             "bottom": s.bottom.depth,

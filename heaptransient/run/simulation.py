@@ -25,7 +25,10 @@ from heaptransient.run import events, status
 from heaptransient.run.driver import Phase, drive, first_dt, solver_options
 from heaptransient.run.recorder import FixedRecorder
 from heaptransient.run.result import FedResult, Result
+from heaptransient.run.section_result import SectionResult
+from heaptransient.run.section_simulation import SectionRecorder, SectionRunMonitor
 from heaptransient.run.steady_stop import SteadyStop
+from heaptransient.section.heap import HeapSectionPDE
 
 if TYPE_CHECKING:
     from pde import ScalarField
@@ -50,7 +53,7 @@ def simulate(
     checkpoint: Callable[[dict[str, Any]], None] | None = None,
     progress: bool = False,
     prepared: tuple[FeedSchedule, FedColumnPDE, DepthGrid] | None = None,
-    eq: HeapFlowPDE | None = None,
+    eq: HeapFlowPDE | HeapSectionPDE | None = None,
     state: ScalarField | None = None,
     t_start: float = 0.0,
     solver_state: dict[str, Any] | None = None,
@@ -108,14 +111,14 @@ def simulate(
     if on_record is not None or checkpoint is not None or progress or prepared is not None:
         raise ValueError("a fixed scene takes its CSV rows, checkpoints and progress bar as trackers")
     monitor_state = None
+    if eq is None:
+        eq = HeapSectionPDE(scene) if scene.numerics.model == "section" else HeapFlowPDE(scene)
     if resume is not None:
         snapshot, history = resume
-        eq = eq or HeapFlowPDE(scene)
         state, t_start, solver_state = eq.make_state(snapshot["u"]), snapshot["t"], snapshot["solver_state"]
         monitor_state = snapshot.get("monitor")
     import pde
 
-    eq = eq or HeapFlowPDE(scene)
     state = state if state is not None else eq.make_state()
     storage = storage if storage is not None else pde.MemoryStorage()
     # the last time the interrupted run stored (without its history: t_start itself, as it always was)
@@ -126,16 +129,18 @@ def simulate(
     (outcome,), wall = drive(plan)
     final, solver_info = outcome.final, outcome.info
     times, series = plan.recorder.arrays()
-    z = eq.grid.centres
+    z = eq.grid.depth.centres if isinstance(eq, HeapSectionPDE) else eq.grid.centres
     if t_start <= 0 and not len(storage):
-        u = final.data[None, :]
+        u = final.data[None, ...]
     else:
-        u = _stored_profiles(storage, z.size, t_start, None if history is None else history[2], last_stored)
+        u = _stored_profiles(storage, eq.grid.cells, t_start, None if history is None else history[2], last_stored)
+        u = u.reshape(-1, *final.data.shape)  # a section's states are (N_y, N_z) fields
     if history is not None:
         h_times, h_series, _ = history
         times = np.concatenate([h_times, times])
         series = {k: np.concatenate([np.asarray(h_series[k]), v]) for k, v in series.items()}
-    result = Result(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
+    kind = SectionResult if isinstance(eq, HeapSectionPDE) else Result
+    result = kind(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
     status.decide(result, plan.stop, plan.monitor, t_start, interrupted=outcome.interrupted)
     if outcome.interrupted:
         t_stop = (getattr(eq, "solver_state", None) or {}).get("t", float(times[-1]) if len(times) else t_start)
@@ -149,7 +154,7 @@ class _FixedPlan:
 
     def __init__(
         self,
-        eq: HeapFlowPDE,
+        eq: HeapFlowPDE | HeapSectionPDE,
         state: ScalarField,
         t_start: float,
         storage: StorageBase,
@@ -167,9 +172,13 @@ class _FixedPlan:
         def interrupts() -> FixedInterrupts:  # one stateful interrupt object per tracker
             return FixedInterrupts(times)
 
-        self.recorder = FixedRecorder(eq, interrupts(), storage)
+        if isinstance(eq, HeapSectionPDE):
+            self.recorder: FixedRecorder = SectionRecorder(eq, interrupts(), storage)
+            self.monitor: events.FixedRunMonitor = SectionRunMonitor(eq, state.data, t_start)
+        else:
+            self.recorder = FixedRecorder(eq, interrupts(), storage)
+            self.monitor = events.FixedRunMonitor(eq, state.data, t_start)
         self.stop = SteadyStop(eq, run.steady_tol, interrupts())
-        self.monitor = events.FixedRunMonitor(eq, state.data, t_start)
         self.phase = Phase(
             eq,
             state,
@@ -208,5 +217,5 @@ def _stored_profiles(
     out[: head.shape[0]] = head
     data = getattr(storage, "data", None)  # the stored arrays (a list, or an HDF5 dataset): no field per state
     for j, i in enumerate(rows, start=head.shape[0]):
-        out[j] = storage[int(i)].data if data is None else data[int(i)]
+        out[j] = np.ravel(storage[int(i)].data if data is None else data[int(i)])  # a section's are 2-D
     return out

@@ -119,7 +119,8 @@ def _decide_fixed(result: Any, stop: Any, monitor: Any, t_start: float) -> None:
 
 def _stored_arrest_time(result: Any, creep: float) -> float | None:
     """The arrest crossing between the stored states around it (a resumed run that started arrested)."""
-    peak = np.maximum(np.max(result.u, axis=1), -np.min(result.u, axis=1))
+    u = np.reshape(result.u, (len(result.u), -1))  # a section's states are (N_y, N_z) fields
+    peak = np.maximum(np.max(u, axis=1), -np.min(u, axis=1))
     first = diag.first_time(result.times, peak <= creep)
     if first is None:  # not at rest at the end (the caller found the last state arrested: not reached)
         return None

@@ -97,6 +97,8 @@ SUMMARY_KINDS: dict[str, str] = {
     "q": "flux",
     "kinetic_energy": "energy",
     "surface_acceleration": "acceleration",
+    "v_wall": "velocity",  # a section run's values at the side wall
+    "h_wall": "length",
 }
 NESTED_KINDS: dict[str, dict[str, str]] = {
     "closed_form": {"v_surf": "velocity", "q": "flux", "h": "length", "yield_depth": "length"},
@@ -112,6 +114,12 @@ NESTED_KINDS: dict[str, dict[str, str]] = {
         "q_max": "flux",
     },
     "nucleation": {"t": "time", "q": "flux", "q_threshold": "flux"},
+    "energy": {  # a section run's energy budget
+        "gravity_power": "power",
+        "dissipation": "power",
+        "bulk_dissipation": "power",
+        "wall_dissipation": "power",
+    },
 }
 
 
@@ -133,8 +141,8 @@ def si_summary(summary: Mapping[str, Any], material: Material, gravity: float = 
 
     ``{"grain_diameter_m", "gravity_m_per_s2", "grain_density_kg_per_m3"}``, then each
     dimensional entry of :data:`SUMMARY_KINDS` present in ``summary`` under its name with
-    the suffix of its unit (``h`` → ``h_m``), the nested ``closed_form``, ``feed`` and
-    ``nucleation`` the same way, and — with side walls — the mass flow
+    the suffix of its unit (``h`` → ``h_m``), the nested ``closed_form``, ``feed``,
+    ``nucleation`` and ``energy`` (a section run's) the same way, and — with side walls — the mass flow
     :math:`\dot m = \rho_s\phi\,Q W` of the final flux, ``mass_flow_kg_per_s``. An entry
     that is None stays None; one that is absent is absent.
     """

@@ -17,9 +17,15 @@ drawn only where the theory gives one:
   :func:`heaptransient.run.diagnostics.predicted_surface_acceleration`) instead of a
   steady value; θ(t) and H(t) where the surface moves (the fed heaps), θ(t) with
   the closed-form θ(Q) of the feed (:func:`heaptransient.theory.steady.angle_from_flux`);
-- :func:`kymograph_figure`: u(z, t) as colour, with h(t) over it.
+- :func:`kymograph_figure`: u(z, t) as colour, with h(t) over it;
+- a section run (``model=section``, u(y, z, t)): :func:`section_figure`, three panels of the
+  last stored state — the cross-section u(y, z) over the whole channel (a half-channel run
+  mirrored about y = W/2, :func:`full_channel`) with the yield line h(y) of the final summary,
+  V_surf(y) against the 1-D column's closed-form V_surf, and the profiles u(z) on the centre
+  line (the y-column nearest it) and at the wall (the wall column) against the column's V(z) —
+  and the time series.
 
-:func:`plot_run` saves all three as PNG. Nothing here runs a simulation.
+:func:`plot_run` saves them as PNG. Nothing here runs a simulation.
 """
 
 from __future__ import annotations
@@ -344,16 +350,96 @@ def kymograph_figure(data: RunData) -> Figure:
     return fig
 
 
-MAKERS = {"profile": profile_figure, "timeseries": timeseries_figure, "kymograph": kymograph_figure}
+# ------------------------------------------------------------ a section run
+def full_channel(data: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(y faces, y centres, final u) across the whole channel: a half-channel run mirrored about y = W/2."""
+    u = np.asarray(data.u[-1], dtype=float)
+    y = np.asarray(data.y, dtype=float)
+    faces = np.asarray(data.y_faces, dtype=float) if data.y_faces is not None else None
+    width = data.scene.get("channel", {}).get("width")
+    if not data.scene.get("numerics", {}).get("half", False) or width is None:
+        return (faces if faces is not None else _faces_of(y)), y, u
+    faces = faces if faces is not None else _faces_of(y)
+    return (
+        np.concatenate([faces, width - faces[-2::-1]]),
+        np.concatenate([y, width - y[::-1]]),
+        np.concatenate([u, u[::-1]]),
+    )
+
+
+def _faces_of(centres: np.ndarray) -> np.ndarray:
+    """Cell faces halfway between the centres (the outer ones as far out as the inner): for drawing only."""
+    mid = 0.5 * (centres[1:] + centres[:-1])
+    return np.concatenate([[2 * centres[0] - mid[0]], mid, [2 * centres[-1] - mid[-1]]])
+
+
+def _mirror(values: list[float], data: RunData) -> np.ndarray:
+    v = np.asarray(values, dtype=float)
+    return np.concatenate([v, v[::-1]]) if data.scene.get("numerics", {}).get("half", False) else v
+
+
+def section_figure(data: RunData) -> Figure:
+    """The plot of a section run (module docstring): the cross-section, V_surf(y), the centre and wall profiles."""
+    plt = _pyplot()
+    fig, (ax_map, ax_v, ax_u) = plt.subplots(3, 1, figsize=(6.0, 9.0), gridspec_kw={"hspace": 0.45})
+    y_faces, y, u = full_channel(data)
+    z = np.asarray(data.z, dtype=float)
+    z_faces = np.asarray(data.z_faces, dtype=float) if data.z_faces is not None else _faces_of(z)
+    mesh = ax_map.pcolormesh(y_faces, z_faces, u.T, shading="flat", cmap="viridis")
+    fig.colorbar(mesh, ax=ax_map, label="u*  (√(gd))")
+    across: dict[str, Any] = data.summary.get("across") or {}
+    if across.get("h"):
+        ax_map.plot(y, _mirror(across["h"], data), color="w", lw=1.2, ls="--", label="yield line h(y)")
+        ax_map.legend(fontsize=7, loc="lower right")
+    ax_map.set_ylim(z_faces[-1], 0.0)
+    ax_map.set_xlabel("y*  (across the channel, d)")
+    ax_map.set_ylabel("z*  (depth, d)")
+    _title(ax_map, data, "cross-section u(y, z), last state")
+    v_column = data.closed_form.get("v_surf")
+    if across.get("v_surf"):
+        ax_v.plot(y, _mirror(across["v_surf"], data), color="C0", lw=1.5, marker=".", label="section V_surf(y)")
+    if isinstance(v_column, (int, float)) and np.isfinite(v_column):
+        ax_v.axhline(v_column, color="C3", ls="--", lw=1, label="1-D column (closed form)")
+    ax_v.set_xlim(y_faces[0], y_faces[-1])
+    ax_v.set_xlabel("y*")
+    ax_v.set_ylabel("V_surf*")
+    ax_v.legend(fontsize=7)
+    stored_y = np.asarray(data.y, dtype=float)
+    half = stored_y.size - 1 if data.scene.get("numerics", {}).get("half", False) else stored_y.size // 2
+    final = np.asarray(data.u[-1], dtype=float)
+    ax_u.plot(final[half], z, color="C0", lw=1.5, label=f"centre line (y* = {stored_y[half]:.3g})")
+    ax_u.plot(final[0], z, color="C1", lw=1.5, label=f"wall (y* = {stored_y[0]:.3g})")
+    if data.closed_form_u is not None:
+        ax_u.plot(data.closed_form_u, z, color="C3", ls="--", lw=1, label="1-D column (closed form)")
+    ax_u.set_ylim(z_faces[-1], 0.0)
+    ax_u.set_xlabel("u*  (√(gd))")
+    ax_u.set_ylabel("z*")
+    ax_u.legend(fontsize=7, loc="lower right")
+    return fig
+
+
+MAKERS = {
+    "profile": profile_figure,
+    "timeseries": timeseries_figure,
+    "kymograph": kymograph_figure,
+    "section": section_figure,
+}
+
+
+SECTION_FIGURES = ("section", "timeseries")
+"""The plots of a section run (``data.y`` set): :func:`heaptransient.viz.section_plots.section_figure` and the time series."""
 
 
 def plot_run(data: RunData, out_dir: str | Path) -> list[Path]:
-    """Save profile.png, timeseries.png and kymograph.png of ``data`` into ``out_dir``; returns the paths."""
+    """Save profile.png, timeseries.png and kymograph.png of ``data`` into ``out_dir``; returns the paths.
+
+    A section run (u(y, z, t)) gets section.png and timeseries.png (:data:`SECTION_FIGURES`).
+    """
     plt = _pyplot()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for name in FIGURES:
+    for name in FIGURES if data.y is None else SECTION_FIGURES:
         fig = MAKERS[name](data)
         path = out_dir / f"{name}.png"
         fig.savefig(path, dpi=DPI)

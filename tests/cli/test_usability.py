@@ -57,6 +57,8 @@ def test_run_help_lists_each_scene_field_with_its_default_and_unit(name):
         assert shown == "none"
     elif isinstance(default, str):
         assert shown == default
+    elif isinstance(default, bool):
+        assert shown == str(default).lower()
     else:
         assert float(shown) == pytest.approx(default, rel=1e-5)
     assert UNITS[name].split()[0] in line

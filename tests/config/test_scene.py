@@ -67,6 +67,7 @@ INVALID = [
     (Channel, "width", -57, "-57.0", "must be ≥ 1"),
     (Channel, "width", 2e7, "20000000.0", "must be ≤ 1e+07"),
     (Channel, "width", "57", "'57'", "must be a number"),
+    (Channel, "wall", "rough", "'rough'", "choose one of 'coulomb', 'noslip'"),
     # Drive
     (Drive, "angle", 0.0, "0.0", "must be > 0"),
     (Drive, "angle", -5.0, "-5.0", "must be > 0"),
@@ -104,6 +105,12 @@ INVALID = [
     (Numerics, "depth", 0.0, "0.0", "must be > 0"),
     (Numerics, "depth", -40, "-40.0", "must be > 0"),
     (Numerics, "grid", "log", "'log'", "choose one of 'graded', 'quadratic', 'uniform'"),
+    (Numerics, "model", "2d", "'2d'", "choose one of 'column', 'section'"),
+    (Numerics, "cells_y", 7, "7", "must be an integer ≥ 8"),
+    (Numerics, "cells_y", 12.5, "12.5", "must be an integer ≥ 8"),
+    (Numerics, "cells_y", True, "True", "must be an integer ≥ 8"),
+    (Numerics, "cells_y", 9, "9", "must be even with half=true"),
+    (Numerics, "half", "yes", "'yes'", "must be true or false"),
     # Run
     (Run, "t_end", 0.0, "0.0", "must be > 0"),
     (Run, "t_end", -1, "-1.0", "must be > 0"),
@@ -205,9 +212,12 @@ def test_non_finite_cells_rejected(bad):
         Numerics(cells=bad)
 
 
+CHOICES = ("wall", "model", "cells_y", "half")
+"""Flat names that take no real number (a word, a whole number, a switch)."""
+
 NON_FINITE_TEXT = [
     (key, text)
-    for key in sorted(k for k in OVERRIDES if k not in ("cells", "regularisation", "method", "grid"))
+    for key in sorted(k for k in OVERRIDES if k not in ("cells", "regularisation", "method", "grid", *CHOICES))
     for text in ("nan", "inf", "-inf", "NaN")
     if not (text == "inf" and OVERRIDES[key] in INFINITE_IS_NONE_FIELDS)
 ]
@@ -374,7 +384,13 @@ OVERRIDE_VALUES = {
     "steady_tol": 1e-6,
     "initial": "steady",
     "initial_angle": 30.0,
+    "wall": "noslip",
+    "model": "section",
+    "cells_y": 16,
+    "half": False,
 }
+CONTEXT = {"wall": {"model": "section"}}
+"""The scene a flat name is set on where the default scene cannot take it alone (no-slip walls need the section)."""
 
 
 def test_override_table_covers_every_flat_name():
@@ -390,7 +406,7 @@ def _flat(scene):
 def test_override_sets_exactly_its_field(key, as_text):
     value = OVERRIDE_VALUES[key]
     raw = str(value) if as_text else value
-    base = Scene()
+    base = Scene().with_overrides(**CONTEXT.get(key, {}))
     scene = base.with_overrides(**{key: raw})
     section, fname = OVERRIDES[key]
     got = getattr(getattr(scene, section), fname)
@@ -400,7 +416,7 @@ def test_override_sets_exactly_its_field(key, as_text):
     if key == "angle":
         expected.add(("drive", "flux"))  # setting the angle clears the flux
     assert changed == expected
-    assert base == Scene()  # the original is untouched
+    assert base == Scene().with_overrides(**CONTEXT.get(key, {}))  # the original is untouched
 
 
 @pytest.mark.parametrize("text, expected", [("19", 19.0), (" 19 ", 19.0), ("1.9e1", 19.0), ("142", 142.0)])

@@ -1,0 +1,119 @@
+r"""What a section run reports at each stored time (:data:`FIELDS`), from the field u(y, z) on its grid.
+
+For a state u of a :class:`~heaptransient.section.heap.HeapSectionPDE` (W_g the span of
+its grid, W or W/2):
+
+- ``v_surf``, ``h``: the surface velocity V_surf(y) (each y-column extrapolated to z = 0,
+  :meth:`~heaptransient.section.grid.SectionGrid.surface_values`) and the yield depth h(y)
+  (:meth:`~heaptransient.section.model.SectionPDE.yield_depths`) on the centre line y = W/2:
+  both are even about it, so :math:`a + b\,s^2` (s = y − W/2) through the two y-columns
+  nearest it on one side gives the value there to :math:`O(\Delta y^4)` relative to the
+  curvature (:func:`centre_value`; a cell centred on it gives its own value);
+- ``v_wall``, ``h_wall``: the same at the wall y = 0, extrapolated linearly in y from the two
+  wall columns (:func:`wall_value`, the column's rule at the surface); ``v_wall`` is the
+  wall's slip velocity at the surface, 0 on a no-slip wall (its condition, not an
+  extrapolation);
+- ``q``: the width-averaged flux :math:`\frac{1}{W_g}\iint u\,dy\,dz` (midpoint rule);
+- ``kinetic_energy``: :math:`\frac{1}{2W_g}\iint\phi u^2\,dy\,dz`, per unit width as the column's;
+- ``gravity_power``, ``bulk_dissipation``, ``wall_dissipation``: the terms of
+  :meth:`~heaptransient.section.operator.SectionOperator.power` per unit width (gravity −
+  bulk − wall = Σ u F(u)/W_g: the discrete budget :math:`dE/dt` = gravity power −
+  dissipation holds exactly); ``dissipation`` their sum, ``wall_share`` the wall's part
+  of it (0 when nothing dissipates). The wall term is the Coulomb walls' sliding friction: a
+  no-slip wall does no work (u = 0 there), its drag is the shear of the wall layer, in the bulk;
+- ``residual``: :meth:`~heaptransient.section.model.SectionPDE.force_residual`, the
+  column's residual with areas for widths.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+FIELDS = (
+    "v_surf",
+    "q",
+    "h",
+    "v_wall",
+    "h_wall",
+    "kinetic_energy",
+    "dissipation",
+    "bulk_dissipation",
+    "wall_dissipation",
+    "wall_share",
+    "gravity_power",
+    "residual",
+)
+"""The diagnostics of every stored state of a section run (the column's names first where they mean the same)."""
+
+
+def centre_value(grid: Any, values: npt.ArrayLike) -> float:
+    r"""The value on the centre line y = W/2 of a quantity even about it, one value per y-column (module docstring)."""
+    v = np.asarray(values, dtype=float)
+    s = np.abs(grid.y_centres - 0.5 * grid.width)
+    on_line = np.nonzero(s <= 1e-12 * grid.width)[0]
+    if on_line.size:
+        return float(v[on_line[0]])
+    half = np.nonzero(grid.y_centres < 0.5 * grid.width)[0]  # the wall half: the nearest two there
+    j1, j2 = half[-1], half[-2] if half.size > 1 else half[-1]
+    if j1 == j2:
+        return float(v[j1])
+    s1, s2 = s[j1], s[j2]
+    b = (v[j1] - v[j2]) / (s1 * s1 - s2 * s2)
+    return float(v[j1] - b * s1 * s1)
+
+
+def wall_value(grid: Any, values: npt.ArrayLike) -> float:
+    """The value at the wall y = 0, extrapolated linearly in y from the two wall columns."""
+    v = np.asarray(values, dtype=float)
+    if v.size < 2:
+        return float(v[0])
+    y0, y1 = grid.y_centres[0], grid.y_centres[1]
+    return float(v[0] + (v[0] - v[1]) * y0 / (y1 - y0))
+
+
+def profiles_across(eq: Any, u: npt.ArrayLike) -> dict[str, np.ndarray]:
+    """V_surf(y) and h(y) at the cell centres y_j of state u."""
+    v = np.asarray(u, dtype=float).ravel()
+    return {"y": np.array(eq.grid.y_centres), "v_surf": eq.surface_velocity(v), "h": eq.yield_depths(v)}
+
+
+def diagnose_state(eq: Any, u: npt.ArrayLike) -> dict[str, float]:
+    """All scalar diagnostics (:data:`FIELDS`) of one state u of the section ``eq``."""
+    grid, phi = eq.grid, eq.phi
+    v = np.asarray(u, dtype=float).ravel()
+    across = profiles_across(eq, v)
+    power = eq.operator.power(v)
+    span = grid.span
+    gravity, bulk = power["gravity"] / span, power["bulk"] / span
+    wall = power["wall"] / span + 0.0  # no Coulomb wall: −0.0 becomes 0
+    dissipation = bulk + wall
+    noslip = grid.wall == "noslip"
+    return {
+        "v_surf": centre_value(grid, across["v_surf"]),
+        "q": eq.flux(v),
+        "h": centre_value(grid, across["h"]),
+        "v_wall": 0.0 if noslip else wall_value(grid, across["v_surf"]),
+        "h_wall": wall_value(grid, across["h"]),
+        "kinetic_energy": 0.5 * phi * float(np.sum(grid.areas.ravel() * v * v)) / span,
+        "dissipation": dissipation,
+        "bulk_dissipation": bulk,
+        "wall_dissipation": wall,
+        "wall_share": wall / dissipation if dissipation > 0 else 0.0,
+        "gravity_power": gravity,
+        "residual": eq.residual(v),
+    }
+
+
+def diagnose(eq: Any, u: npt.ArrayLike, t: float = 0.0) -> dict[str, float]:
+    """:func:`diagnose_state` with the signature of the column's :func:`heaptransient.run.diagnostics.diagnose`."""
+    return diagnose_state(eq, u)
+
+
+def diagnose_rows(eq: Any, profiles: npt.ArrayLike, times: Sequence[float] = ()) -> dict[str, np.ndarray]:
+    """:func:`diagnose_state` of every stored state (rows of ``profiles``), as arrays keyed by :data:`FIELDS`."""
+    rows = [diagnose_state(eq, u) for u in np.asarray(profiles, dtype=float).reshape(-1, eq.grid.cells)]
+    return {key: np.array([row[key] for row in rows], dtype=float) for key in FIELDS}

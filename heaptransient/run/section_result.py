@@ -1,0 +1,87 @@
+"""The outcome of a section run: :class:`SectionResult`, a :class:`~heaptransient.run.result.Result` of u(y, z, t).
+
+``u`` holds the stored fields, shape (count, N_y, N_z), at the depths ``z`` and across-channel
+positions :attr:`SectionResult.y`; ``diagnostics`` the series of
+:data:`heaptransient.run.section_diagnostics.FIELDS`. The status and its times are decided as
+for a fixed column (:mod:`heaptransient.run.status`). :meth:`SectionResult.summary` has the
+column's keys — ``status``, ``theta_deg``, ``t_steady``, ``q`` (width-averaged), ``v_surf`` and
+``h`` (on the centre line) — and ``v_wall``, ``h_wall`` (at the wall), the energy budget, the
+final V_surf(y) and h(y) (``across``), the closed form of the 1-D column beside them
+(``closed_form``) and the section's values relative to it (``errors``, here the 2-D correction,
+not an error of the run), ``theta_source``: where the slope came from, with the column's angle
+and the steady solves of the θ(Q) search (``theta_search``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from heaptransient.run.diagnostics import relative_error, solver_summary
+from heaptransient.run.result import Result
+from heaptransient.run.section_diagnostics import profiles_across
+
+
+@dataclass
+class SectionResult(Result):
+    """Outcome of a ``model=section`` run (module docstring)."""
+
+    @property
+    def y(self) -> np.ndarray:
+        """Across-channel positions of the cell centres (0 at the wall; up to W/2 on the half channel)."""
+        return np.array(self.pde.grid.y_centres)
+
+    def errors(self) -> dict[str, float | None]:
+        """The section's final v_surf, q, h relative to the column's closed form (None where it has none)."""
+        cf = self.closed_form
+        if cf.regime not in ("pile", "plane"):
+            return dict.fromkeys(("v_surf", "q", "h"))
+        fin = self.final
+        h_ref = cf.yield_depth if cf.regime == "pile" else cf.h
+        return {
+            "v_surf": relative_error(fin["v_surf"], cf.v_surf),
+            "q": relative_error(fin["q"], cf.q),
+            "h": relative_error(fin["h"], h_ref),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """A JSON-ready dict: the column's keys (centre line, width-averaged q) and the section's (module docstring)."""
+        cf, fin, s, eq = self.closed_form, self.final, self.scene, self.pde
+        across = profiles_across(eq, self.u[-1])
+        return {
+            **self.status_entries(),
+            "model": "section",
+            "theta_deg": eq.theta_deg,
+            "theta_source": eq.theta_source,
+            "theta_search": {"column_theta_deg": eq.column.steady.theta_deg, "steady_solves": eq.steady_solves},
+            "width": s.width,
+            "wall": s.channel.wall,
+            "bottom": s.bottom.depth,
+            **{key: fin[key] for key in ("v_surf", "q", "h", "v_wall", "h_wall", "kinetic_energy", "residual")},
+            "energy": {
+                key: fin[key]
+                for key in ("gravity_power", "dissipation", "bulk_dissipation", "wall_dissipation", "wall_share")
+            },
+            "across": {key: values.tolist() for key, values in across.items()},
+            "closed_form": {"v_surf": cf.v_surf, "q": cf.q, "h": cf.h, "yield_depth": cf.yield_depth},
+            "errors": self.errors(),
+            "solver": {
+                **solver_summary(self.solver_info, s.numerics, eq.grid.depth.depth),
+                "cells_y": eq.grid.cells_y,
+                "half": eq.grid.symmetric,
+            },
+            "wall_time_s": self.wall_time,
+            "notes": [*eq.notes, *self.notes, *self._grid_notes()],
+        }
+
+    def _grid_notes(self) -> list[str]:
+        """A note when the flowing layer of a pile reaches the grid's bottom (its no-slip face shapes the flow)."""
+        depth = self.pde.grid.depth.depth
+        if self.scene.bottom.depth is None and len(self.times) and self.final["h"] >= depth * (1 - 1e-9):
+            return [
+                f"the flowing layer reaches the grid's bottom (h = D = {depth:.4g}): deepen the grid "
+                "(depth_factor=… or grid_depth=…)"
+            ]
+        return []
