@@ -117,8 +117,6 @@ def run_to_directory(
     """
     from heaptransient.run.resources import check_fits
 
-    if animate and scene.numerics.model == "section":
-        raise InputError("--animate: a section run (model=section) has no animation yet; run it without --animate")
     run_dir = new_run_dir(scene, out_dir, root, overwrite=overwrite, label=label)
     # building the column allocates a dozen arrays per cell: 10^9 cells were killed by the OOM killer there
     check_fits(scene, run_dir, max_memory=max_memory, plots=plots, animate=animate)

@@ -263,7 +263,6 @@ CASES: list[Case] = [
     # resources
     Case("10⁹ cells", ("run", "cells=1e9"), says=("cells = 1000000000", "memory", "--max-memory"), group=LIMITS),
     Case("10⁹ cells, fed", ("run", "feed=31.5", "cells=1e9"), says=("cells = 1000000000", "memory"), group=LIMITS),
-    Case("animate a section", ("run", "model=section", "--animate"), says=("--animate", "model=section")),
     Case(
         "10⁸ cells in a section",
         ("run", "model=section", "cells=1e5", "cells_y=2000"),

@@ -1,10 +1,13 @@
-"""Animations of a stored run: the profile u(z, t) evolving, read from the run's HDF5.
+"""Animations of a stored run: the profile u(z, t) evolving (or a section's u(y, z, t)), read from the run's HDF5.
 
 Each frame shows, as in the paper's figures, the velocity profile with depth
 downward, the steady closed form V(z) dashed beside it, the simulated yield depth
 h(t) and the closed-form h, and the time and status (relaxing, steady, arrested,
 accelerating). A second panel traces V_surf(t) and q(t) against their steady values
-with a cursor at the frame's time.
+with a cursor at the frame's time. A cross-channel section (``model=section``) is shown
+as the cross-section u(y, z) filling from rest (heat map on the colour scale of the last
+state, with the last state's yield line h(y)) above the surface velocity V_surf(y) against
+the 1-D column's closed form (:func:`animate_section`).
 
 Animation reads the storage after the run: it never slows the solver. MP4 frames
 (the blitted canvas's RGBA pixels) are piped to ffmpeg through the public
@@ -158,6 +161,8 @@ def animate_run(
     if use_mp4 and out.suffix.lower() == ".gif":
         use_mp4 = False
 
+    if data.y is not None:
+        return animate_section(data, out, fps=fps, max_frames=max_frames, use_mp4=use_mp4, dpi=dpi)
     frames = frame_indices(data.times, max_frames)
     z, u, t, d = data.z, data.u, data.times, data.diagnostics
     cf = data.closed_form
@@ -221,21 +226,74 @@ def animate_run(
         cursor.set_xdata([max(t[i], t[keep][0]) if keep.any() else t[i]] * 2)
         label.set_text(f"t* = {t[i]:.4g}\nstatus: {data.status_at(t[i])}\nV_surf* = {d['v_surf'][i]:.4g}")
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    if use_mp4:
-        out = out.with_suffix(".mp4")
-        try:
-            _write_mp4(out, _blit_frames(fig, frames, draw, animated), fps)
-        finally:
-            plt.close(fig)
-    else:
-        from PIL import Image
+    return _save(fig, out, _blit_frames(fig, frames, draw, animated), fps, use_mp4)
 
-        out = out.with_suffix(".gif")
-        images = [
-            Image.fromarray(rgba).convert("P", palette=Image.Palette.ADAPTIVE)
-            for rgba in _blit_frames(fig, frames, draw, animated)
-        ]
-        images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
-    plt.close(fig)
+
+def _save(fig: Figure, out: Path, frames: Iterable[np.ndarray], fps: int, use_mp4: bool) -> Path:
+    """Write the frames as MP4 (ffmpeg) or GIF (Pillow) to ``out`` (suffix set to the format); closes ``fig``."""
+    from heaptransient.viz.plotting import _pyplot
+
+    plt = _pyplot()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        if use_mp4:
+            out = out.with_suffix(".mp4")
+            _write_mp4(out, frames, fps)
+        else:
+            from PIL import Image
+
+            out = out.with_suffix(".gif")
+            images = [Image.fromarray(rgba).convert("P", palette=Image.Palette.ADAPTIVE) for rgba in frames]
+            images[0].save(out, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    finally:
+        plt.close(fig)
     return out
+
+
+def animate_section(data: RunData, out: Path, *, fps: int, max_frames: int, use_mp4: bool, dpi: int) -> Path:
+    """The animation of a section run (module docstring): u(y, z) filling from rest, and V_surf(y, t)."""
+    from heaptransient.viz.plotting import _faces_of, _mirror, _pyplot, full_channel, scene_label
+
+    plt = _pyplot()
+    frames = frame_indices(data.times, max_frames)
+    t, z = data.times, np.asarray(data.z, dtype=float)
+    z_faces = np.asarray(data.z_faces, dtype=float) if data.z_faces is not None else _faces_of(z)
+    y_faces, y, _ = full_channel(data, 0)
+    states = [full_channel(data, i)[2] for i in range(len(t))]
+    umax = max(float(np.max(states[-1])), 1e-300)
+    fig, (ax_map, ax_v) = plt.subplots(2, 1, figsize=(6.0, 7.0), dpi=dpi, gridspec_kw={"height_ratios": [1.6, 1]})
+    mesh = ax_map.pcolormesh(y_faces, z_faces, states[0].T, shading="flat", cmap="viridis", vmin=0.0, vmax=umax)
+    fig.colorbar(mesh, ax=ax_map, label="u*  (velocity / √(gd))")
+    ax_map.set_ylim(float(z_faces[-1]), 0.0)
+    ax_map.set_xlabel("y*  (across the channel / d)")
+    ax_map.set_ylabel("z*  (depth / d)")
+    ax_map.set_title(f"{data.name}: the cross-section from rest\n{scene_label(data)}", fontsize=9)
+    across: dict[str, Any] = data.summary.get("across") or {}
+    if across.get("h"):  # the run directory keeps h(y) of the last state only
+        ax_map.plot(y, _mirror(across["h"], data), color="w", lw=1.2, ls="--", label="yield line h(y), last state")
+        ax_map.legend(fontsize=7, loc="lower right")
+    label = ax_map.text(
+        0.03, 0.05, "", transform=ax_map.transAxes, fontsize=9, family="monospace",
+        bbox=dict(boxstyle="round", fc="w", alpha=0.8),
+    )  # fmt: skip
+    v_column = data.closed_form.get("v_surf")
+    if isinstance(v_column, (int, float)) and np.isfinite(v_column):
+        ax_v.axhline(v_column, color="C3", ls="--", lw=1, label=f"1-D column, closed form ({v_column:.4g})")
+    surface = np.array([state[:, 0] for state in states])  # the shallowest cell of each column across
+    (v_line,) = ax_v.plot(y, surface[0], color="C0", lw=1.5, label="section V_surf(y, t)")
+    ax_v.set_xlim(y_faces[0], y_faces[-1])
+    ax_v.set_ylim(0.0, 1.1 * max(float(np.max(surface)), v_column if isinstance(v_column, (int, float)) else 0.0))
+    ax_v.set_xlabel("y*")
+    ax_v.set_ylabel("V_surf*  (shallowest cells)")
+    ax_v.legend(fontsize=7, loc="lower center")
+    fig.tight_layout()
+    animated = (mesh, v_line, label)
+    for artist in animated:
+        artist.set_animated(True)
+
+    def draw(i: int) -> None:
+        mesh.set_array(states[i].T.ravel())
+        v_line.set_ydata(surface[i])
+        label.set_text(f"t* = {t[i]:.4g}\nstatus: {data.status_at(t[i])}")
+
+    return _save(fig, out, _blit_frames(fig, frames, draw, animated), fps, use_mp4)

@@ -351,9 +351,9 @@ def kymograph_figure(data: RunData) -> Figure:
 
 
 # ------------------------------------------------------------ a section run
-def full_channel(data: RunData) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(y faces, y centres, final u) across the whole channel: a half-channel run mirrored about y = W/2."""
-    u = np.asarray(data.u[-1], dtype=float)
+def full_channel(data: RunData, index: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(y faces, y centres, u of stored state ``index``) across the whole channel: a half-channel run mirrored about y = W/2."""
+    u = np.asarray(data.u[index], dtype=float)
     y = np.asarray(data.y, dtype=float)
     faces = np.asarray(data.y_faces, dtype=float) if data.y_faces is not None else None
     width = data.scene.get("channel", {}).get("width")

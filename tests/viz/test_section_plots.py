@@ -42,3 +42,17 @@ def test_plot_command_redraws_a_section_run_directory(tmp_path):
     )
     assert done.returncode == 0, done.stderr
     assert (run_dir / "section.png").is_file() and (run_dir / "timeseries.png").is_file()
+
+
+def test_the_animation_of_a_section_shows_it_filling_from_rest(data, tmp_path):
+    """One frame per stored state picked (here 4, GIF): the first frame at rest, the last one flowing, and differing."""
+    from PIL import Image, ImageSequence
+
+    from heaptransient.viz.animate import animate_run
+
+    out = animate_run(data, tmp_path / "section.gif", fmt="gif", max_frames=4, dpi=50)
+    assert out.suffix == ".gif" and out.stat().st_size > 5_000
+    with Image.open(out) as gif:
+        frames = [np.asarray(frame.convert("RGB"), dtype=float) for frame in ImageSequence.Iterator(gif)]
+    assert len(frames) == 4
+    assert np.abs(frames[-1] - frames[0]).mean() > 1.0  # the heat map and V_surf(y) change from rest to flow
