@@ -199,10 +199,14 @@ def test_sigterm_stops_a_cli_run_and_keeps_its_states(tmp_path):
         stderr=subprocess.PIPE,
         text=True,
     )
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not (out / "diagnostics.csv").is_file():
+    # after the second stored state: at least one step taken, however long a cold numba cache takes to
+    # compile the first one (on a fresh checkout the stop otherwise came during that compile, at t = 0)
+    rows = out / "diagnostics.csv"
+    deadline = time.monotonic() + 300
+    while time.monotonic() < deadline and not (rows.is_file() and rows.read_text().count("\n") >= 3):
+        assert proc.poll() is None, proc.communicate()[1]
         time.sleep(0.05)
-    time.sleep(1.0)
+    time.sleep(0.5)
     os.kill(proc.pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err

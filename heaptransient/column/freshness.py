@@ -1,8 +1,8 @@
 """Keep numba's disk cache of the compiled column in step with the sources it was compiled from.
 
 numba keys a cached function by the stamp (mtime, size) of its *own* source file
-only. The compiled Newton (:mod:`heaptransient.solvers.newton`) and the column's
-assembler (:mod:`heaptransient.column.assembler`) inline the compiled twins of the
+only. The compiled Newton (:mod:`heaptransient.solvers.newton`), the schemes' compiled
+steps (:mod:`heaptransient.solvers.schemes`) and the column's assembler (:mod:`heaptransient.column.assembler`) inline the compiled twins of the
 effects from other files: after an edit of, say, ``effects/walls.py`` alone numba
 would load the old machine code. :func:`refresh` compares the stamps of all those
 sources with the ones recorded beside the cache and, when they differ, empties the
@@ -32,9 +32,9 @@ def column_sources() -> list[ModuleType]:
     """The modules whose compiled code the column's compiled functions inline."""
     from heaptransient.column import assembler, surface
     from heaptransient.column.effects import advection, base, forcing, gravity, stress, walls
-    from heaptransient.solvers import linear, newton
+    from heaptransient.solvers import linear, newton, schemes
 
-    return [base, gravity, stress, walls, advection, forcing, surface, assembler, linear, newton]
+    return [base, gravity, stress, walls, advection, forcing, surface, assembler, linear, newton, schemes]
 
 
 def cached_functions(modules: list[ModuleType]) -> list[Any]:

@@ -41,3 +41,23 @@ def test_the_column_sources_cover_every_module_with_a_compiled_twin():
     assert all(
         freshness.cached_functions([m]) for m in freshness.column_sources() if m.__name__.endswith(("walls", "newton"))
     )
+
+
+def test_every_cached_kernel_of_the_column_and_the_solvers_is_refreshed():
+    """A module of column/ or solvers/ with a disk-cached kernel inlines the column's code (the schemes' compiled
+    steps inline the Newton, which inlines the assembler and the effects): it must be among the refreshed sources.
+    stock_rhs refreshes its own kernel with the same sources."""
+    import importlib
+    import pkgutil
+
+    import heaptransient.column
+    import heaptransient.solvers
+
+    sources = set(freshness.column_sources())
+    for package in (heaptransient.column, heaptransient.solvers):
+        for info in pkgutil.walk_packages(package.__path__, package.__name__ + "."):
+            module = importlib.import_module(info.name)
+            own = [d for d in freshness.cached_functions([module]) if d.py_func.__module__ == info.name]
+            if info.name.endswith(".stock_rhs") or not own:  # (imported kernels are their own module's)
+                continue
+            assert module in sources, f"{info.name} has cached kernels but is not refreshed with the column's sources"
