@@ -54,6 +54,7 @@ from typing import Any
 import numpy as np
 
 from heaptransient.column.effects.stress import KINDS, face_stress
+from heaptransient.column.effects.walls import pressure_squares
 from heaptransient.section.grid import SectionGrid
 from heaptransient.section.stencil import COULOMB, NOSLIP, Stencil, pattern, side_codes
 from heaptransient.theory.rheology import stress, wall_sign
@@ -97,7 +98,7 @@ class SectionOperator:
         self.drive = drive
         depth = grid.depth
         self.sides = side_codes(grid)
-        self.wall_coefficient = self.mu_w * self.phi * self.cos * 0.5 * (depth.faces[1:] ** 2 - depth.faces[:-1] ** 2)
+        self.wall_coefficient = self.mu_w * self.phi * self.cos * 0.5 * pressure_squares(depth.faces)
         """Coulomb force per unit sign on a wall cell of each depth cell."""
         self.indptr, self.indices, self.pos, self.diagonal = pattern(grid.cells_y, grid.cells_z)
         self.params = self._params()

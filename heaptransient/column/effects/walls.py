@@ -24,6 +24,14 @@ from heaptransient.theory.rheology import wall_sign
 from heaptransient.tools.compiled import cached_njit
 
 
+def pressure_squares(faces: np.ndarray) -> np.ndarray:
+    r""":math:`\zeta_{i+1}^2 - \zeta_i^2` of each cell between ``faces``: its depth integral of the hydrostatic
+    pressure is :math:`\tfrac12\phi\cos\theta` times it, so the Coulomb force μw P on one wall of the cell is
+    :math:`\tfrac12\mu_w\phi\cos\theta\,(\zeta_{i+1}^2 - \zeta_i^2)` per unit length (the column spreads two walls
+    over the width W; the cross-channel section applies it at its wall cells)."""
+    return np.ascontiguousarray(faces[1:] ** 2 - faces[:-1] ** 2, dtype=float)
+
+
 class WallFriction(Effect):
     r"""Coulomb friction on the side walls (module docstring); ``eps_u`` = :math:`u_\varepsilon`."""
 
@@ -32,7 +40,7 @@ class WallFriction(Effect):
 
     def __init__(self, grid: Any, phi: float, mu_w: float, width: float, eps_u: float) -> None:
         faces = grid.faces
-        self.squares = np.ascontiguousarray(faces[1:] ** 2 - faces[:-1] ** 2, dtype=float)
+        self.squares = pressure_squares(faces)
         self.prefactor = 2.0 * mu_w / width * phi  # 2μw/W φ
         self.eps_u = float(eps_u)
         self._coefficient_at: tuple[SurfaceState | None, np.ndarray] = (None, self.squares)
