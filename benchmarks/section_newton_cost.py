@@ -20,8 +20,8 @@ from scipy.interpolate import RegularGridInterpolator
 from heaptransient import Scene
 from heaptransient.column.grid import DepthGrid
 from heaptransient.section import SectionGrid, SectionPDE
-from heaptransient.section.newton import NewtonMatrix
 from heaptransient.section.steady import steady_section
+from heaptransient.solvers.sparse_newton import NewtonMatrix
 
 
 def best(fn, repeat=3):

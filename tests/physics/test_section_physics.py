@@ -6,10 +6,10 @@ import pytest
 from heaptransient.column.grid import DepthGrid
 from heaptransient.config.scene import Material
 from heaptransient.section import SectionGrid, SectionPDE
-from heaptransient.section.newton import NewtonMatrix, sparse_newton
 from heaptransient.section.operator import SectionOperator
 from heaptransient.section.steady import steady_section
 from heaptransient.solvers.newton import OK
+from heaptransient.solvers.sparse_newton import NewtonMatrix, sparse_newton
 from heaptransient.theory.rheology import stress
 
 MATERIAL = Material()

@@ -1,12 +1,16 @@
-r"""The section's Newton solve: the column's Newton with a sparse Newton matrix.
+r"""The Newton solve of a sparse column: the column's Newton with a sparse Newton matrix.
+
+Used by every state whose Jacobian is not (bordered) tridiagonal: the cross-channel section
+(:mod:`heaptransient.section`) and the non-local fluidity column (:mod:`heaptransient.fluidity`),
+each through an *operator* with ``force(y)``, ``force_and_jacobian(y)`` (F and J's values on a
+fixed CSR pattern: ``indices``, ``indptr``, ``diagonal``, ``nonzeros``).
 
 It solves :math:`R(y) = My - hF(y) - c = 0` exactly as the compiled column Newton
 (:func:`heaptransient.solvers.newton.newton`) does — the same full step unless it
 overshoots the minimum along δ (:math:`g(1) > |g(0)|/2`, :math:`g(\lambda) = \delta\cdot R(y + \lambda\delta)`),
 then the Illinois regula falsi of :func:`~heaptransient.solvers.newton.falsi_point` and
 :func:`~heaptransient.solvers.newton.falsi_update`; the same convergence test (RMS of
-λδ/sc ≤ tol) — with F and its Jacobian from the compiled
-:func:`heaptransient.section.operator.section_force` and the direction from a sparse
+λδ/sc ≤ tol) — with F and its Jacobian from the operator's compiled kernel and the direction from a sparse
 solve of :math:`(M - hJ)\delta = -R` (:class:`NewtonMatrix`).
 
 The Newton matrix is a non-singular M-matrix-like operator (M positive, −hJ with a
@@ -16,7 +20,7 @@ the only set-up); ``"amg"`` runs GMRES preconditioned by a pyamg smoothed-aggreg
 hierarchy, built at the first iteration of a Newton solve and reused by the later ones
 (only the values change, slowly); ``"auto"`` chooses by size (:data:`AMG_FROM`).
 
-With ``reuse`` (the ``"chord"`` Newton of :class:`~heaptransient.section.solver.SectionSolver`)
+With ``reuse`` (the ``"chord"`` Newton of :class:`~heaptransient.solvers.sparse.SparseSolver`)
 the factorisation is kept while h is unchanged — across the iterations, the two stages of a
 TR-BDF2 step (both have M − dhJ) and the error filter — and refreshed with the current J when an
 update fails to shrink by :data:`CHORD_CONTRACTION` or a solve fails. The residual, the line
@@ -48,7 +52,7 @@ CHORD_CONTRACTION = 0.3
 class NewtonMatrix:
     """:math:`A = \\mathrm{diag}(M) - hJ` on the operator's CSR pattern, and solves with it.
 
-    ``operator`` is a :class:`~heaptransient.section.operator.SectionOperator`; ``linear`` one of
+    ``operator`` has the CSR pattern (module docstring); ``linear`` one of
     :data:`LINEAR_SOLVERS`.
     """
 
