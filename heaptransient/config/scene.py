@@ -218,6 +218,66 @@ class Bottom:
         _freeze(self, "depth", _number("bottom.depth", _infinite_is_none(self.depth), lo=0, optional=True))
 
 
+LAWS = ("local", "nonlocal")
+"""The stress laws: the paper's local μ(I), or the non-local granular fluidity model (:mod:`heaptransient.fluidity`)."""
+FLUIDITY_VARIANTS = ("linear", "saturating")
+"""The fluidity law's local limit: μ = μs + b I (Kamrin & Koval's, default) or the paper's saturating μ(I)."""
+FLUIDITY_BOUNDARIES = ("neumann", "dirichlet")
+"""Conditions on the fluidity g at the free surface and at a rigid bottom: ∂g/∂z = 0 or g = 0."""
+
+
+@dataclass(frozen=True)
+class Rheology:
+    """The stress law (docs/nonlocal.md).
+
+    law
+        ``"local"`` (default: the paper's μ(I), regularised as ``numerics`` says) or ``"nonlocal"``
+        (the granular fluidity model: γ̇ = g μ with
+        t0 ∂g/∂t = A² ∂²g/∂z² − (μs − μ) g − b μ g²/√P; :mod:`heaptransient.fluidity`).
+    a
+        the non-local amplitude A (in grain diameters; 0.48 for glass beads, Kamrin & Koval 2012).
+    t0
+        the fluidity's time scale, in √(d/g): how fast a layer starts or stops, not where
+        (steady states do not depend on it).
+    variant
+        the law's local limit: ``"linear"`` (μ = μs + b I, b = (μ2 − μs)/I0; the published model)
+        or ``"saturating"`` (g_loc consistent with the paper's μ(I)).
+    surface, bottom
+        the fluidity's condition at the free surface and at a rigid bottom: ``"neumann"`` (∂g/∂z = 0)
+        or ``"dirichlet"`` (g = 0). A pile's grid bottom, in the static bed, always has g = 0.
+    seed
+        a run from rest starts with g = the local law's fluidity of the static stress ratio plus
+        ``seed`` (in √(g/d)): g = 0 is a fixed point of the model, a layer never starts from it.
+    floor
+        g_ε: the viscosity P/√(g² + g_ε²) stays finite where g = 0 (the static bed then creeps at
+        γ̇ ≈ μ g_ε); far below any creep the runs resolve.
+    """
+
+    law: str = "local"
+    a: float = 0.48
+    t0: float = 1.0
+    variant: str = "linear"
+    surface: str = "neumann"
+    bottom: str = "dirichlet"
+    seed: float = 1e-3
+    floor: float = 1e-12
+
+    def __post_init__(self) -> None:
+        _choice("rheology.law", self.law, LAWS)
+        _freeze(self, "a", _number("rheology.a", self.a, lo=0, lo_incl=True))
+        _freeze(self, "t0", _number("rheology.t0", self.t0, lo=0))
+        _choice("rheology.variant", self.variant, FLUIDITY_VARIANTS)
+        _choice("rheology.surface", self.surface, FLUIDITY_BOUNDARIES)
+        _choice("rheology.bottom", self.bottom, FLUIDITY_BOUNDARIES)
+        _freeze(self, "seed", _number("rheology.seed", self.seed, lo=0))
+        _freeze(self, "floor", _number("rheology.floor", self.floor, lo=0))
+
+    @property
+    def nonlocal_law(self) -> bool:
+        """True for the non-local fluidity law."""
+        return self.law == "nonlocal"
+
+
 MODELS = ("column", "section")
 """The models a scene can run: the paper's column, or the cross-channel section."""
 DEFAULT_CELLS_Y = 24
@@ -536,6 +596,14 @@ OVERRIDES = {
     "steady_tol": ("run", "steady_tol"),
     "initial": ("run", "initial"),
     "initial_angle": ("run", "initial_angle"),
+    "rheology": ("rheology", "law"),
+    "nonlocal_a": ("rheology", "a"),
+    "t0": ("rheology", "t0"),
+    "fluidity_variant": ("rheology", "variant"),
+    "fluidity_surface": ("rheology", "surface"),
+    "fluidity_bottom": ("rheology", "bottom"),
+    "fluidity_seed": ("rheology", "seed"),
+    "fluidity_floor": ("rheology", "floor"),
 }
 """Names accepted by :meth:`Scene.with_overrides` and on the command line."""
 
@@ -574,6 +642,7 @@ class Scene:
     run: Run = field(default_factory=Run)
     name: str = "scene"
     feed: Feed | None = None
+    rheology: Rheology = field(default_factory=Rheology)
 
     def __post_init__(self) -> None:
         try:
@@ -587,11 +656,14 @@ class Scene:
             ("bottom", Bottom),
             ("numerics", Numerics),
             ("run", Run),
+            ("rheology", Rheology),
         ):
             if not isinstance(getattr(self, part), cls):
                 _fail(part, getattr(self, part), f"must be a heaptransient.{cls.__name__}")
         if self.feed is not None:
             self._check_feed()
+        if self.rheology.nonlocal_law:
+            self._check_nonlocal()
         if self.numerics.model == "section":
             self._check_section()
         elif self.channel.wall != "coulomb":
@@ -603,6 +675,29 @@ class Scene:
                 "a channel without side walls (width=None) has no steady state on a "
                 "semi-infinite pile; give a rigid bottom depth (e.g. bottom=20)",
             )
+
+    def _check_nonlocal(self) -> None:
+        """What the non-local fluidity column (rheology.law = 'nonlocal') supports, each refusal naming its field."""
+        if self.feed is not None:
+            _fail(
+                "feed", self.feed.flux, "the non-local fluidity column has a fixed surface: remove the feed (feed=none)"
+            )
+        if self.numerics.model != "column":
+            _fail(
+                "numerics.model",
+                self.numerics.model,
+                "the non-local fluidity law runs in the column (model=column); the section has the local law only",
+            )
+        if self.numerics.regularisation == "exact":
+            _fail(
+                "numerics.regularisation",
+                "exact",
+                "the non-local fluidity law has no yield threshold to treat exactly: use the default (regularisation=sqrt)",
+            )
+        if self.run.initial_angle is not None:
+            _fail("run.initial_angle", self.run.initial_angle, "the non-local column starts from rest: remove it")
+        if self.run.initial != "rest":
+            _fail("run.initial", self.run.initial, "the non-local column starts from rest (initial=rest)")
 
     def _check_section(self) -> None:
         """What the cross-channel section (numerics.model = 'section') supports, each refusal naming its field."""
@@ -694,7 +789,10 @@ class Scene:
         Values may be strings (from a command line): numbers are parsed, ``none`` is None.
         Setting ``angle`` clears ``flux`` and the other way round.
         """
-        sections = {name: getattr(self, name) for name in ("material", "channel", "drive", "bottom", "numerics", "run")}
+        sections = {
+            name: getattr(self, name)
+            for name in ("material", "channel", "drive", "bottom", "numerics", "run", "rheology")
+        }
         changes: dict[str, dict[str, Any]] = {name: {} for name in sections}
         name = overrides.pop("name", self.name)
         dimensional, feed_changes = {}, {}
@@ -751,7 +849,7 @@ class Scene:
         if "flux" in drive and "angle" not in drive:
             drive["angle"] = None
         built = {"material": material}
-        for section in ("channel", "drive", "bottom", "numerics", "run"):
+        for section in ("channel", "drive", "bottom", "numerics", "run", "rheology"):
             built[section] = dataclasses.replace(sections[section], **changes[section])
         feed = _changed_feed(self.feed, feed_changes)
         if feed is not None:
@@ -781,6 +879,7 @@ class Scene:
             "bottom": Bottom,
             "numerics": Numerics,
             "run": Run,
+            "rheology": Rheology,
         }
         unknown = set(data) - set(sections) - {"name", "feed", "format_version"}
         if unknown:

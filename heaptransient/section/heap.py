@@ -5,7 +5,7 @@ models share: the depth grid (graded at the surface and at a rigid bottom, sized
 closed form's yield depth), the velocity scale of the error control and the closed form
 the section is compared with. The slope is the drive's angle; for ``flux=…`` it is the
 *section's* θ(Q), the angle at which the steady section on the run's grid carries that
-flux (:func:`section_flux_angle`, a secant on the steady solves of
+flux (:func:`heaptransient.theory.flux_angle.secant_flux_angle`, a secant on the steady solves of
 :func:`heaptransient.section.steady.steady_section` from the column's θ(Q), each continued in
 γ̇ε from 1e-3 down to the scene's, :func:`continuation_eps`; each a fraction of the transient
 run's cost), or, should that search fail, the column's θ(Q) with
@@ -19,7 +19,6 @@ The initial state is the column's initial profile in every y-column (rest by def
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -29,6 +28,7 @@ from heaptransient.config.scene import WALL_GRADING
 from heaptransient.section.grid import SectionGrid
 from heaptransient.section.model import SectionPDE
 from heaptransient.section.steady import SteadyFailure, steady_section
+from heaptransient.theory.flux_angle import FluxAngleFailure, secant_flux_angle
 
 THETA_SOURCE = {
     "angle": "drive.angle",
@@ -36,12 +36,6 @@ THETA_SOURCE = {
     "column": "the column's θ(Q): the steady section's θ(Q) was not found (see the notes)",
 }
 """Where the slope of a section run comes from (``theta_source`` of its summary)."""
-
-FLUX_RTOL = 1e-8
-"""The section's θ(Q) is found when the steady section's q is within this of drive.flux."""
-MAX_SECANT = 30
-"""Secant steps of the θ(Q) search before it gives up."""
-
 
 CONTINUATION_EPS = 1e-3
 """The sharpest γ̇ε the steady section is solved at from rest; sharper ones start from the last (:func:`continuation_eps`)."""
@@ -60,33 +54,6 @@ def continuation_eps(eps: float) -> list[float]:
         step = out[-1] / 100.0
         out.append(eps if step <= eps * (1.0 + 1e-9) else step)  # ends on eps itself (1e-5/100 is a hair above 1e-7)
     return out
-
-
-def section_flux_angle(
-    flux: float, tan0: float, steady_flux: Callable[[float], float], mu_s: float, mu_2: float
-) -> tuple[float, int]:
-    r"""tan θ at which ``steady_flux(tan θ)`` (the steady section's q) equals ``flux``; (tan θ, steady solves).
-
-    A secant on :math:`g(x) = \ln q(x) - \ln Q` in :math:`x = \tan\theta`, from the column's
-    :math:`x_0` (``tan0``) and a second point 5 % of :math:`x_0 - \mu_s` towards the flux, kept in
-    (μs, μ2): q grows monotonically with the slope there, and ln q is nearly linear in x over the
-    few per cent the two models differ by. Raises :class:`SteadyFailure` when it does not converge.
-    """
-    x0, g0 = tan0, math.log(steady_flux(tan0) / flux)
-    solves = 1
-    if abs(g0) <= FLUX_RTOL:
-        return x0, solves
-    lo, hi = mu_s + 1e-9 * (mu_2 - mu_s), mu_2 - 1e-9 * (mu_2 - mu_s)
-    x1 = min(max(x0 - math.copysign(0.05 * (x0 - mu_s), g0), lo), hi)
-    for _ in range(MAX_SECANT):
-        g1 = math.log(steady_flux(x1) / flux)
-        solves += 1
-        if abs(g1) <= FLUX_RTOL:
-            return x1, solves
-        if g1 == g0:
-            break
-        x0, g0, x1 = x1, g1, min(max(x1 - g1 * (x1 - x0) / (g1 - g0), lo), hi)
-    raise SteadyFailure(f"the secant on θ found no angle carrying flux = {flux:.6g} in {solves} steady solves")
 
 
 class HeapSectionPDE(SectionPDE):
@@ -128,7 +95,7 @@ class HeapSectionPDE(SectionPDE):
         self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
 
     def _flux_angle(self, scene: Any, column: HeapFlowPDE, grid: SectionGrid) -> float:
-        """The section's θ(Q) on ``grid`` (:func:`section_flux_angle`), or the column's if none is found (noted)."""
+        """The section's θ(Q) on ``grid`` (:func:`~heaptransient.theory.flux_angle.secant_flux_angle`), or the column's if none is found (noted)."""
         num, m = scene.numerics, scene.material
 
         def steady_flux(tan: float) -> float:
@@ -143,10 +110,8 @@ class HeapSectionPDE(SectionPDE):
             return eq.flux(solved)
 
         try:
-            tan, self.steady_solves = section_flux_angle(
-                scene.drive.flux, column.tan_theta, steady_flux, m.mu_s, m.mu_2
-            )
-        except SteadyFailure as err:
+            tan, self.steady_solves = secant_flux_angle(scene.drive.flux, column.tan_theta, steady_flux, m.mu_s, m.mu_2)
+        except (SteadyFailure, FluxAngleFailure) as err:
             self.notes.append(f"the section's θ(Q) was not found ({err}): the run is at the column's θ(Q)")
             self.theta_source = THETA_SOURCE["column"]
             return column.tan_theta

@@ -212,7 +212,7 @@ def test_non_finite_cells_rejected(bad):
         Numerics(cells=bad)
 
 
-CHOICES = ("wall", "model", "cells_y", "half")
+CHOICES = ("wall", "model", "cells_y", "half", "rheology", "fluidity_variant", "fluidity_surface", "fluidity_bottom")
 """Flat names that take no real number (a word, a whole number, a switch)."""
 
 NON_FINITE_TEXT = [
@@ -388,6 +388,14 @@ OVERRIDE_VALUES = {
     "model": "section",
     "cells_y": 16,
     "half": False,
+    "rheology": "nonlocal",
+    "nonlocal_a": 0.3,
+    "t0": 2.0,
+    "fluidity_variant": "saturating",
+    "fluidity_surface": "dirichlet",
+    "fluidity_bottom": "neumann",
+    "fluidity_seed": 1e-2,
+    "fluidity_floor": 1e-10,
 }
 CONTEXT = {"wall": {"model": "section"}}
 """The scene a flat name is set on where the default scene cannot take it alone (no-slip walls need the section)."""

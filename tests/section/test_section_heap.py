@@ -6,30 +6,11 @@ import numpy as np
 import pytest
 
 from heaptransient import Scene
-from heaptransient.section.heap import (
-    FLUX_RTOL,
-    THETA_SOURCE,
-    HeapSectionPDE,
-    continuation_eps,
-    section_flux_angle,
-)
-from heaptransient.section.steady import SteadyFailure, steady_section
+from heaptransient.section.heap import THETA_SOURCE, HeapSectionPDE, continuation_eps
+from heaptransient.section.steady import steady_section
+from heaptransient.theory.flux_angle import FLUX_RTOL
 
 SCENE = Scene().with_overrides(model="section", width=19, flux=5, cells=24, cells_y=8, eps=1e-3)
-
-
-@pytest.mark.parametrize("tan0", [0.45, 0.5, 0.6])
-def test_secant_finds_the_root_of_a_power_law(tan0):
-    """q = 40 (x − μs)^{3/2} carries Q = 5 at x = μs + (1/8)^{2/3} exactly."""
-    mu_s, mu_2 = 0.38, 0.64
-    x, solves = section_flux_angle(5.0, tan0, lambda x: 40.0 * (x - mu_s) ** 1.5, mu_s, mu_2)
-    assert x == pytest.approx(mu_s + 0.125 ** (2 / 3), rel=1e-8)
-    assert solves <= 10
-
-
-def test_secant_gives_up_on_an_unreachable_flux():
-    with pytest.raises(SteadyFailure, match="flux"):
-        section_flux_angle(5.0, 0.5, lambda x: 1.0, 0.38, 0.64)  # flat: no angle carries it
 
 
 def test_flux_scene_runs_at_the_sections_angle():

@@ -1,0 +1,267 @@
+r"""The non-local fluidity column's force F(u, g) and its Jacobian on a fixed CSR pattern.
+
+The state is :math:`y = (u_0 \dots u_{N-1}, g_0 \dots g_{N-1})`: the velocity and the granular
+fluidity at the cell centres of a :class:`~heaptransient.column.grid.DepthGrid` (z downward from
+the free surface, P = φ cos θ z). The two balances, per unit area of each cell
+(:math:`M\dot y = F(y)`, :math:`M = \mathrm{diag}(\phi\Delta z_i,\; t_0\Delta z_i)`):
+
+.. math::
+
+    \phi\,\partial_t u = \phi\sin\theta + \partial_z\tau - \tfrac{2\mu_w P}{W}\,s(u),
+    \qquad \tau = \frac{P\,\partial_z u}{\tilde g},\quad \tilde g = \sqrt{g^2 + g_\varepsilon^2}
+
+(the flow rule γ̇ = g μ with μ = |τ|/P: τ = μ P sgn(γ̇) = P γ̇/g; g_ε, ``floor``, keeps
+the viscosity P/g̃ finite where g = 0: the static pile then creeps at γ̇ ≈ μ g_ε), and
+
+.. math::
+
+    t_0\,\partial_t g = A^2\,\partial_z^2 g + S(g, \mu, P),\qquad
+    S = \alpha(\mu)\,g - b\,\mu\,\frac{g^2}{\sqrt P},\qquad
+    \alpha = \mu - \mu_s \;\text{(linear)},\quad \alpha = \frac{\Delta\mu\,(\mu - \mu_s)}{\mu_2 - \mu} \;\text{(saturating)},
+
+whose homogeneous root is the local law :math:`g_{loc} = \alpha\sqrt P/(b\mu)`: the law and its
+source are :class:`heaptransient.theory.fluidity.FluidityLaw`'s (its μ-form,
+:meth:`~heaptransient.theory.fluidity.FluidityLaw.friction_source_and_derivatives`; with
+γ̇ = μ g the same source as its γ̇-form).
+
+Finite volumes. Faces 0..N (0 the free surface, N the grid bottom, where u = 0). On face k ≥ 1
+:math:`\gamma_k = (u_k - u_{k-1})/\delta_k` (δ the centre spacing; on the bottom face
+:math:`(0 - u_{N-1})/\delta_N`), g interpolated linearly in z (on the bottom face: 0 for
+``bottom="dirichlet"``, :math:`g_{N-1}` for ``"neumann"``) and :math:`\tau_k = P_k\gamma_k/\tilde g_k`;
+:math:`\tau_0 = 0`. The cell's stress is τ interpolated linearly to its centre,
+:math:`\bar\tau_i = a_i\tau_i + b_i\tau_{i+1}`, and :math:`\mu_i = |\bar\tau_i|/P_i`.
+The Laplacian's face gradients :math:`(g_k - g_{k-1})/\delta_k`; at the surface 0 (``"neumann"``)
+or :math:`g_0/z_0` (``"dirichlet"``, g = 0 on z = 0); at the bottom 0 or :math:`-g_{N-1}/\delta_N`.
+Then
+
+.. math::
+
+    F^u_i = \phi\sin\theta\,\Delta z_i + \tau_{i+1} - \tau_i + (\text{walls, forcing}),\qquad
+    F^g_i = A^2\Big(\frac{\partial g}{\partial z}\Big|_{i+1} - \frac{\partial g}{\partial z}\Big|_{i}\Big) + \Delta z_i\,S(g_i, \mu_i, P_i).
+
+The body forces and the walls are the column's effects (:mod:`heaptransient.column.effects`),
+written once there and added to the u-rows. J has four tridiagonal blocks (uu, ug, gu, gg);
+they are kept in one (4, 3, N) array in the column's LAPACK band layout and scattered into the
+CSR values the sparse Newton (:mod:`heaptransient.solvers.sparse_newton`) factorises.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from heaptransient.column.effects import Effect
+from heaptransient.column.grid import DepthGrid
+from heaptransient.theory.fluidity import FluidityLaw
+
+BOUNDARIES = ("neumann", "dirichlet")
+MU_CAP = 1e-6
+"""The saturating variant evaluates α at μ ≤ μ2 − MU_CAP·(μ2 − μs): its α(μ) diverges at μ2."""
+_UU, _UG, _GU, _GG = range(4)
+
+
+class FluidityOperator:
+    """F(u, g) and J of the fluidity column (module docstring).
+
+    Parameters
+    ----------
+    grid : the depth grid (a rigid bottom or a static bed at its bottom face)
+    phi, tan_theta : packing fraction and slope (P = φ cos θ z)
+    law : the :class:`~heaptransient.theory.fluidity.FluidityLaw` (A, μs, μ2, I0, the variant)
+    floor : g_ε, the fluidity below which the stress stays finite
+    effects : the column's effects on the u-rows (gravity, walls, forcing), not the stress
+    surface, bottom : :data:`BOUNDARIES` (g at z = 0 and at the grid bottom)
+    forcing_g : an extra source added to F^g (manufactured solutions)
+    """
+
+    def __init__(
+        self,
+        grid: DepthGrid,
+        phi: float,
+        tan_theta: float,
+        law: FluidityLaw,
+        floor: float,
+        effects: tuple[Effect, ...] = (),
+        *,
+        surface: str = "neumann",
+        bottom: str = "dirichlet",
+        forcing_g: np.ndarray | None = None,
+    ) -> None:
+        if surface not in BOUNDARIES or bottom not in BOUNDARIES:
+            raise ValueError(f"surface/bottom = {surface!r}/{bottom!r}: not known; choose from {BOUNDARIES}")
+        self.grid, self.cells = grid, grid.cells
+        self.phi, self.tan_theta = float(phi), float(tan_theta)
+        theta = math.atan(self.tan_theta)
+        self.sin, self.cos = math.sin(theta), math.cos(theta)
+        self.law, self.a, self.floor = law, float(law.a), float(floor)
+        self.surface, self.bottom = surface, bottom
+        self.mu_cap = law.mu_2 - MU_CAP * (law.mu_2 - law.mu_s)
+        self.effects = tuple(effects)
+        self.forcing_g = None if forcing_g is None else np.asarray(forcing_g, dtype=float)
+        n, f, c = grid.cells, grid.faces, grid.centres
+        self.spacing = grid.spacing  # δ_k of faces 1..N
+        pc = self.phi * self.cos
+        self.p_face = pc * f[1:]
+        self.p_cell = pc * c
+        # g on faces 1..N-1: (1 − w) g_{k−1} + w g_k, linear in z
+        self.w = (f[1:-1] - c[:-1]) / np.diff(c)
+        # the cell's stress from its faces: ā τ_top + b̄ τ_bottom, linear in z
+        frac = (c - f[:-1]) / grid.widths
+        self.top, self.bot = 1.0 - frac, frac
+        self.laplacian = self._laplacian(n, c)
+        self._pattern(n)
+
+    # ------------------------------------------------------------- the pattern
+    def _laplacian(self, n: int, c: np.ndarray) -> np.ndarray:
+        """A² ∂²g/∂z² integrated over the cells: its (3, N) bands (constant)."""
+        lap = np.zeros((3, n))
+        inv = self.a**2 / self.spacing[:-1]  # A²/δ_k of the interior faces 1..N-1
+        lap[1, :-1] -= inv
+        lap[1, 1:] -= inv
+        lap[0, 1:] += inv  # ∂F_i/∂g_{i+1}
+        lap[2, :-1] += inv  # ∂F_{i+1}/∂g_i
+        if self.surface == "dirichlet":
+            lap[1, 0] -= self.a**2 / c[0]
+        if self.bottom == "dirichlet":
+            lap[1, -1] -= self.a**2 / self.spacing[-1]
+        return lap
+
+    def _pattern(self, n: int) -> None:
+        """The CSR pattern of J (rows u then g) and where each entry sits in the (4, 3, N) blocks."""
+        rows, cols, where = [], [], []
+        for row_block, col_blocks in ((0, (_UU, _UG)), (1, (_GU, _GG))):
+            for i in range(n):
+                for block in col_blocks:
+                    col_off = 0 if block in (_UU, _GU) else n
+                    for j, band, k in ((i - 1, 2, i - 1), (i, 1, i), (i + 1, 0, i + 1)):
+                        if 0 <= j < n:
+                            rows.append(row_block * n + i)
+                            cols.append(col_off + j)
+                            where.append((block * 3 + band) * n + k)
+        rows_a, cols_a = np.array(rows), np.array(cols)
+        order = np.lexsort((cols_a, rows_a))
+        self.indices = cols_a[order].astype(np.int32)
+        self.indptr = np.searchsorted(rows_a[order], np.arange(2 * n + 1)).astype(np.int32)
+        self.where = np.array(where)[order]
+        self.nonzeros = self.indices.size
+        self.diagonal = np.nonzero(rows_a[order] == cols_a[order])[0]
+
+    # ------------------------------------------------------------- the state
+    def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(u, g) views of y."""
+        n = self.cells
+        return y[:n], y[n : 2 * n]
+
+    def faces(self, u: np.ndarray, g: np.ndarray) -> dict[str, np.ndarray]:
+        """γ, g̃ and τ on faces 1..N."""
+        gam = np.empty(self.cells)
+        gam[:-1] = np.diff(u) / self.spacing[:-1]
+        gam[-1] = -u[-1] / self.spacing[-1]
+        gf = np.empty(self.cells)
+        gf[:-1] = (1.0 - self.w) * g[:-1] + self.w * g[1:]
+        gf[-1] = g[-1] if self.bottom == "neumann" else 0.0
+        root = np.sqrt(gf * gf + self.floor**2)
+        return {"gamma": gam, "g": gf, "root": root, "tau": self.p_face * gam / root}
+
+    def cell_stress(self, tau: np.ndarray) -> np.ndarray:
+        """τ̄ at the cell centres (τ = 0 on the surface face)."""
+        above = np.concatenate([[0.0], tau[:-1]])
+        return self.top * above + self.bot * tau
+
+    def friction(self, y: np.ndarray) -> np.ndarray:
+        """μ = |τ̄|/P at the cell centres."""
+        u, g = self.split(y)
+        return np.abs(self.cell_stress(self.faces(u, g)["tau"])) / self.p_cell
+
+    # ------------------------------------------------------------- F and J
+    def force(self, y: np.ndarray) -> np.ndarray:
+        """F(y) (module docstring)."""
+        return self._assemble(y, False)[0]
+
+    def force_and_jacobian(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """F(y) and J's values on the CSR pattern (:attr:`indices`, :attr:`indptr`)."""
+        out, blocks = self._assemble(y, True)
+        assert blocks is not None
+        return out, blocks.ravel()[self.where]
+
+    def jacobian_blocks(self, y: np.ndarray) -> np.ndarray:
+        """J as its (4, 3, N) tridiagonal blocks uu, ug, gu, gg (LAPACK band layout)."""
+        blocks = self._assemble(y, True)[1]
+        assert blocks is not None
+        return blocks
+
+    def jacobian_matrix(self, data: np.ndarray) -> Any:
+        """J as a scipy CSR matrix from its values ``data``."""
+        from scipy.sparse import csr_matrix
+
+        n = 2 * self.cells
+        return csr_matrix((data, self.indices, self.indptr), shape=(n, n))
+
+    def _assemble(self, y: np.ndarray, with_jac: bool) -> tuple[np.ndarray, np.ndarray | None]:
+        n = self.cells
+        u, g = self.split(y)
+        out = np.zeros(2 * n)
+        fu, fg = out[:n], out[n:]
+        blocks = np.zeros((4, 3, n)) if with_jac else None
+        for effect in self.effects:  # gravity, walls, forcing: the column's, on the u-rows
+            effect.add(u, 0.0, fu, None if blocks is None else blocks[_UU])
+        fc = self.faces(u, g)
+        tau = fc["tau"]
+        fu += tau
+        fu[1:] -= tau[:-1]
+        tbar = self.cell_stress(tau)
+        mu = np.abs(tbar) / self.p_cell
+        if self.law.variant == "saturating":
+            # α(μ) → ∞ at μ2: a Newton iterate beyond it is held just below (its ∂/∂μ is then 0)
+            capped = mu >= self.mu_cap
+            mu = np.where(capped, self.mu_cap, mu)
+        s, ds_dg, ds_dmu = self.law.friction_source_and_derivatives(g, mu, self.p_cell)
+        if self.law.variant == "saturating":
+            ds_dmu = np.where(capped, 0.0, ds_dmu)
+        widths = self.grid.widths
+        fg += widths * s
+        lap = self.laplacian
+        fg += lap[1] * g
+        fg[:-1] += lap[0, 1:] * g[1:]
+        fg[1:] += lap[2, :-1] * g[:-1]
+        if self.forcing_g is not None:
+            fg += self.forcing_g
+        if blocks is None:
+            return out, None
+        self._jacobian(blocks, fc, tbar, widths * ds_dg, widths * ds_dmu)
+        return out, blocks
+
+    def _jacobian(
+        self, blocks: np.ndarray, fc: dict[str, np.ndarray], tbar: np.ndarray, ds_dg: np.ndarray, ds_dmu: np.ndarray
+    ) -> None:
+        """The four blocks (LAPACK band layout: [0, k] = J[k−1, k], [1, i] = J[i, i], [2, k] = J[k+1, k])."""
+        n = self.cells
+        delta, pf, root, gf, gam = self.spacing, self.p_face, fc["root"], fc["g"], fc["gamma"]
+        # ∂τ_k/∂(cell above k, cell below k) for u and g; face k+1 in 0-based index k (bottom: k = N−1)
+        du_up = -pf / (root * delta)
+        du_dn = pf / (root * delta)  # unused on the bottom face (no cell below)
+        dtau_dgf = -pf * gam * gf / root**3
+        dg_up = np.empty(n)
+        dg_up[:-1] = dtau_dgf[:-1] * (1.0 - self.w)
+        dg_up[-1] = dtau_dgf[-1] if self.bottom == "neumann" else 0.0
+        dg_dn = np.zeros(n)
+        dg_dn[:-1] = dtau_dgf[:-1] * self.w
+        c = ds_dmu * np.sign(tbar) / self.p_cell
+        top, bot = c * self.top, c * self.bot
+        for block, up, dn in ((_UU, du_up, du_dn), (_UG, dg_up, dg_dn)):
+            b = blocks[block]
+            # F^u_i = τ_i(bottom face, index i) − τ_{i−1}(top face, index i−1)
+            b[1] += up
+            b[1, 1:] -= dn[:-1]
+            b[0, 1:] += dn[:-1]  # ∂F_i/∂x_{i+1} via face i
+            b[2, :-1] -= up[:-1]  # ∂F_{i+1}/∂x_i via face i (the top face of cell i+1)
+            # F^g_i through μ_i = |ā_i τ_{i−1} + b̄_i τ_i|/P_i
+            target = blocks[_GU if block == _UU else _GG]
+            target[1] += bot * up
+            target[1, 1:] += top[1:] * dn[:-1]
+            target[0, 1:] += bot[:-1] * dn[:-1]
+            target[2, :-1] += top[1:] * up[:-1]
+        blocks[_GG] += self.laplacian
+        blocks[_GG, 1] += ds_dg
