@@ -5,7 +5,7 @@ r"""The py-pde PDE of the non-local fluidity column, in the form the column's so
 :math:`M = \mathrm{diag}(\phi\Delta z_i,\; t_0\Delta z_i)`. :class:`FluidityColumnPDE` implements
 :class:`heaptransient.solvers.protocol.Column` for a fixed surface; ``solver="heap-fluidity"``
 (:class:`FluiditySolver`, the sparse configuration of the column's step controller) steps it
-with TR-BDF2 or backward Euler, and :meth:`FluidityColumnPDE.steady` finds its steady state by
+with TR-BDF2 or backward Euler, and :meth:`FluidityColumnPDE.steady_state` finds its steady state by
 pseudo-transient continuation (:func:`heaptransient.solvers.sparse.pseudo_transient_steady`).
 
 The error control of the creep tail: below the flowing layer u and g decay by many decades
@@ -148,19 +148,30 @@ class FluidityColumnPDE(PDEBase):
 
     def step_residual(self, y: np.ndarray, t: float, piece: int | None, rate: np.ndarray) -> float:
         """:meth:`force_residual` of the accepted state."""
-        return self.force_residual(rate)
+        return self.force_residual(rate, y)
 
     def residual(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> float:
         """Steady residual of y (:meth:`force_residual`)."""
-        return self.force_residual(self.rate(y, t))
+        return self.force_residual(self.rate(y, t), y)
 
-    def force_residual(self, rate: np.ndarray) -> float:
+    def force_residual(self, rate: np.ndarray, y: np.ndarray | None = None) -> float:
         r"""The larger of the momentum imbalance relative to the weight (the column's
-        :meth:`~heaptransient.column.model.ColumnPDE.force_residual`) and the fluidity imbalance
-        relative to its scale, :math:`\sqrt{\sum_i (F^g_i)^2/\Delta z_i / D}\,/\,g_{ref}`."""
+        :meth:`~heaptransient.column.model.ColumnPDE.force_residual`) and the fluidity's rate of change
+        relative to the fluidity itself, :math:`\|F^g/\Delta z\| / \|g\|` (depth-weighted RMS norms):
+        :math:`t_0\,|\dot g|/g`, so a layer whose fluidity decays or grows as
+        :math:`e^{\sigma t}` has the residual :math:`t_0|\sigma|`, however small g has become
+        (normalised by a fixed g, a slowly stopping layer would look steady). Without ``y`` (the state
+        ``rate`` is of) the fluidity rows are measured against :attr:`fluidity_scale`.
+        """
         n, widths, depth = self.grid.cells, self.grid.widths, self.grid.depth
         momentum = math.sqrt(float(np.dot(rate[:n] ** 2, 1.0 / widths)) / depth) / (self.phi * self.operator.sin)
-        fluidity = math.sqrt(float(np.dot(rate[n:] ** 2, 1.0 / widths)) / depth) / self.fluidity_scale
+        change = math.sqrt(float(np.dot(rate[n:] ** 2, 1.0 / widths)) / depth)
+        if y is None:
+            size = self.fluidity_scale
+        else:
+            g = np.ravel(y)[n:]
+            size = math.sqrt(float(np.dot(widths, g * g)) / depth)
+        fluidity = change / size if size > 0 else (0.0 if change == 0 else math.inf)
         return max(momentum, fluidity)
 
     def yield_problem(self) -> YieldProblem:
@@ -172,7 +183,9 @@ class FluidityColumnPDE(PDEBase):
         return self._body
 
     # ------------------------------------------------------------ steady state
-    def steady(self, y0: np.ndarray | None = None, tol: float = 1e-11, max_steps: int = 300) -> tuple[np.ndarray, dict]:
+    def steady_state(
+        self, y0: np.ndarray | None = None, tol: float = 1e-11, max_steps: int = 300
+    ) -> tuple[np.ndarray, dict]:
         """The steady (u, g) from ``y0`` (default the initial state), by pseudo-transient continuation.
 
         Steady states do not depend on t0 (it only weighs the fluidity rows of the pseudo-time steps).

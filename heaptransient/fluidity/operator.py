@@ -150,7 +150,8 @@ class FluidityOperator:
 
     # ------------------------------------------------------------- the state
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(u, g) views of y."""
+        """(u, g) views of y (flat, or the (2, N) data of the state's field collection)."""
+        y = np.ravel(y)
         n = self.cells
         return y[:n], y[n : 2 * n]
 

@@ -117,13 +117,17 @@ class Recorder(TrackerBase):
         """The py-pde grid of the stored profiles (the column's: its depth grid's)."""
         return self.grid(eq).pde_grid()
 
+    def make_field(self, eq: Any, profile: np.ndarray) -> Any:
+        """The py-pde field a stored profile is written as (here: a :class:`pde.ScalarField` u)."""
+        from pde import ScalarField
+
+        return ScalarField(self.field_grid(eq), profile, label="u")
+
     def _store(self, eq: Any, profile: np.ndarray, t: float) -> None:
         if self.storage is None:
             return
         if self._field is None:
-            from pde import ScalarField
-
-            self._field = ScalarField(self.field_grid(eq), profile, label="u")
+            self._field = self.make_field(eq, profile)
             self.storage.start_writing(self._field)
         self._field.data[...] = profile
         self.storage.append(self._field, float(t))

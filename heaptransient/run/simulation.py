@@ -21,8 +21,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from heaptransient.column.model import HeapFlowPDE
+from heaptransient.fluidity.heap import HeapFluidityPDE
 from heaptransient.run import events, status
 from heaptransient.run.driver import Phase, drive, first_dt, solver_options
+from heaptransient.run.fluidity_result import FluidityResult
+from heaptransient.run.fluidity_simulation import FluidityRecorder, FluidityRunMonitor
 from heaptransient.run.recorder import FixedRecorder
 from heaptransient.run.result import FedResult, Result
 from heaptransient.run.section_result import SectionResult
@@ -31,7 +34,6 @@ from heaptransient.run.steady_stop import SteadyStop
 from heaptransient.section.heap import HeapSectionPDE
 
 if TYPE_CHECKING:
-    from pde import ScalarField
     from pde.storage.base import StorageBase
 
     from heaptransient.column.grid import DepthGrid
@@ -53,8 +55,8 @@ def simulate(
     checkpoint: Callable[[dict[str, Any]], None] | None = None,
     progress: bool = False,
     prepared: tuple[FeedSchedule, FedColumnPDE, DepthGrid] | None = None,
-    eq: HeapFlowPDE | HeapSectionPDE | None = None,
-    state: ScalarField | None = None,
+    eq: HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE | None = None,
+    state: Any = None,
     t_start: float = 0.0,
     solver_state: dict[str, Any] | None = None,
     history: Sequence[Any] | None = None,
@@ -112,7 +114,7 @@ def simulate(
         raise ValueError("a fixed scene takes its CSV rows, checkpoints and progress bar as trackers")
     monitor_state = None
     if eq is None:
-        eq = HeapSectionPDE(scene) if scene.numerics.model == "section" else HeapFlowPDE(scene)
+        eq = _column_of(scene)
     if resume is not None:
         snapshot, history = resume
         state, t_start, solver_state = eq.make_state(snapshot["u"]), snapshot["t"], snapshot["solver_state"]
@@ -133,14 +135,23 @@ def simulate(
     if t_start <= 0 and not len(storage):
         u = final.data[None, ...]
     else:
-        u = _stored_profiles(storage, eq.grid.cells, t_start, None if history is None else history[2], last_stored)
-        u = u.reshape(-1, *final.data.shape)  # a section's states are (N_y, N_z) fields
+        values = final.data.size  # a section's states are (N_y, N_z) fields, a fluidity column's (u, g) pairs
+        u = _stored_profiles(storage, values, t_start, None if history is None else history[2], last_stored)
+        u = u.reshape(-1, *final.data.shape)
+    g = None
+    if isinstance(eq, HeapFluidityPDE):
+        u, g = u[:, 0], u[:, 1]
     if history is not None:
         h_times, h_series, _ = history
         times = np.concatenate([h_times, times])
         series = {k: np.concatenate([np.asarray(h_series[k]), v]) for k, v in series.items()}
-    kind = SectionResult if isinstance(eq, HeapSectionPDE) else Result
-    result = kind(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
+    if isinstance(eq, HeapFluidityPDE):
+        result: Result = FluidityResult(
+            scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall, g=g
+        )
+    else:
+        kind = SectionResult if isinstance(eq, HeapSectionPDE) else Result
+        result = kind(scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall)
     status.decide(result, plan.stop, plan.monitor, t_start, interrupted=outcome.interrupted)
     if outcome.interrupted:
         t_stop = (getattr(eq, "solver_state", None) or {}).get("t", float(times[-1]) if len(times) else t_start)
@@ -149,13 +160,22 @@ def simulate(
     return result
 
 
+def _column_of(scene: Scene) -> HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE:
+    """The fixed-surface column a scene runs: the local column, the section or the non-local fluidity column."""
+    if scene.rheology.nonlocal_law:
+        return HeapFluidityPDE(scene)
+    if scene.numerics.model == "section":
+        return HeapSectionPDE(scene)
+    return HeapFlowPDE(scene)
+
+
 class _FixedPlan:
     """The one phase of a fixed-drive run: stored states, their diagnostics, the caller's trackers, the steady stop."""
 
     def __init__(
         self,
-        eq: HeapFlowPDE | HeapSectionPDE,
-        state: ScalarField,
+        eq: HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE,
+        state: Any,
         t_start: float,
         storage: StorageBase,
         trackers: Iterable[Any],
@@ -172,9 +192,12 @@ class _FixedPlan:
         def interrupts() -> FixedInterrupts:  # one stateful interrupt object per tracker
             return FixedInterrupts(times)
 
-        if isinstance(eq, HeapSectionPDE):
-            self.recorder: FixedRecorder = SectionRecorder(eq, interrupts(), storage)
-            self.monitor: events.FixedRunMonitor = SectionRunMonitor(eq, state.data, t_start)
+        if isinstance(eq, HeapFluidityPDE):
+            self.recorder: FixedRecorder = FluidityRecorder(eq, interrupts(), storage)
+            self.monitor: events.FixedRunMonitor = FluidityRunMonitor(eq, state.data, t_start)
+        elif isinstance(eq, HeapSectionPDE):
+            self.recorder = SectionRecorder(eq, interrupts(), storage)
+            self.monitor = SectionRunMonitor(eq, state.data, t_start)
         else:
             self.recorder = FixedRecorder(eq, interrupts(), storage)
             self.monitor = events.FixedRunMonitor(eq, state.data, t_start)

@@ -13,7 +13,7 @@ from tests.fluidity.columns import MATERIAL, heap, incline, operator
 
 def test_steady_state_does_not_depend_on_t0():
     """t0 weighs only the fluidity's inertia: the steady heap is the same to 1e-8 whatever it is."""
-    states = [heap(cells=80, t0=t0).steady()[0] for t0 in (1e-2, 1.0, 100.0)]
+    states = [heap(cells=80, t0=t0).steady_state()[0] for t0 in (1e-2, 1.0, 100.0)]
     ref = np.max(np.abs(states[1]))
     for y in states[::2]:
         assert np.max(np.abs(y - states[1])) <= 1e-8 * ref
@@ -21,7 +21,7 @@ def test_steady_state_does_not_depend_on_t0():
 
 def test_transient_from_rest_relaxes_onto_the_steady_state():
     eq = heap(cells=60)
-    steady, _ = eq.steady()
+    steady, _ = eq.steady_state()
     sol, info = eq.solve(eq.make_state(), t_range=4000.0, dt=1e-3, solver="heap-fluidity", ret_info=True, tracker=None)
     y = eq.pack(sol.data)
     n = eq.grid.cells
@@ -43,7 +43,7 @@ def test_creep_tail_is_airys_below_the_flowing_layer():
 
     m, width, tan = MATERIAL, 57.0, 0.4663
     eq = heap(cells=400, width=width, tan_theta=tan, depth=60.0)
-    y, _ = eq.steady()
+    y, _ = eq.steady_state()
     _, g = eq.split(y)
     z = eq.grid.centres
     z0 = width * (tan - m.mu_s) / m.mu_w

@@ -28,7 +28,7 @@ def grids():
     out = {}
     for cells in (100, 200, 400):
         eq = heap(cells=cells, width=WIDTH, tan_theta=TAN, depth=DEPTH)
-        y, _ = eq.steady(tol=1e-12)
+        y, _ = eq.steady_state(tol=1e-12)
         out[cells] = (eq, y)
     return out
 
@@ -80,7 +80,7 @@ def test_small_amplitude_gives_the_local_linear_law():
     errors = []
     for a in (0.04, 0.02):
         eq = heap(cells=800, width=WIDTH, tan_theta=TAN, depth=DEPTH, a=a)
-        y, _ = eq.steady(tol=1e-12, max_steps=400)
+        y, _ = eq.steady_state(tol=1e-12, max_steps=400)
         ref = steady_profile(FluidityLaw.from_material(m, a), TAN, WIDTH, m.mu_w, m.phi, DEPTH, tol=1e-10)
         assert abs(eq.surface_velocity(y) / ref.surface_velocity - 1.0) < 2e-5
         errors.append([eq.surface_velocity(y) / v_local - 1.0, eq.flux(y) / q_local - 1.0])

@@ -1,0 +1,56 @@
+"""A ``rheology=nonlocal`` scene through :func:`heaptransient.simulate`: statuses, the steady state, the summary."""
+
+import math
+
+import numpy as np
+import pytest
+
+from heaptransient import Scene, simulate
+from heaptransient.fluidity.heap import HeapFluidityPDE
+from heaptransient.theory.fluidity import FluidityLaw, stopping_thickness
+
+HEAP = Scene(name="nl").with_overrides(rheology="nonlocal", width=57, angle=25, cells=80)
+
+
+@pytest.fixture(scope="module")
+def heap_run():
+    return simulate(HEAP)
+
+
+def test_a_heap_from_rest_is_steady_at_the_steady_state(heap_run):
+    eq = HeapFluidityPDE(HEAP)
+    y, _ = eq.steady_state()
+    assert heap_run.status == "steady" and heap_run.t_steady is not None
+    assert abs(heap_run.final["v_surf"] / eq.surface_velocity(y) - 1.0) < 1e-4
+    assert abs(heap_run.final["q"] / eq.flux(y) - 1.0) < 1e-4
+    assert heap_run.u.shape == heap_run.g.shape == (heap_run.times.size, 80)
+
+
+def test_the_steady_energy_budget_closes(heap_run):
+    """Gravity power = bulk + wall dissipation in the steady state (to its residual)."""
+    fin = heap_run.final
+    assert abs(fin["dissipation"] / fin["gravity_power"] - 1.0) < 1e-5
+
+
+def test_the_summary_carries_the_non_local_keys(heap_run):
+    s = heap_run.summary()
+    assert s["rheology"]["law"] == "nonlocal" and s["theta_source"] == "drive.angle"
+    assert s["surface_shear_rate"] > 0 and 0 < s["creep_length"] < 10
+    assert s["thresholds"]["theta_c_deg"] < 25.0  # the heap flows: above the model's threshold
+    assert set(s["errors"]) == {"v_surf", "q", "h"}
+
+
+@pytest.mark.parametrize(("factor", "status"), [(0.98, "arrested"), (1.02, "steady")])
+def test_a_layer_on_an_incline_stops_below_h_stop_and_flows_above(factor, status):
+    """No walls, a rigid bottom: the model's own stopping thickness decides (tests/fluidity for the 1 % floor)."""
+    tan = math.tan(math.radians(25.0))
+    law = FluidityLaw.from_material(Scene().material, Scene().rheology.a)
+    h = stopping_thickness(tan, law)
+    scene = Scene(name="incline").with_overrides(
+        rheology="nonlocal", width=math.inf, angle=25.0, cells=32, bottom=factor * h, fluidity_seed=1e-4, t_end=20000.0
+    )
+    result = simulate(scene)
+    assert result.status == status
+    if status == "arrested":
+        assert result.t_arrest is not None and result.t_arrest > 0
+        assert np.max(result.g[-1]) < 1e-4
