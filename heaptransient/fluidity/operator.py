@@ -147,6 +147,9 @@ class FluidityOperator:
         self.where = np.array(where)[order]
         self.nonzeros = self.indices.size
         self.diagonal = np.nonzero(rows_a[order] == cols_a[order])[0]
+        # (u_0, g_0, u_1, g_1, …): J is block tridiagonal with 2 × 2 blocks, three diagonals each side
+        self.band_order = np.ravel(np.column_stack([np.arange(n), n + np.arange(n)]))
+        self.bands = (3, 3)
 
     # ------------------------------------------------------------- the state
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

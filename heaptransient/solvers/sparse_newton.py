@@ -44,7 +44,7 @@ from heaptransient.solvers.newton import FAILED, OK, falsi_point, falsi_update
 
 AMG_FROM = math.inf
 """Cells from which ``"auto"`` uses the AMG-preconditioned GMRES instead of SuperLU: never (measured, module docstring)."""
-LINEAR_SOLVERS = ("auto", "lu", "amg")
+LINEAR_SOLVERS = ("auto", "lu", "amg", "banded")
 CHORD_CONTRACTION = 0.3
 """With a kept factorisation (``reuse``): an update larger than this fraction of the previous one refreshes it."""
 
@@ -60,7 +60,14 @@ class NewtonMatrix:
         if linear not in LINEAR_SOLVERS:
             raise ValueError(f"linear = {linear!r} is not known; choose one of {', '.join(LINEAR_SOLVERS)}")
         self.operator, self.mass = operator, mass
-        self.kind = ("amg" if mass.size >= AMG_FROM else "lu") if linear == "auto" else linear
+        banded = getattr(operator, "band_order", None) is not None
+        if linear == "banded" and not banded:
+            raise ValueError("linear = 'banded' needs an operator with a banded ordering (band_order, bands)")
+        if linear == "auto":
+            linear = "banded" if banded else ("amg" if mass.size >= AMG_FROM else "lu")
+        self.kind = linear
+        if banded:
+            self._band_setup(operator)
         self.values = np.empty(operator.nonzeros)
         self._amg: Any = None
         self.setups = 0
@@ -72,6 +79,29 @@ class NewtonMatrix:
     def refresh(self) -> None:
         """Forget a kept factorisation: the next :meth:`solve` factorises the Jacobian it is given."""
         self._factor = None
+
+    def _band_setup(self, operator: Any) -> None:
+        """Where each CSR value and each diagonal entry sits in LAPACK's band storage of the reordered A.
+
+        ``operator.band_order[k]`` is the unknown in position k of an ordering in which A is banded with
+        ``operator.bands`` = (lower, upper) diagonals (the fluidity column's (u_i, g_i) pairs: block
+        tridiagonal, 3 and 3). Entry (r, c) of the reordered A is ``ab[upper + r − c, c]``.
+        """
+        order = np.asarray(operator.band_order)
+        lower, upper = operator.bands
+        n = order.size
+        where = np.empty(n, dtype=np.int64)
+        where[order] = np.arange(n)  # the position of each unknown in the banded ordering
+        rows = np.repeat(np.arange(n), np.diff(operator.indptr))
+        r, c = where[rows], where[operator.indices]
+        if np.any(r - c > lower) or np.any(c - r > upper):
+            raise ValueError("the operator's pattern is wider than its declared bands")
+        width = lower + upper + 1
+        self._band = (lower, upper, order, np.zeros((width, n)))
+        self._band_pos = (upper + r - c) * n + c
+        self._band_rows = r
+        self._band_where = where
+        self._band_diag = upper * n + where  # the diagonal of unknown i (its mass)
 
     def matrix(self, scale: float, jac: np.ndarray) -> Any:
         """A as a CSR matrix (its values in :attr:`values`)."""
@@ -91,7 +121,36 @@ class NewtonMatrix:
         """A⁻¹ rhs for the Jacobian values ``jac``; None if singular or not converged."""
         if self.kind == "lu":
             return self._lu(scale, jac, rhs)
+        if self.kind == "banded":
+            return self._banded(scale, jac, rhs)
         return self._krylov(self.matrix(scale, jac), rhs)
+
+    def _banded(self, scale: float, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+        """LAPACK's banded LU (gbsv, partial pivoting) on the reordered A: O(N) for a block-tridiagonal A.
+
+        Each row is first divided by its diagonal: the fluidity column's rows span twelve decades (the
+        viscosity P/g of the static bed), and unscaled pivoting gave a componentwise backward error of
+        1e-10 where SuperLU's is 1e-15; scaled, the two agree.
+        """
+        from scipy.linalg import LinAlgError, solve_banded
+
+        lower, upper, order, ab = self._band
+        diag = self.mass - scale * jac[self.operator.diagonal]
+        with np.errstate(divide="ignore"):
+            row = 1.0 / np.abs(diag)[order]  # 1/|A_rr| in the banded ordering
+        if not np.all(np.isfinite(row)):
+            return None
+        flat = ab.reshape(-1)
+        flat[:] = 0.0
+        flat[self._band_pos] = -scale * jac * row[self._band_rows]
+        flat[self._band_diag] += self.mass * row[self._band_where]
+        try:
+            x = solve_banded((lower, upper), ab, rhs[order] * row, overwrite_ab=False, check_finite=False)
+        except (LinAlgError, ValueError):  # exactly singular
+            return None
+        out = np.empty_like(rhs)
+        out[order] = x
+        return out if np.all(np.isfinite(out)) else None
 
     def _lu(self, scale: float, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
         from scipy.sparse import csc_matrix
