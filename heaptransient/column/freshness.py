@@ -32,9 +32,24 @@ def column_sources() -> list[ModuleType]:
     """The modules whose compiled code the column's compiled functions inline."""
     from heaptransient.column import assembler, surface
     from heaptransient.column.effects import advection, base, forcing, gravity, stress, walls
-    from heaptransient.solvers import linear, newton, schemes
+    from heaptransient.solvers import linear, newton, schemes, sparse_newton
 
-    return [base, gravity, stress, walls, advection, forcing, surface, assembler, linear, newton, schemes]
+    # sparse_newton's band filler inlines nothing of these; it is listed so that every cached kernel of
+    # the solvers is refreshed by one rule (tests/column/test_freshness.py walks them)
+    return [
+        base,
+        gravity,
+        stress,
+        walls,
+        advection,
+        forcing,
+        surface,
+        assembler,
+        linear,
+        newton,
+        schemes,
+        sparse_newton,
+    ]
 
 
 def cached_functions(modules: list[ModuleType]) -> list[Any]:

@@ -31,6 +31,28 @@ if TYPE_CHECKING:
     from heaptransient.column.grid import DepthGrid
     from heaptransient.solvers.protocol import Border, Column, YieldProblem
 
+_compiled_sources_checked = False
+
+
+def fluidity_sources() -> list[Any]:
+    """The modules whose compiled code the fluidity kernel inlines: the column's (its u-row effects and assembler) and its own."""
+    from heaptransient.column import freshness
+    from heaptransient.fluidity import operator
+
+    return [*freshness.column_sources(), operator]
+
+
+def _check_compiled_sources() -> None:
+    """Once per process: recompile the cached fluidity kernel if one of its sources changed."""
+    global _compiled_sources_checked
+    if not _compiled_sources_checked:
+        _compiled_sources_checked = True
+        from heaptransient.column import freshness
+        from heaptransient.fluidity import operator
+
+        freshness.refresh("fluidity", fluidity_sources(), freshness.cached_functions([operator]))
+
+
 CREEP_RESOLUTION = 1e-8
 """The absolute error scale of u and g relative to their references (module docstring)."""
 
@@ -67,6 +89,7 @@ class FluidityColumnPDE(PDEBase):
         creep_resolution: float = CREEP_RESOLUTION,
     ) -> None:
         super().__init__()
+        _check_compiled_sources()
         if not t0 > 0:
             raise ValueError(f"t0 = {t0!r} must be > 0")
         self.operator, self.grid, self.t0 = operator, operator.grid, float(t0)

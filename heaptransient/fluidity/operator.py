@@ -11,12 +11,14 @@ the free surface, P = φ cos θ z). The two balances, per unit area of each cell
     \qquad \tau = \frac{P\,\partial_z u}{\tilde g},\quad \tilde g = \sqrt{g^2 + g_\varepsilon^2}
 
 (the flow rule γ̇ = g μ with μ = |τ|/P: τ = μ P sgn(γ̇) = P γ̇/g; g_ε, ``floor``, keeps
-the viscosity P/g̃ finite where g = 0: the static pile then creeps at γ̇ ≈ μ g_ε), and
+the viscosity P/g̃ finite where g = 0: the static pile then creeps at γ̇ ≈ μ g_ε; g₊ = max(g, 0)
+in g̃ and in the quadratic term of S: a negative fluidity, which a Newton iterate may have, is
+none, and has no spurious steady root), and
 
 .. math::
 
     t_0\,\partial_t g = A^2\,\partial_z^2 g + S(g, \mu, P),\qquad
-    S = \alpha(\mu)\,g - b\,\mu\,\frac{g^2}{\sqrt P},\qquad
+    S = \alpha(\mu)\,g - b\,\mu\,\frac{g_+^2}{\sqrt P},\qquad
     \alpha = \mu - \mu_s \;\text{(linear)},\quad \alpha = \frac{\Delta\mu\,(\mu - \mu_s)}{\mu_2 - \mu} \;\text{(saturating)},
 
 whose homogeneous root is the local law :math:`g_{loc} = \alpha\sqrt P/(b\mu)`: the law and its
@@ -52,9 +54,11 @@ from typing import Any
 
 import numpy as np
 
+from heaptransient.column.assembler import assemble_column
 from heaptransient.column.effects import Effect
 from heaptransient.column.grid import DepthGrid
 from heaptransient.theory.fluidity import FluidityLaw
+from heaptransient.tools.compiled import cached_njit
 
 BOUNDARIES = ("neumann", "dirichlet")
 MU_CAP = 1e-6
@@ -112,6 +116,8 @@ class FluidityOperator:
         self.top, self.bot = 1.0 - frac, frac
         self.laplacian = self._laplacian(n, c)
         self._pattern(n)
+        self._no_values = np.empty(0)
+        self.params = self._params(tan_theta)
 
     # ------------------------------------------------------------- the pattern
     def _laplacian(self, n: int, c: np.ndarray) -> np.ndarray:
@@ -151,6 +157,22 @@ class FluidityOperator:
         self.band_order = np.ravel(np.column_stack([np.arange(n), n + np.arange(n)]))
         self.bands = (3, 3)
 
+    def _params(self, tan_theta: float) -> tuple[Any, ...]:
+        """The compiled twin's parameters: the column's u-row effects as a compiled column, then the fluidity's."""
+        from heaptransient.column.assembler import column_params
+        from heaptransient.column.surface import FixedSurface
+
+        ordered = [e for e in self.effects if not e.depends_on_u] + [e for e in self.effects if e.depends_on_u]
+        column = column_params(tuple(e.compiled() for e in ordered), FixedSurface(tan_theta).params(self.grid.widths))
+        law = self.law
+        variant = 0 if law.variant == "linear" else 1
+        return (
+            column, self.spacing, self.w, self.p_face, self.p_cell, self.top, self.bot, self.grid.widths,
+            np.ascontiguousarray(self.laplacian), self.where, self.floor, law.mu_s, law.mu_2, law.b, variant,
+            self.mu_cap, 1 if self.bottom == "neumann" else 0,
+            np.zeros(0) if self.forcing_g is None else self.forcing_g,
+        )  # fmt: skip
+
     # ------------------------------------------------------------- the state
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, g) views of y (flat, or the (2, N) data of the state's field collection)."""
@@ -159,15 +181,16 @@ class FluidityOperator:
         return y[:n], y[n : 2 * n]
 
     def faces(self, u: np.ndarray, g: np.ndarray) -> dict[str, np.ndarray]:
-        """γ, g̃ and τ on faces 1..N."""
+        """γ, g₊ = max(g, 0), g̃ = √(g₊² + g_ε²) and τ on faces 1..N (a negative g is no fluidity)."""
         gam = np.empty(self.cells)
         gam[:-1] = np.diff(u) / self.spacing[:-1]
         gam[-1] = -u[-1] / self.spacing[-1]
         gf = np.empty(self.cells)
         gf[:-1] = (1.0 - self.w) * g[:-1] + self.w * g[1:]
         gf[-1] = g[-1] if self.bottom == "neumann" else 0.0
-        root = np.sqrt(gf * gf + self.floor**2)
-        return {"gamma": gam, "g": gf, "root": root, "tau": self.p_face * gam / root}
+        gp = np.maximum(gf, 0.0)
+        root = np.sqrt(gp * gp + self.floor**2)
+        return {"gamma": gam, "g": gp, "root": root, "tau": self.p_face * gam / root}
 
     def cell_stress(self, tau: np.ndarray) -> np.ndarray:
         """τ̄ at the cell centres (τ = 0 on the surface face)."""
@@ -181,11 +204,24 @@ class FluidityOperator:
 
     # ------------------------------------------------------------- F and J
     def force(self, y: np.ndarray) -> np.ndarray:
-        """F(y) (module docstring)."""
-        return self._assemble(y, False)[0]
+        """F(y) (module docstring; the compiled twin, :func:`fluidity_force`)."""
+        out = np.empty(2 * self.cells)
+        fluidity_force(self.params, np.ascontiguousarray(np.ravel(y), dtype=float), out, self._no_values, False)
+        return out
 
     def force_and_jacobian(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """F(y) and J's values on the CSR pattern (:attr:`indices`, :attr:`indptr`)."""
+        """F(y) and J's values on the CSR pattern (:attr:`indices`, :attr:`indptr`; compiled)."""
+        out = np.empty(2 * self.cells)
+        values = np.empty(self.nonzeros)
+        fluidity_force(self.params, np.ascontiguousarray(np.ravel(y), dtype=float), out, values, True)
+        return out, values
+
+    def force_numpy(self, y: np.ndarray) -> np.ndarray:
+        """F(y) in numpy (the readable reference of :func:`fluidity_force`)."""
+        return self._assemble(y, False)[0]
+
+    def force_and_jacobian_numpy(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`force_and_jacobian` in numpy."""
         out, blocks = self._assemble(y, True)
         assert blocks is not None
         return out, blocks.ravel()[self.where]
@@ -269,3 +305,102 @@ class FluidityOperator:
             target[2, :-1] += top[1:] * up[:-1]
         blocks[_GG] += self.laplacian
         blocks[_GG, 1] += ds_dg
+
+
+@cached_njit
+def fluidity_force(p: Any, y: np.ndarray, out: np.ndarray, values: np.ndarray, with_jac: bool) -> None:
+    """Compiled twin of :meth:`FluidityOperator.force_numpy` (and with ``with_jac`` the CSR ``values`` of J).
+
+    The same arithmetic in loops: the column's compiled u-row effects (:func:`heaptransient.column.assembler.assemble_column`),
+    the face stresses, the cells' μ and the source of both variants, the Laplacian; J's four
+    tridiagonal blocks are built as in :meth:`FluidityOperator._jacobian` and gathered onto the pattern.
+    """
+    (column, spacing, w, p_face, p_cell, top, bot, widths, lap, where, floor, mu_s, mu_2, b, variant, mu_cap,
+     neumann_bottom, forcing_g) = p  # fmt: skip
+    n = p_cell.size
+    u = y[:n]
+    g = y[n : 2 * n]
+    blocks = np.zeros((4, 3, n)) if with_jac else np.zeros((4, 3, 0))
+    fu = out[:n]
+    fg = out[n:]
+    empty = np.empty(0)
+    assemble_column(column, u, 0.0, (fu, blocks[0], empty, empty), with_jac)
+    gam = np.empty(n)
+    gf = np.empty(n)
+    root = np.empty(n)
+    tau = np.empty(n)
+    for k in range(n):
+        if k < n - 1:
+            gam[k] = (u[k + 1] - u[k]) / spacing[k]
+            gf[k] = (1.0 - w[k]) * g[k] + w[k] * g[k + 1]
+        else:
+            gam[k] = -u[k] / spacing[k]
+            gf[k] = g[k] if neumann_bottom else 0.0
+        if gf[k] < 0.0:
+            gf[k] = 0.0  # g₊: a negative fluidity is none
+        root[k] = math.sqrt(gf[k] * gf[k] + floor * floor)
+        tau[k] = p_face[k] * gam[k] / root[k]
+    tbar = np.empty(n)
+    ds_dg = np.empty(n)
+    ds_dmu = np.empty(n)
+    dmu = mu_2 - mu_s
+    for i in range(n):
+        fu[i] += tau[i]
+        above = 0.0
+        if i > 0:
+            fu[i] -= tau[i - 1]
+            above = tau[i - 1]
+        tbar[i] = top[i] * above + bot[i] * tau[i]
+        mu = abs(tbar[i]) / p_cell[i]
+        capped = False
+        if variant == 1 and mu >= mu_cap:
+            mu, capped = mu_cap, True
+        if variant == 0:
+            alpha, dalpha = mu - mu_s, 1.0
+        else:
+            alpha = dmu * (mu - mu_s) / (mu_2 - mu)
+            dalpha = dmu * dmu / ((mu_2 - mu) * (mu_2 - mu))
+        gp = max(g[i], 0.0)
+        quad = b * gp / math.sqrt(p_cell[i])
+        fg[i] = widths[i] * (alpha * g[i] - quad * mu * gp) + lap[1, i] * g[i]
+        if i < n - 1:
+            fg[i] += lap[0, i + 1] * g[i + 1]
+        if i > 0:
+            fg[i] += lap[2, i - 1] * g[i - 1]
+        if forcing_g.size:
+            fg[i] += forcing_g[i]
+        ds_dg[i] = widths[i] * (alpha - 2.0 * quad * mu)
+        ds_dmu[i] = 0.0 if capped else widths[i] * (dalpha * g[i] - quad * gp)
+    if not with_jac:
+        return
+    for k in range(n):
+        du_up = -p_face[k] / (root[k] * spacing[k])
+        du_dn = p_face[k] / (root[k] * spacing[k])
+        dtau_dgf = -p_face[k] * gam[k] * gf[k] / (root[k] * root[k] * root[k])
+        if k < n - 1:
+            dg_up = dtau_dgf * (1.0 - w[k])
+            dg_dn = dtau_dgf * w[k]
+        else:
+            dg_up = dtau_dgf if neumann_bottom else 0.0
+            dg_dn = 0.0
+        for block, up, dn in ((0, du_up, du_dn), (1, dg_up, dg_dn)):
+            target = 2 if block == 0 else 3
+            blocks[block, 1, k] += up
+            c_k = ds_dmu[k] * np.sign(tbar[k]) / p_cell[k]
+            blocks[target, 1, k] += c_k * bot[k] * up
+            if k < n - 1:
+                c_next = ds_dmu[k + 1] * np.sign(tbar[k + 1]) / p_cell[k + 1]
+                blocks[block, 1, k + 1] -= dn
+                blocks[block, 0, k + 1] += dn
+                blocks[block, 2, k] -= up
+                blocks[target, 1, k + 1] += c_next * top[k + 1] * dn
+                blocks[target, 0, k + 1] += c_k * bot[k] * dn
+                blocks[target, 2, k] += c_next * top[k + 1] * up
+    for band in range(3):
+        for i in range(n):
+            blocks[3, band, i] += lap[band, i]
+    for i in range(n):
+        blocks[3, 1, i] += ds_dg[i]
+    flat = blocks.ravel()
+    for j in range(where.size):
+        values[j] = flat[where[j]]

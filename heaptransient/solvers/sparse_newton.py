@@ -41,6 +41,7 @@ from typing import Any
 import numpy as np
 
 from heaptransient.solvers.newton import FAILED, OK, falsi_point, falsi_update
+from heaptransient.tools.compiled import cached_njit
 
 AMG_FROM = math.inf
 """Cells from which ``"auto"`` uses the AMG-preconditioned GMRES instead of SuperLU: never (measured, module docstring)."""
@@ -85,7 +86,8 @@ class NewtonMatrix:
 
         ``operator.band_order[k]`` is the unknown in position k of an ordering in which A is banded with
         ``operator.bands`` = (lower, upper) diagonals (the fluidity column's (u_i, g_i) pairs: block
-        tridiagonal, 3 and 3). Entry (r, c) of the reordered A is ``ab[upper + r − c, c]``.
+        tridiagonal, 3 and 3). Entry (r, c) of the reordered A is ``ab[lower + upper + r − c, c]`` (LAPACK's
+        gbsv layout, the first ``lower`` rows room for the LU's fill-in).
         """
         order = np.asarray(operator.band_order)
         lower, upper = operator.bands
@@ -96,12 +98,11 @@ class NewtonMatrix:
         r, c = where[rows], where[operator.indices]
         if np.any(r - c > lower) or np.any(c - r > upper):
             raise ValueError("the operator's pattern is wider than its declared bands")
-        width = lower + upper + 1
-        self._band = (lower, upper, order, np.zeros((width, n)))
-        self._band_pos = (upper + r - c) * n + c
+        # LAPACK's gbsv storage: `lower` rows of room for the fill-in above the band
+        self._band = (lower, upper, order, np.zeros((2 * lower + upper + 1, n), order="F"))
+        self._band_pos = (lower + upper + r - c) * n + c
         self._band_rows = r
         self._band_where = where
-        self._band_diag = upper * n + where  # the diagonal of unknown i (its mass)
 
     def matrix(self, scale: float, jac: np.ndarray) -> Any:
         """A as a CSR matrix (its values in :attr:`values`)."""
@@ -126,27 +127,21 @@ class NewtonMatrix:
         return self._krylov(self.matrix(scale, jac), rhs)
 
     def _banded(self, scale: float, jac: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
-        """LAPACK's banded LU (gbsv, partial pivoting) on the reordered A: O(N) for a block-tridiagonal A.
+        """LAPACK's banded LU (dgbsv, partial pivoting) on the reordered A: O(N) for a block-tridiagonal A.
 
-        Each row is first divided by its diagonal: the fluidity column's rows span twelve decades (the
-        viscosity P/g of the static bed), and unscaled pivoting gave a componentwise backward error of
-        1e-10 where SuperLU's is 1e-15; scaled, the two agree.
+        Each row is first divided by its diagonal (:func:`fill_band`): the fluidity column's rows span
+        twelve decades (the viscosity P/g of the static bed), and unscaled pivoting gave a componentwise
+        backward error of 1e-10 where SuperLU's is 1e-15; scaled, the two agree.
         """
-        from scipy.linalg import LinAlgError, solve_banded
+        from scipy.linalg import lapack
 
         lower, upper, order, ab = self._band
-        diag = self.mass - scale * jac[self.operator.diagonal]
-        with np.errstate(divide="ignore"):
-            row = 1.0 / np.abs(diag)[order]  # 1/|A_rr| in the banded ordering
-        if not np.all(np.isfinite(row)):
+        b = np.empty(rhs.size)
+        if not fill_band(ab, b, self._band_pos, self._band_rows, self._band_where, self.operator.diagonal,
+                         order, self.mass, jac, rhs, scale, lower + upper):  # fmt: skip
             return None
-        flat = ab.reshape(-1)
-        flat[:] = 0.0
-        flat[self._band_pos] = -scale * jac * row[self._band_rows]
-        flat[self._band_diag] += self.mass * row[self._band_where]
-        try:
-            x = solve_banded((lower, upper), ab, rhs[order] * row, overwrite_ab=False, check_finite=False)
-        except (LinAlgError, ValueError):  # exactly singular
+        _, _, x, info = lapack.dgbsv(lower, upper, ab, b, overwrite_ab=True, overwrite_b=True)
+        if info != 0:  # exactly singular
             return None
         out = np.empty_like(rhs)
         out[order] = x
@@ -251,3 +246,46 @@ def sparse_newton(
         last_norm = norm
     matrix.refresh()
     return FAILED, rate, jac
+
+
+@cached_njit
+def fill_band(
+    ab: np.ndarray,
+    b: np.ndarray,
+    pos: np.ndarray,
+    rows: np.ndarray,
+    where: np.ndarray,
+    diagonal: np.ndarray,
+    order: np.ndarray,
+    mass: np.ndarray,
+    jac: np.ndarray,
+    rhs: np.ndarray,
+    scale: float,
+    centre: int,
+) -> bool:
+    """ab ← D (M − scale·J) and b ← D rhs in the banded ordering, D = 1/|diagonal| per row; False if a diagonal is 0.
+
+    ``pos`` and ``rows`` place each CSR value in ``ab`` (flat, row-major index over its (rows, N) shape) and
+    name its row in the banded ordering; ``where`` is each unknown's position there; ``centre`` the row of
+    the diagonal (lower + upper).
+    """
+    n = mass.size
+    inv = np.empty(n)
+    for i in range(n):
+        d = abs(mass[i] - scale * jac[diagonal[i]])
+        if d == 0.0 or not math.isfinite(d):
+            return False
+        inv[where[i]] = 1.0 / d
+    width = ab.shape[0]
+    for r in range(width):
+        for c in range(n):
+            ab[r, c] = 0.0
+    for j in range(pos.size):
+        r = pos[j] // n
+        c = pos[j] - r * n
+        ab[r, c] = -scale * jac[j] * inv[rows[j]]
+    for i in range(n):
+        k = where[i]
+        ab[centre, k] += mass[i] * inv[k]
+        b[k] = rhs[i] * inv[k]
+    return True

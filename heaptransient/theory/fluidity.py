@@ -164,27 +164,33 @@ class FluidityLaw:
         m = np.abs(np.asarray(mu, dtype=float))
         return self.growth_rate(m) * g - self.b * m * g * g / np.sqrt(np.asarray(p, dtype=float))
 
+    def growth_rate_derivative(self, mu: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        r"""α'(μ) for μ ≥ 0: 1 (linear) or :math:`\Delta\mu(\mu_2 - \mu_s)/(\mu_2 - \mu)^2` (saturating; ``nan`` at and above μ2)."""
+        m = np.asarray(mu, dtype=float)
+        if self.variant == "linear":
+            return np.ones_like(m)
+        dmu = self.mu_2 - self.mu_s
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(m < self.mu_2, dmu * dmu / (self.mu_2 - m) ** 2, np.nan)
+
     def friction_source_and_derivatives(
         self, g: npt.ArrayLike, mu: npt.ArrayLike, p: npt.ArrayLike
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        r"""(s, ∂s/∂g, ∂s/∂μ) of :meth:`source_at_friction` for μ ≥ 0 (the fluidity column's cells).
+        r"""(s, ∂s/∂g, ∂s/∂μ) of the fluidity column's cells, μ ≥ 0:
+        :math:`s = \alpha(\mu)\,g - b\mu\,g_+^2/\sqrt P` with :math:`g_+ = \max(g, 0)`.
 
-        :math:`\partial_g s = lpha(\mu) - 2b\mu g/\sqrt P`, :math:`\partial_\mu s = lpha'(\mu)\,g - b g^2/\sqrt P`
-        with α' = 1 (linear) or :math:`\Delta\mu(\mu_2 - \mu_s)/(\mu_2 - \mu)^2` (saturating; ``nan``
-        where μ ≥ μ2, as α).
+        For g ≥ 0 it is :meth:`source_at_friction`. A negative g (a Newton iterate's, never a
+        solution's) keeps only the linear term: without the positive part the quadratic term gave
+        a spurious root :math:`g = \alpha\sqrt P/(b\mu) < 0` in the static bed (α < 0), a false
+        steady state with negative fluidity there. :math:`\partial_g s = \alpha - 2b\mu g_+/\sqrt P`,
+        :math:`\partial_\mu s = \alpha'(\mu)\,g - b g_+^2/\sqrt P` (:meth:`growth_rate_derivative`).
         """
         g = np.asarray(g, dtype=float)
         m = np.asarray(mu, dtype=float)
-        rp = np.sqrt(np.asarray(p, dtype=float))
+        gp = np.maximum(g, 0.0)
+        quad = self.b * gp / np.sqrt(np.asarray(p, dtype=float))
         alpha = self.growth_rate(m)
-        if self.variant == "linear":
-            dalpha = np.ones_like(m)
-        else:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                dmu = self.mu_2 - self.mu_s
-                dalpha = np.where(m < self.mu_2, dmu * dmu / (self.mu_2 - m) ** 2, np.nan)
-        quad = self.b * g / rp
-        return alpha * g - quad * m * g, alpha - 2.0 * quad * m, dalpha * g - quad * g
+        return alpha * g - quad * m * gp, alpha - 2.0 * quad * m, self.growth_rate_derivative(m) * g - quad * gp
 
     def source(self, g: npt.ArrayLike, gamma_dot: npt.ArrayLike, p: npt.ArrayLike) -> npt.NDArray[np.float64]:
         r"""The source s(g, γ̇, P) with μ = γ̇/g eliminated. Needs P > 0 and g ≥ 0.

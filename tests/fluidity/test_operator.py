@@ -25,6 +25,7 @@ def test_jacobian_matches_finite_differences(variant, surface, bottom, mapping):
     grid = DepthGrid(40.0, 12, mapping)
     op = operator(grid, 0.45, width=57.0, wall_eps=1e-2, variant=variant, surface=surface, bottom=bottom, floor=1e-6)
     y = _state(grid, np.random.default_rng(3))
+    y[-2] = -2e-3  # g₊ = max(g, 0): the Jacobian of the negative part too
     _, data = op.force_and_jacobian(y)
     jac = op.jacobian_matrix(data).toarray()
     fd = np.empty_like(jac)
@@ -34,6 +35,20 @@ def test_jacobian_matches_finite_differences(variant, surface, bottom, mapping):
         e[k] = h
         fd[:, k] = (op.force(y + e) - op.force(y - e)) / (2 * h)
     assert np.max(np.abs(jac - fd)) <= 1e-8 * np.max(np.abs(jac))
+
+
+@pytest.mark.parametrize("variant", ["linear", "saturating"])
+@pytest.mark.parametrize(("surface", "bottom"), [("neumann", "dirichlet"), ("dirichlet", "neumann")])
+def test_compiled_twin_is_the_numpy_form(variant, surface, bottom):
+    """F bit for bit, J to round-off (its block sums in another order), negative fluidities included."""
+    grid = DepthGrid(40.0, 16, "quadratic")
+    op = operator(grid, 0.45, width=57.0, wall_eps=1e-2, variant=variant, surface=surface, bottom=bottom, floor=1e-6)
+    y = _state(grid, np.random.default_rng(5))
+    y[-3:] = [-1e-3, 2e-4, -5e-5]  # the deepest fluidities of a Newton iterate may be negative
+    f, data = op.force_and_jacobian(y)
+    f_np, data_np = op.force_and_jacobian_numpy(y)
+    assert np.array_equal(f, f_np) and np.array_equal(op.force(y), f_np)
+    assert np.max(np.abs(data - data_np)) <= 1e-15 * np.max(np.abs(data_np))
 
 
 def test_pattern_holds_every_nonzero_once_and_the_diagonal():
