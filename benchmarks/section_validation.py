@@ -22,9 +22,10 @@ ln q (q ∝ (tan θ − μs)^(7/2) at low flux), warm-started, to |q/Q* − 1| �
 **Diagnostics.** V_surf(W/2) (the surface values, extrapolated to z = 0 in each column and to
 y = W/2 by the even quadratic through the two last centres), V_surf at the wall (linear in y
 from the two first centres), h(y) the yield surface |τ| = μs P (``SectionPDE.yield_depths``,
-on the centre line and at the wall extrapolated as V_surf), and a velocity criterion
-h_1% (the deepest z with u ≥ 1 % of the column's surface value, interpolated; the column's
-closed form gives its own h_1%). The paper's h is a centre-line value from the erosion of a
+on the centre line and at the wall extrapolated as V_surf), and the flowing depth by the
+velocity criterion h = 2 z(5 %) − z(20 %) of the local V_surf (``SectionPDE.flowing_depths``,
+:mod:`heaptransient.section.flowing_depth`, what a run reports as h; the column's closed form
+through the same estimator: ``closed_form_flowing_depth``). The paper's h is a centre-line value from the erosion of a
 blackened blade (its fig. 3: where the grains flow), and its model's h is the yield depth.
 
 **Convergence.** At ε̂ = :data:`EPS_GRID` the levels give the observed order and the Richardson
@@ -49,8 +50,9 @@ import numpy as np
 from heaptransient.column.grid import DepthGrid
 from heaptransient.config.scene import Material
 from heaptransient.section import SectionGrid, SectionPDE
+from heaptransient.section.flowing_depth import FRACTIONS, closed_form_flowing_depth
 from heaptransient.section.steady import steady_section
-from heaptransient.theory.steady import steady_state, velocity_profile
+from heaptransient.theory.steady import steady_state
 from heaptransient.tools.jsonio import write_json
 from heaptransient.tools.tables import write_table
 
@@ -58,8 +60,6 @@ W_REF = 57.0
 """The width every case is solved at (module docstring)."""
 EPS_GRID = 2e-3
 """ε̂ of the grid study: γ̇ε = ε̂ V/h and uε = ε̂ V of the column at the case's X (module docstring)."""
-FRACTIONS = (0.05, 0.2)
-"""The velocity criterion: u ∝ (h − z)² above the base of the flow, so h = 2 z(5 %) − z(20 %) of the local V_surf."""
 WALL_EPS = 1.0
 """uε = WALL_EPS · ε̂ V_col (``--wall-eps-factor``: the limit ε̂ → 0 must not depend on it)."""
 BASE = (12, 24)
@@ -88,31 +88,12 @@ def cases() -> list[dict[str, Any]]:
 
 
 # ----------------------------------------------------------------- column
-def support_depth(z_lo: float, z_hi: float) -> float:
-    r"""The base of the flow from the depths where u is 5 % and 20 % of V_surf: :math:`\sqrt u` linear in z there."""
-    lo, hi = (math.sqrt(f) for f in FRACTIONS)
-    return z_lo + (z_lo - z_hi) * lo / (hi - lo)
-
-
-def column_depth_at(tan_theta: float, width: float, fraction: float) -> float:
-    """The depth where the column's V(z) falls to ``fraction`` × V_surf (bisection on the monotone profile)."""
-    top = velocity_profile(np.array([0.0]), tan_theta, width, MATERIAL)[0]
-    lo, hi = 0.0, width * (tan_theta - MATERIAL.mu_s) / MATERIAL.mu_w
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if velocity_profile(np.array([mid]), tan_theta, width, MATERIAL)[0] > fraction * top:
-            lo = mid
-        else:
-            hi = mid
-    return 0.5 * (lo + hi)
-
-
 def column_values(q: float, width: float) -> dict[str, float]:
     """The column's closed form at Q* = q, W* = width."""
     st = steady_state(MATERIAL, width, q=q)
     return {
         "tan_theta": st.tan_theta, "theta_deg": st.theta_deg, "v_surf": st.v_surf, "h": st.h,
-        "h_velocity": support_depth(*(column_depth_at(st.tan_theta, width, f) for f in FRACTIONS)),
+        "h_velocity": closed_form_flowing_depth(st.tan_theta, width, MATERIAL),
     }  # fmt: skip
 
 
@@ -128,23 +109,6 @@ def wall_value(y: np.ndarray, v: np.ndarray) -> float:
     return float(v[0] - (v[1] - v[0]) * y[0] / (y[1] - y[0]))
 
 
-def velocity_depths(eq: SectionPDE, u: np.ndarray, fraction: float) -> np.ndarray:
-    """Per column j, the deepest z with u ≥ ``fraction`` × V_surf(y_j) (linear between centres; 0 if nowhere)."""
-    zc = eq.grid.depth.centres
-    out = np.zeros(eq.grid.cells_y)
-    for j, (row, top) in enumerate(zip(np.asarray(u).reshape(eq.grid.shape), eq.surface_velocity(u), strict=True)):
-        threshold = fraction * top
-        above = np.nonzero(row >= threshold)[0]
-        if above.size == 0:
-            continue
-        i = above[-1]
-        if i + 1 == zc.size:
-            out[j] = zc[-1]
-            continue
-        out[j] = zc[i] + (row[i] - threshold) / (row[i] - row[i + 1]) * (zc[i + 1] - zc[i])
-    return out
-
-
 def build(level: int, eps: float, depth: float, tan_theta: float, v_ref: float, h_ref: float) -> SectionPDE:
     """The half section of ``level`` at W_REF with γ̇ε = eps·v_ref/h_ref and uε = eps·v_ref (eps is ε̂)."""
     ny, nz = BASE[0] * 2**level, BASE[1] * 2**level
@@ -158,7 +122,7 @@ def diagnostics(eq: SectionPDE, u: np.ndarray) -> dict[str, Any]:
     yc, half = g.y_centres, g.span
     v = eq.surface_velocity(u)
     hy = eq.yield_depths(u)
-    h = support_depth(*(velocity_depths(eq, u, f) for f in FRACTIONS))
+    h = eq.flowing_depths(u)
     vmax = even_centre(yc, v, half)
     profile = np.interp(np.array(Y_PROFILE) * W_REF, yc, v) / vmax
     return {

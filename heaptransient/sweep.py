@@ -138,6 +138,12 @@ SI_COLUMNS = (
 )
 """The SI twins of the summary's values (:func:`heaptransient.theory.si.si_summary`), last in a table."""
 
+SECTION_COLUMNS = ("model", "wall", "v_wall", "h_wall", "h_yield", "h_yield_wall", "wall_share")
+"""A section sweep's columns (``model=section``), after :data:`EXTRA_COLUMNS`: the wall values, the yield surface."""
+
+SECTION_SI_COLUMNS = ("v_wall_m_per_s", "h_wall_m")
+"""Their SI twins, after :data:`SI_COLUMNS`."""
+
 _CF_SI = {"v_surf_cf_m_per_s": "v_surf_m_per_s", "q_cf_m2_per_s": "q_m2_per_s"}  # closed_form's SI keys
 
 
@@ -184,10 +190,15 @@ def axis_value(scene: Scene, key: str, given: Any) -> Any:
     return value
 
 
-def table_columns(keys: Sequence[str] = ()) -> list[str]:
-    """The columns of a sweep's table over ``keys``: ``scene``, the swept keys, the summary, its SI twins."""
+def table_columns(keys: Sequence[str] = (), section: bool = False) -> list[str]:
+    """The columns of a sweep's table over ``keys``: ``scene``, the swept keys, the summary, its SI twins.
+
+    ``section``: a sweep with a ``model=section`` scene has :data:`SECTION_COLUMNS` and :data:`SECTION_SI_COLUMNS` too.
+    """
     axes = [axis_column(k) for k in keys if axis_column(k) not in SUMMARY_COLUMNS]
-    return ["scene", *axes, *SUMMARY_COLUMNS[1:], *EXTRA_COLUMNS, *SI_COLUMNS]
+    more = [c for c in SECTION_COLUMNS if c not in axes] if section else []  # a swept model or wall: its axis column
+    more_si = SECTION_SI_COLUMNS if section else ()
+    return ["scene", *axes, *SUMMARY_COLUMNS[1:], *EXTRA_COLUMNS, *more, *SI_COLUMNS, *more_si]
 
 
 def scene_columns(scene: Scene) -> dict[str, Any]:
@@ -226,9 +237,15 @@ def profile_row(scene: Scene) -> dict[str, Any]:
 
 
 def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
-    """One row of scalars from ``Result.summary()`` ``s``: the values of :data:`SUMMARY_COLUMNS`, :data:`EXTRA_COLUMNS` and :data:`SI_COLUMNS`."""
+    """One row of scalars from ``Result.summary()`` ``s``: the values of :data:`SUMMARY_COLUMNS`, :data:`EXTRA_COLUMNS` and :data:`SI_COLUMNS`.
+
+    A section's (``s["model"] == "section"``) also :data:`SECTION_COLUMNS` and :data:`SECTION_SI_COLUMNS`;
+    its ``h_cf`` is the closed form's depth by the section's velocity criterion (``closed_form.h_velocity``,
+    what its ``h`` and ``err_h`` compare with) and it has no ``err_profile``.
+    """
     cf, err = s["closed_form"], s["errors"]
     pile = s["regime"] == "pile"
+    section = s.get("model") == "section"
     row = {
         **scene_columns(scene),
         "status": s["status"],
@@ -240,11 +257,11 @@ def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
         "h": s["h"],
         "v_surf_cf": cf["v_surf"],
         "q_cf": cf["q"],
-        "h_cf": cf["yield_depth"] if pile else cf["h"],
+        "h_cf": cf["h_velocity"] if section else cf["yield_depth"] if pile else cf["h"],
         "err_v_surf": err["v_surf"],
         "err_q": err["q"],
         "err_h": err["h"],
-        "err_profile": err["profile"],
+        "err_profile": err.get("profile"),
         "t_steady": s["t_steady"],
         "t_arrest": s["t_arrest"],
         "t_accel": s["t_accel"],
@@ -258,8 +275,12 @@ def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
     }
     si = si_summary(s, scene.material)
     si_cf = si.get("closed_form", {})
-    for key in SI_COLUMNS:
-        if key == "h_cf_m":
+    if section:
+        row |= {key: s["energy"][key] if key == "wall_share" else s.get(key) for key in SECTION_COLUMNS}
+    for key in SI_COLUMNS + (SECTION_SI_COLUMNS if section else ()):
+        if key == "h_cf_m" and section:
+            row[key] = None if row["h_cf"] is None else row["h_cf"] * si["grain_diameter_m"]  # lengths are in d
+        elif key == "h_cf_m":
             row[key] = si_cf.get("yield_depth_m" if pile else "h_m")
         elif key in _CF_SI:
             row[key] = si_cf.get(_CF_SI[key])
@@ -770,7 +791,13 @@ def sweep(
     twice = sorted({label for label in labels if labels.count(label) > 1})
     if twice:
         raise InputError(f"the sweep has more than one scene named {twice[0]!r}: give each value of an axis once")
-    columns = table_columns(list(axes))
+    section = any(s.numerics.model == "section" for s in scenes)
+    if section and profiles is not False:
+        raise InputError(
+            "--profiles keeps each run's final profile u(z); a section run's final state is the field u(y, z): "
+            "drop --profiles (the table has the section's values; its fields: heaptransient run model=section … --out DIR)"
+        )
+    columns = table_columns(list(axes), section)
     func = profile_row if profiles is not False else summary_row
     store = None if profiles is False or profiles is True else _ProfileStore(Path(profiles), labels, overwrite, resume)
     kept: dict[str, dict] = {} if store is None else dict(store.records)

@@ -148,6 +148,31 @@ CASES: list[Case] = [
     ),  # fmt: skip
     Case("no-slip walls on the column", ("run", "wall=noslip"), says=("channel.wall = 'noslip'", "model=section")),
     Case(
+        "no-slip walls on a fed heap",
+        ("run", "wall=noslip", "feed=31.5"),
+        says=("channel.wall = 'noslip'", "fed heap has Coulomb walls only", "wall=coulomb", "feed=none"),
+    ),
+    Case(
+        "no-slip section with a feed",
+        ("run", "model=section", "wall=noslip", "feed=31.5"),
+        says=("feed = 31.5", "fixed surface", "feed=none"),
+    ),
+    Case(
+        "section with no width and no bottom",
+        ("run", "model=section", "width=none"),
+        says=("channel.width = None", "side walls", "width="),
+    ),
+    Case(
+        "section just above θs, too coarse for its thin wall layer",
+        ("run", "model=section", "width=19", "angle=21"),
+        says=("numerics.cells_y = 24", "wall layer", "cells_y ≥ 92"),
+    ),
+    Case(
+        "no-slip section too coarse for the wall layer",
+        ("run", "model=section", "wall=noslip", "width=570", "flux=1", "cells_y=8"),
+        says=("numerics.cells_y = 8", "wall layer", "cells_y ≥ 30"),
+    ),
+    Case(
         "odd cells_y on the half channel", ("run", "model=section", "cells_y=9"), says=("numerics.cells_y = 9", "even")
     ),
     Case("unknown scenario", ("run", "no_such_scenario"), says=("no_such_scenario", "not found")),
@@ -193,6 +218,12 @@ CASES: list[Case] = [
     Case("repeated override", ("run", "width=19", "width=57"), says=("'width' given twice",), group=RULES),
     Case("repeated sweep axis", ("sweep", "width=19", "width=57"), says=("'width' given twice",), group=RULES),
     Case("no workers", ("sweep", "width=19", "--workers", "0"), says=("--workers", "0"), group=RULES),
+    Case(
+        "profiles of a section sweep",
+        ("sweep", "model=section", "width=19,57", "--out", "t.csv", "--profiles", "p.nc"),
+        says=("--profiles", "u(y, z)", "drop --profiles"),
+        group=RULES,
+    ),
     Case(
         "--all with an override of what the scenes vary",
         ("run", "fig10_profiles", "width=19", "--all"),

@@ -18,6 +18,7 @@ import xarray as xr
 
 from heaptransient import Scene, simulate
 from heaptransient.cli import main
+from heaptransient.errors import InputError
 from heaptransient.run import simulation
 from heaptransient.sweep import sweep
 from heaptransient.theory.si import si_summary
@@ -231,3 +232,38 @@ def test_the_dask_path_gives_the_same_tidy_table_and_profiles(written):
     with xr.open_dataset(written[1]) as ds:
         np.testing.assert_array_equal(result.profiles.u.values, ds.u.sel(cells=40).values)
         np.testing.assert_array_equal(result.profiles.z.values, ds.z.sel(cells=40).values)
+
+
+SECTION = {"model": "section", "flux": 5.0, "cells": 24, "cells_y": 8, "eps": 1e-3}
+
+
+def test_a_section_sweep_has_each_runs_summary_and_the_sections_columns(tmp_path):
+    """width × wall over a section scene: each row is its run's summary; h against the closed form's velocity-criterion h."""
+    base = Scene(name="sec").with_overrides(**SECTION)
+    out = tmp_path / "sec.csv"
+    table = sweep(base, {"width": [19, 27], "wall": ["coulomb", "noslip"]}, out=out, workers=1).table
+    assert list(pd.read_csv(out).columns) == list(table.columns)
+    for col in ("v_wall", "h_wall", "h_yield", "h_yield_wall", "wall_share", "v_wall_m_per_s", "h_wall_m"):
+        assert col in table.columns, col
+    assert list(table.columns).count("wall") == 1  # the swept key's column
+    assert len(table) == 4 and set(table["status"]) == {"steady"}
+    for _, row in table.iterrows():
+        scene = base.with_overrides(width=row["width"], wall=row["wall"])
+        s = simulate(scene).summary()
+        for key in ("theta_deg", "v_surf", "q", "h", "v_wall", "h_wall", "h_yield"):
+            assert row[key] == pytest.approx(s[key], rel=1e-12), key
+        assert row["model"] == "section"
+        assert row["h_cf"] == pytest.approx(s["closed_form"]["h_velocity"], rel=1e-12)
+        assert row["h_cf_m"] == pytest.approx(row["h_cf"] * D, rel=1e-12)
+        assert row["h_wall_m"] == pytest.approx(s["h_wall"] * D, rel=1e-12)
+        if row["wall"] == "noslip":  # no 2-D correction against the smooth-wall column
+            assert math.isnan(row["err_h"]) and row["v_wall"] == 0.0
+        else:
+            assert row["err_h"] == pytest.approx(s["h"] / s["closed_form"]["h_velocity"] - 1.0, rel=1e-9)
+
+
+def test_a_section_sweep_refuses_profiles_before_any_run(tmp_path):
+    out, nc = tmp_path / "sec.csv", tmp_path / "sec.nc"
+    with pytest.raises(InputError, match=r"--profiles .* u\(y, z\): drop --profiles"):
+        sweep(Scene().with_overrides(**SECTION), {"width": [19, 27]}, out=out, profiles=nc, workers=1)
+    assert list(tmp_path.iterdir()) == []

@@ -220,10 +220,13 @@ def _print_summary(s: dict[str, Any]) -> None:
     section = s.get("model") == "section"  # its "errors" are the 2-D correction to the column's closed form
 
     def rel(key: str) -> str:
+        ref = cf.get("h_velocity" if section and key == "h" else key)  # a section's h: the same velocity criterion
+        if section and err.get(key) is None and s.get("wall") == "noslip" and isinstance(ref, (int, float)):
+            return f"  (1-D column with smooth Coulomb walls {ref:.6g}, for scale)"
         if err.get(key) is None:
             return ""
         if section:
-            return f"  (1-D column {cf[key]:.6g}, section/column − 1 = {err[key]:+.2e})"
+            return f"  (1-D column {ref:.6g}, section/column − 1 = {err[key]:+.2e})"
         return f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
 
     def in_si(key: str, unit: str, scale: float = 1.0) -> str:
@@ -238,13 +241,16 @@ def _print_summary(s: dict[str, Any]) -> None:
     centre = " on the centre line" if section else ""
     print(f"V_surf*       {s['v_surf']:.6g}{in_si('v_surf_m_per_s', 'm/s')}{rel('v_surf')}{centre}")
     print(f"q*            {s['q']:.6g}{in_si('q_m2_per_s', 'm²/s')}{rel('q')}{' width-averaged' if section else ''}")
-    print(f"h*            {s['h']:.6g}{in_si('h_m', 'mm', 1e3)}{rel('h')}{centre}")
+    print(
+        f"h*            {s['h']:.6g}{in_si('h_m', 'mm', 1e3)}{rel('h')}{centre}{' (flowing depth)' if section else ''}"
+    )
     if section:
         print(
             f"wall          V_surf* {s['v_wall']:.6g}{in_si('v_wall_m_per_s', 'm/s')}, "
             f"h* {s['h_wall']:.6g}{in_si('h_wall_m', 'mm', 1e3)}; "
             f"{s['wall']} walls take {s['energy']['wall_share']:.3g} of the dissipation"
         )
+        print(f"yield surface h* {s['h_yield']:.6g} centre, {s['h_yield_wall']:.6g} wall (|τ| = μs P, drifts with eps)")
     if si:
         flow = si.get("mass_flow_kg_per_s")
         print(

@@ -594,6 +594,13 @@ class Scene:
             self._check_feed()
         if self.numerics.model == "section":
             self._check_section()
+        elif self.channel.wall != "coulomb" and self.feed is not None:
+            _fail(
+                "channel.wall",
+                self.channel.wall,
+                "a fed heap has Coulomb walls only: no-slip walls need the cross-channel section, whose surface is "
+                "fixed (no feed); set wall=coulomb, or drop the feed (feed=none) and set model=section",
+            )
         elif self.channel.wall != "coulomb":
             _fail("channel.wall", self.channel.wall, "no-slip walls need the cross-channel section: set model=section")
         if self.channel.width is None and self.bottom.depth is None:

@@ -63,12 +63,22 @@ QUANTITIES: dict[str, tuple[str, str | None]] = {
     "mass_error": ("relative error of the volume balance", None),
     "peak": ("largest |u*| of the profile", "velocity"),
     "v_wall": ("surface velocity at the side wall (its slip), section", "velocity"),
-    "h_wall": ("yield depth at the side wall, section", "length"),
+    "h_wall": ("flowing depth at the side wall (velocity criterion), section", "length"),
+    "h_yield": ("yield surface depth |tau|/P = mu_s on the centre line, section", "length"),
+    "h_yield_wall": ("yield surface depth |tau|/P = mu_s at the side wall, section", "length"),
     "bulk_dissipation": ("power dissipated in the bulk per unit area, section", "power"),
     "wall_dissipation": ("power dissipated by wall friction per unit area, section", "power"),
     "wall_share": ("wall friction's share of the dissipation, section", None),
 }
 """Long name and kind (:data:`heaptransient.theory.si.KINDS`; None: dimensionless) of each variable."""
+SECTION_QUANTITIES: dict[str, tuple[str, str | None]] = {
+    **QUANTITIES,
+    "h": ("flowing depth h* on the centre line (velocity criterion 2 z(5%) - z(20%) of V_surf)", "length"),
+    "v_surf": ("surface velocity V_surf* on the centre line", "velocity"),
+    "q": ("width-averaged flux q* = (1/W) double integral of u dy dz", "flux"),
+    "closed_form_u": ("closed-form steady velocity profile V(z) of the 1-D column (Coulomb walls)", "velocity"),
+}
+"""A section run's variables: the names it shares with the column, with their section meaning."""
 
 
 class Variable(NamedTuple):
@@ -96,8 +106,10 @@ def unit_attrs(kind: str | None, scales: Scales) -> dict[str, Any]:
     return {"units": "1", "unit": k.unit, "si_units": k.si_unit, "si_per_unit": scales.factor(kind)}
 
 
-def _variable(name: str, dims: tuple[str, ...], data: np.ndarray, scales: Scales) -> Variable:
-    long_name, kind = QUANTITIES.get(name, (name, None))
+def _variable(
+    name: str, dims: tuple[str, ...], data: np.ndarray, scales: Scales, quantities: dict | None = None
+) -> Variable:
+    long_name, kind = (QUANTITIES if quantities is None else quantities).get(name, (name, None))
     return Variable(dims, np.asarray(data, dtype=float), {"long_name": long_name, **unit_attrs(kind, scales)})
 
 
@@ -166,10 +178,11 @@ def layout(data: RunData) -> Layout:
     if data.z_faces is not None:
         faces = np.asarray(data.z_faces, dtype=float)
         variables["z_bounds"] = Variable(("z", "nv"), np.column_stack([faces[:-1], faces[1:]]), {"units": "1"})
+    quantities = QUANTITIES if data.y is None else SECTION_QUANTITIES
     if data.closed_form_u is not None:
-        variables["closed_form_u"] = _variable("closed_form_u", ("z",), data.closed_form_u, scales)
+        variables["closed_form_u"] = _variable("closed_form_u", ("z",), data.closed_form_u, scales, quantities)
     for name, values in data.diagnostics.items():
-        variables[name] = _variable(name, ("t",), values, scales)
+        variables[name] = _variable(name, ("t",), values, scales, quantities)
     summary = data.summary
     events = {key: summary.get(key) for key in ("t_steady", "t_arrest", "t_accel", "t_reached")}
     attrs = {

@@ -4,15 +4,24 @@ For a state u of a :class:`~heaptransient.section.heap.HeapSectionPDE` (W_g the 
 its grid, W or W/2):
 
 - ``v_surf``, ``h``: the surface velocity V_surf(y) (each y-column extrapolated to z = 0,
-  :meth:`~heaptransient.section.grid.SectionGrid.surface_values`) and the yield depth h(y)
-  (:meth:`~heaptransient.section.model.SectionPDE.yield_depths`) on the centre line y = W/2:
-  both are even about it, so :math:`a + b\,s^2` (s = y − W/2) through the two y-columns
-  nearest it on one side gives the value there to :math:`O(\Delta y^4)` relative to the
-  curvature (:func:`centre_value`; a cell centred on it gives its own value);
+  :meth:`~heaptransient.section.grid.SectionGrid.surface_values`) and the flowing depth h(y)
+  (:meth:`~heaptransient.section.model.SectionPDE.flowing_depths`: from the velocity,
+  h = 2 z(5 %) − z(20 %) of the local V_surf, :mod:`heaptransient.section.flowing_depth`; the
+  definition that converges as ε → 0) on the centre line y = W/2: both are even about it, so
+  :math:`a + b\,s^2` (s = y − W/2) through the two y-columns nearest it on one side gives the
+  value there to :math:`O(\Delta y^4)` relative to the curvature (:func:`centre_value`; a cell
+  centred on it gives its own value);
 - ``v_wall``, ``h_wall``: the same at the wall y = 0, extrapolated linearly in y from the two
-  wall columns (:func:`wall_value`, the column's rule at the surface); ``v_wall`` is the
+  wall columns (:func:`wall_value`, the column's rule at the surface; a depth extrapolated
+  across the step where flow sets in, 0 in one column and deep in the next, is kept within the
+  layer [0, D]); ``v_wall`` is the
   wall's slip velocity at the surface, 0 on a no-slip wall (its condition, not an
   extrapolation);
+- ``h_yield``, ``h_yield_wall``: the regularised yield surface |τ| = μs P
+  (:meth:`~heaptransient.section.model.SectionPDE.yield_depths`) on the centre line and at the
+  wall, as ``h``: the column's ``h`` is this stress criterion, so these are what a column run
+  on the same grid and ε compares with; they drift with ε (in the creeping bed |τ|/P hovers
+  near μs), so they are not the flowing depth;
 - ``q``: the width-averaged flux :math:`\frac{1}{W_g}\iint u\,dy\,dz` (midpoint rule);
 - ``kinetic_energy``: :math:`\frac{1}{2W_g}\iint\phi u^2\,dy\,dz`, per unit width as the column's;
 - ``gravity_power``, ``bulk_dissipation``, ``wall_dissipation``: the terms of
@@ -39,6 +48,8 @@ FIELDS = (
     "h",
     "v_wall",
     "h_wall",
+    "h_yield",
+    "h_yield_wall",
     "kinetic_energy",
     "dissipation",
     "bulk_dissipation",
@@ -76,9 +87,14 @@ def wall_value(grid: Any, values: npt.ArrayLike) -> float:
 
 
 def profiles_across(eq: Any, u: npt.ArrayLike) -> dict[str, np.ndarray]:
-    """V_surf(y) and h(y) at the cell centres y_j of state u."""
+    """V_surf(y), the flowing depth h(y) and the yield surface h_yield(y) at the cell centres y_j of state u."""
     v = np.asarray(u, dtype=float).ravel()
-    return {"y": np.array(eq.grid.y_centres), "v_surf": eq.surface_velocity(v), "h": eq.yield_depths(v)}
+    return {
+        "y": np.array(eq.grid.y_centres),
+        "v_surf": eq.surface_velocity(v),
+        "h": eq.flowing_depths(v),
+        "h_yield": eq.yield_depths(v),
+    }
 
 
 def diagnose_state(eq: Any, u: npt.ArrayLike) -> dict[str, float]:
@@ -92,12 +108,21 @@ def diagnose_state(eq: Any, u: npt.ArrayLike) -> dict[str, float]:
     wall = power["wall"] / span + 0.0  # no Coulomb wall: −0.0 becomes 0
     dissipation = bulk + wall
     noslip = grid.wall == "noslip"
+    depth = grid.depth.depth
+
+    def layer(
+        value: float,
+    ) -> float:  # the extrapolated depth of a step across y (the onset of flow) stays in the layer
+        return min(max(value, 0.0), depth)
+
     return {
         "v_surf": centre_value(grid, across["v_surf"]),
         "q": eq.flux(v),
-        "h": centre_value(grid, across["h"]),
+        "h": layer(centre_value(grid, across["h"])),
         "v_wall": 0.0 if noslip else wall_value(grid, across["v_surf"]),
-        "h_wall": wall_value(grid, across["h"]),
+        "h_wall": layer(wall_value(grid, across["h"])),
+        "h_yield": layer(centre_value(grid, across["h_yield"])),
+        "h_yield_wall": layer(wall_value(grid, across["h_yield"])),
         "kinetic_energy": 0.5 * phi * float(np.sum(grid.areas.ravel() * v * v)) / span,
         "dissipation": dissipation,
         "bulk_dissipation": bulk,

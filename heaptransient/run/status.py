@@ -103,10 +103,11 @@ def _decide_fixed(result: Any, stop: Any, monitor: Any, t_start: float) -> None:
         result.surface_acceleration = accel
         result.t_accel = monitor.t_accel
         result.accel_depth = eq.steady.accel_depth
+        rough = getattr(eq.grid, "wall", "coulomb") == "noslip"  # a section's walls; the depth is the Coulomb column's
         result.notes.append(
             f"no steady state: the surface accelerates at {accel:.4g} (bounded below by "
             f"cos θ (tan θ − μ2) = {a_pred:.4g}); unbalanced layer depth W(tan θ − μ2)/μw = "
-            f"{result.accel_depth:.4g}"
+            f"{result.accel_depth:.4g}" + (" (of the 1-D column with smooth Coulomb walls)" if rough else "")
         )
         return
     if predicted:

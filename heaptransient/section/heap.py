@@ -14,6 +14,11 @@ channel the grid is :class:`~heaptransient.section.grid.SectionGrid` with
 ``numerics.section_cells_y`` cells graded towards the walls
 (:data:`heaptransient.config.scene.WALL_GRADING`), on the half channel when ``numerics.half``.
 The initial state is the column's initial profile in every y-column (rest by default).
+
+The depth grid starts as the column's; the section's centre line flows deeper than the
+column's, so on a pile whose grid depth is left to ``depth_factor`` the steady section at the
+slope is checked and, where its flowing depth reaches the grid's bottom, the grid is deepened
+(:meth:`HeapSectionPDE._slope_and_grid`; not for the creep of a coarsely regularised bed).
 """
 
 from __future__ import annotations
@@ -43,6 +48,11 @@ MAX_SECANT = 30
 """Secant steps of the θ(Q) search before it gives up."""
 
 
+CREEP_SHARE = 0.1
+"""The grid is deepened only while its arrest velocity (10× the bed's creep, ``Numerics.creep_velocity``) stays below this × V_surf."""
+MAX_DEEPEN = 4
+"""How many times the depth grid may be deepened for the section's flowing layer (:meth:`HeapSectionPDE._slope_and_grid`)."""
+
 CONTINUATION_EPS = 1e-3
 """The sharpest γ̇ε the steady section is solved at from rest; sharper ones start from the last (:func:`continuation_eps`)."""
 
@@ -70,7 +80,10 @@ def section_flux_angle(
     A secant on :math:`g(x) = \ln q(x) - \ln Q` in :math:`x = \tan\theta`, from the column's
     :math:`x_0` (``tan0``) and a second point 5 % of :math:`x_0 - \mu_s` towards the flux, kept in
     (μs, μ2): q grows monotonically with the slope there, and ln q is nearly linear in x over the
-    few per cent the two models differ by. Raises :class:`SteadyFailure` when it does not converge.
+    few per cent the two models differ by. Raises :class:`SteadyFailure` when it does not converge,
+    saying why when a bound of the bracket is the reason: at θs the steady section already carries
+    more than ``flux`` (the regularised bed creeps: only a smaller γ̇ε reaches it), or at θ2 still
+    less (no steady section carries it).
     """
     x0, g0 = tan0, math.log(steady_flux(tan0) / flux)
     solves = 1
@@ -79,14 +92,30 @@ def section_flux_angle(
     lo, hi = mu_s + 1e-9 * (mu_2 - mu_s), mu_2 - 1e-9 * (mu_2 - mu_s)
     x1 = min(max(x0 - math.copysign(0.05 * (x0 - mu_s), g0), lo), hi)
     for _ in range(MAX_SECANT):
-        g1 = math.log(steady_flux(x1) / flux)
+        q1 = steady_flux(x1)
+        g1 = math.log(q1 / flux)
         solves += 1
         if abs(g1) <= FLUX_RTOL:
             return x1, solves
+        if x1 == lo and g1 > 0:  # q grows with the slope: no angle in (θs, θ2) carries less than q(θs)
+            raise SteadyFailure(
+                f"at θs the steady section already carries q = {q1:.4g} > flux = {flux:.4g}: the creep of the "
+                "regularised static bed carries it; use a smaller eps (e.g. the default 1e-7)"
+            )
+        if x1 == hi and g1 < 0:
+            raise SteadyFailure(
+                f"at θ2 the steady section carries only q = {q1:.4g} < flux = {flux:.4g}: no steady section carries it"
+            )
         if g1 == g0:
             break
         x0, g0, x1 = x1, g1, min(max(x1 - g1 * (x1 - x0) / (g1 - g0), lo), hi)
     raise SteadyFailure(f"the secant on θ found no angle carrying flux = {flux:.6g} in {solves} steady solves")
+
+
+def _section_grid(scene: Any, column: HeapFlowPDE) -> SectionGrid:
+    """The section's grid of ``scene`` on the depth grid of ``column``."""
+    num = scene.numerics
+    return SectionGrid(column.grid, float(scene.width), num.section_cells_y, scene.channel.wall, num.half, WALL_GRADING)
 
 
 class HeapSectionPDE(SectionPDE):
@@ -100,18 +129,18 @@ class HeapSectionPDE(SectionPDE):
     def __init__(self, scene: Any, *, drive: bool = True, tan_theta: float | None = None) -> None:
         column = HeapFlowPDE(scene)
         num = scene.numerics
-        grid = SectionGrid(
-            column.grid, float(scene.width), num.section_cells_y, scene.channel.wall, num.half, WALL_GRADING
-        )
+        grid = _section_grid(scene, column)
         self.notes: list[str] = []
-        """What the user should know of how the section was set up (the θ(Q) search)."""
+        """What the user should know of how the section was set up (the θ(Q) search, a deepened grid)."""
         self.theta_source = THETA_SOURCE["angle"]
         self.steady_solves = 0
-        """Steady solves of the θ(Q) search (0 for a drive angle)."""
+        """Steady solves of the θ(Q) search and of the depth check (0 for a drive angle on a fixed grid)."""
+        self.depth_noted = False
+        """Whether a note already says why the flowing layer does not fit the grid (the creep of the bed)."""
+        self._last_steady: tuple[float, SectionPDE, np.ndarray] | None = None
+        """(tan θ, PDE, u) of the θ(Q) search's last steady solve, when it is at the root found."""
         if tan_theta is None:
-            tan_theta = column.tan_theta
-            if scene.drive.flux is not None and column.steady.regime in ("pile", "plane"):
-                tan_theta = self._flux_angle(scene, column, grid)
+            tan_theta, column, grid = self._slope_and_grid(scene, column, grid)
         super().__init__(
             grid,
             scene.material,
@@ -127,30 +156,102 @@ class HeapSectionPDE(SectionPDE):
         theta = math.atan(self.tan_theta)
         self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
 
+    def _slope_and_grid(
+        self, scene: Any, column: HeapFlowPDE, grid: SectionGrid
+    ) -> tuple[float, HeapFlowPDE, SectionGrid]:
+        """The slope (the drive's angle, or the section's θ(Q)) and the grid deep enough for the section's flow.
+
+        The column's depth grid is sized from the closed form's h; the section's centre line flows
+        deeper (up to twice and more in wide channels and near θs). On a pile with the depth grid
+        left to ``depth_factor``, the steady section at the slope is solved; where its flowing depth
+        reaches the grid's bottom (whose no-slip face would hold the flow up), the grid is deepened
+        (doubled, then to ``depth_factor`` × the steady section's h; at most :data:`MAX_DEEPEN` times,
+        the θ(Q) search redone on each), and a note says so. A layer that deepens with the grid is
+        the creep of the regularised bed, not flow: the grid is not deepened where the bed of the
+        deeper grid would creep at more than 1 % of the steady section's V_surf (:data:`CREEP_SHARE`),
+        nor beyond :data:`MAX_DEEPEN`; a note says why and what to change.
+        """
+        regime = column.steady.regime
+        flux = scene.drive.flux is not None and regime in ("pile", "plane")
+        sized = regime == "pile" and scene.numerics.depth is None and scene.bottom.depth is None
+        factor, start, deepened = scene.numerics.depth_factor, column.grid.depth, 0
+        while True:
+            self._last_steady = None
+            tan = self._flux_angle(scene, column, grid) if flux else column.tan_theta
+            if not sized or self.theta_source == THETA_SOURCE["column"]:
+                break
+            depth = grid.depth.depth
+            try:
+                eq, u = (
+                    self._last_steady[1:]
+                    if self._last_steady is not None
+                    else self._steady_at(scene, column, grid, tan)
+                )
+            except SteadyFailure:
+                break
+            h = float(eq.flowing_depths(u).max())
+            reaches = h >= depth * (1.0 - 1e-9)
+            if not reaches and (not deepened or factor * h <= depth * (1.0 + 1e-9)):
+                break
+            deeper = 2.0 * depth if reaches else 1.05 * factor * h
+            v_surf = float(eq.surface_velocity(u).max())
+            if deepened == MAX_DEEPEN or scene.numerics.creep_velocity(deeper) > CREEP_SHARE * v_surf:
+                self.notes.append(
+                    f"the steady section's flowing layer (h = {h:.4g}) does not fit the grid (D = {depth:.4g}), and "
+                    + (
+                        f"still deepens with it after {MAX_DEEPEN} deepenings"
+                        if deepened == MAX_DEEPEN
+                        else f"on a grid {deeper:.4g} deep the regularised bed would creep at more than 1 % of its "
+                        f"V_surf = {v_surf:.4g}"
+                    )
+                    + ": it is the creep of the regularised bed (eps); use a smaller eps, or give grid_depth=…"
+                )
+                self.depth_noted = True
+                break
+            column = HeapFlowPDE(scene.with_overrides(grid_depth=deeper))
+            grid = _section_grid(scene, column)
+            deepened += 1
+        if deepened:
+            self.notes.append(
+                f"the steady section's flowing layer reached the grid's bottom (D = {start:.4g}, sized from the "
+                f"closed form's h): the depth grid was deepened ({deepened}×) to D = {grid.depth.depth:.4g}"
+            )
+        return tan, column, grid
+
+    def _steady_at(
+        self, scene: Any, column: HeapFlowPDE, grid: SectionGrid, tan: float
+    ) -> tuple[SectionPDE, np.ndarray]:
+        """The steady section at tan θ on ``grid``, continued in γ̇ε to the scene's (:func:`continuation_eps`)."""
+        num, m = scene.numerics, scene.material
+        u: np.ndarray | None = None
+        for eps in continuation_eps(num.eps):
+            eq = SectionPDE(
+                grid, m, tan, eps=eps, kind=num.regularisation,
+                wall_eps=eps if num.wall_eps is None else num.wall_eps, velocity_scale=column.velocity_scale,
+            )  # fmt: skip
+            u, _ = steady_section(eq, u0=u)
+        self.steady_solves += 1
+        assert u is not None  # continuation_eps is never empty
+        return eq, u
+
     def _flux_angle(self, scene: Any, column: HeapFlowPDE, grid: SectionGrid) -> float:
         """The section's θ(Q) on ``grid`` (:func:`section_flux_angle`), or the column's if none is found (noted)."""
-        num, m = scene.numerics, scene.material
+        m = scene.material
 
         def steady_flux(tan: float) -> float:
-            u: np.ndarray | None = None
-            for eps in continuation_eps(num.eps):
-                eq = SectionPDE(
-                    grid, m, tan, eps=eps, kind=num.regularisation,
-                    wall_eps=eps if num.wall_eps is None else num.wall_eps, velocity_scale=column.velocity_scale,
-                )  # fmt: skip
-                solved, _ = steady_section(eq, u0=u)
-                u = solved
-            return eq.flux(solved)
+            eq, u = self._steady_at(scene, column, grid, tan)
+            self._last_steady = (tan, eq, u)
+            return eq.flux(u)
 
         try:
-            tan, self.steady_solves = section_flux_angle(
-                scene.drive.flux, column.tan_theta, steady_flux, m.mu_s, m.mu_2
-            )
+            tan, _ = section_flux_angle(scene.drive.flux, column.tan_theta, steady_flux, m.mu_s, m.mu_2)
         except SteadyFailure as err:
             self.notes.append(f"the section's θ(Q) was not found ({err}): the run is at the column's θ(Q)")
             self.theta_source = THETA_SOURCE["column"]
             return column.tan_theta
         self.theta_source = THETA_SOURCE["flux"]
+        if self._last_steady is not None and self._last_steady[0] != tan:
+            self._last_steady = None  # the secant's last solve is not at its root (it returned an earlier point)
         return tan
 
     @property

@@ -21,6 +21,7 @@ import numpy as np
 from pde import PDEBase, ScalarField
 
 from heaptransient.column import freshness
+from heaptransient.section.flowing_depth import flowing_depths
 from heaptransient.section.grid import SectionGrid
 from heaptransient.section.operator import SectionOperator
 
@@ -187,8 +188,22 @@ class SectionPDE(PDEBase):
         """V_surf(y) at the cell centres y_j (extrapolated to z = 0 as the column does)."""
         return self.grid.surface_values(y)
 
+    def flowing_depths(self, y: np.ndarray) -> np.ndarray:
+        """h(y), the flowing depth of each column j from its velocity (:mod:`heaptransient.section.flowing_depth`).
+
+        0 where nothing yields (no face of the column reaches |τ| = μs P: a creeping or resting
+        column); at most the grid's depth.
+        """
+        u = np.asarray(y, dtype=float).reshape(self.grid.shape)
+        depth = self.grid.depth
+        h = flowing_depths(depth.centres, u, self.surface_velocity(u), depth.depth)
+        return np.where(self.yield_depths(u) > 0.0, h, 0.0)
+
     def yield_depths(self, y: np.ndarray) -> np.ndarray:
-        """h(y): the deepest z-face where |τ| reaches μs P in each column j (interpolated between faces)."""
+        """The regularised yield surface: per column j the deepest z-face where |τ| reaches μs P (interpolated between faces).
+
+        Not the flowing depth (:meth:`flowing_depths`): it drifts with the regularisation ε.
+        """
         ratio = self.operator.face_ratio(y)
         faces = self.grid.depth.faces[1:]
         mu_s = self.operator.mu_s

@@ -252,7 +252,7 @@ def _save(fig: Figure, out: Path, frames: Iterable[np.ndarray], fps: int, use_mp
 
 def animate_section(data: RunData, out: Path, *, fps: int, max_frames: int, use_mp4: bool, dpi: int) -> Path:
     """The animation of a section run (module docstring): u(y, z) filling from rest, and V_surf(y, t)."""
-    from heaptransient.viz.plotting import _faces_of, _mirror, _pyplot, full_channel, scene_label
+    from heaptransient.viz.plotting import _faces_of, _pyplot, column_label, draw_depth_lines, full_channel, scene_label
 
     plt = _pyplot()
     frames = frame_indices(data.times, max_frames)
@@ -269,16 +269,14 @@ def animate_section(data: RunData, out: Path, *, fps: int, max_frames: int, use_
     ax_map.set_ylabel("z*  (depth / d)")
     ax_map.set_title(f"{data.name}: the cross-section from rest\n{scene_label(data)}", fontsize=9)
     across: dict[str, Any] = data.summary.get("across") or {}
-    if across.get("h"):  # the run directory keeps h(y) of the last state only
-        ax_map.plot(y, _mirror(across["h"], data), color="w", lw=1.2, ls="--", label="yield line h(y), last state")
-        ax_map.legend(fontsize=7, loc="lower right")
+    draw_depth_lines(ax_map, data, across, y, ", last state")  # the run directory keeps h(y) of the last state only
     label = ax_map.text(
         0.03, 0.05, "", transform=ax_map.transAxes, fontsize=9, family="monospace",
         bbox=dict(boxstyle="round", fc="w", alpha=0.8),
     )  # fmt: skip
     v_column = data.closed_form.get("v_surf")
     if isinstance(v_column, (int, float)) and np.isfinite(v_column):
-        ax_v.axhline(v_column, color="C3", ls="--", lw=1, label=f"1-D column, closed form ({v_column:.4g})")
+        ax_v.axhline(v_column, color="C3", ls="--", lw=1, label=f"{column_label(data)}: {v_column:.4g}")
     surface = np.array([state[:, 0] for state in states])  # the shallowest cell of each column across
     (v_line,) = ax_v.plot(y, surface[0], color="C0", lw=1.5, label="section V_surf(y, t)")
     ax_v.set_xlim(y_faces[0], y_faces[-1])

@@ -20,10 +20,13 @@ drawn only where the theory gives one:
 - :func:`kymograph_figure`: u(z, t) as colour, with h(t) over it;
 - a section run (``model=section``, u(y, z, t)): :func:`section_figure`, three panels of the
   last stored state — the cross-section u(y, z) over the whole channel (a half-channel run
-  mirrored about y = W/2, :func:`full_channel`) with the yield line h(y) of the final summary,
-  V_surf(y) against the 1-D column's closed-form V_surf, and the profiles u(z) on the centre
-  line (the y-column nearest it) and at the wall (the wall column) against the column's V(z) —
-  and the time series.
+  mirrored about y = W/2, :func:`full_channel`) with the flowing depth h(y) (velocity
+  criterion) and the regularised yield surface |τ| = μs P of the final summary
+  (:func:`draw_depth_lines`), V_surf(y) against the 1-D column's closed-form V_surf, and the
+  profiles u(z) on the centre line (the y-column nearest it) and at the wall (the wall column)
+  against the column's V(z) — and the time series (h against the closed form's depth by the
+  same velocity criterion). The 1-D column has Coulomb walls: beside a no-slip section it is
+  labelled as the smooth-wall column, for scale (:func:`column_label`).
 
 :func:`plot_run` saves them as PNG. Nothing here runs a simulation.
 """
@@ -252,10 +255,12 @@ def _fed_theta_reference(data: RunData) -> tuple[np.ndarray | None, float | None
 def _panels(data: RunData) -> list[tuple[str, str, float | None]]:
     """(key, axis label, reference value or None) of each time series, in order."""
     d, cf, steady = data.diagnostics, data.closed_form, has_steady_state(data)
+    # a section's h is its flowing depth by the velocity criterion: the closed form's by the same criterion
+    h_ref = (data.summary.get("closed_form") or {}).get("h_velocity") if data.y is not None else cf.get("yield_depth")
     panels = [
         ("v_surf", "V_surf*", _finite(cf.get("v_surf"))),
         ("q", "q*", _finite(cf.get("q")) if steady else None),
-        ("h", "h*", _finite(cf.get("yield_depth")) if steady else None),
+        ("h", "h*", _finite(h_ref) if steady else None),
     ]
     for key, label in (("theta", "θ (deg)"), ("surface", "H*")):  # moving surface (fed heaps)
         if key in d and np.ptp(d[key]) > 0:
@@ -281,7 +286,8 @@ def timeseries_figure(data: RunData) -> Figure:
     for n, (ax, (key, label, ref)) in enumerate(zip(axes, panels)):
         ax.plot(t[keep], d[key][keep], color="C0", lw=1.5, label="simulation" if n == 0 else None)
         if ref is not None:
-            ax.axhline(ref, color="C3", ls="--", lw=1, label="closed form" if key != "residual" else "steady_tol")
+            reference = "steady_tol" if key == "residual" else "closed form" if data.y is None else column_label(data)
+            ax.axhline(ref, color="C3", ls="--", lw=1, label=reference)
         if key == "v_surf" and not has_steady_state(data):
             _draw_acceleration_bound(ax, data, keep)
         if key == "theta":
@@ -378,6 +384,24 @@ def _mirror(values: list[float], data: RunData) -> np.ndarray:
     return np.concatenate([v, v[::-1]]) if data.scene.get("numerics", {}).get("half", False) else v
 
 
+def column_label(data: RunData) -> str:
+    """What the 1-D column's closed form beside a section is: the same walls, or (no-slip walls) only for scale."""
+    if data.scene.get("channel", {}).get("wall") == "noslip":
+        return "1-D column, smooth Coulomb walls (for scale)"
+    return "1-D column (closed form)"
+
+
+def draw_depth_lines(ax: Axes, data: RunData, across: dict[str, Any], y: np.ndarray, when: str = "") -> None:
+    """The flowing depth h(y) (velocity criterion) and the regularised yield surface |τ| = μs P on a cross-section map."""
+    if across.get("h"):
+        ax.plot(y, _mirror(across["h"], data), color="w", lw=1.2, label=f"flowing depth h(y){when}")
+    if across.get("h_yield"):
+        label = f"yield surface |τ| = μs P{when} (regularised)"
+        ax.plot(y, _mirror(across["h_yield"], data), color="w", lw=1.0, ls=":", label=label)
+    if across.get("h") or across.get("h_yield"):
+        ax.legend(fontsize=7, loc="lower right")
+
+
 def section_figure(data: RunData) -> Figure:
     """The plot of a section run (module docstring): the cross-section, V_surf(y), the centre and wall profiles."""
     plt = _pyplot()
@@ -388,9 +412,7 @@ def section_figure(data: RunData) -> Figure:
     mesh = ax_map.pcolormesh(y_faces, z_faces, u.T, shading="flat", cmap="viridis")
     fig.colorbar(mesh, ax=ax_map, label="u*  (√(gd))")
     across: dict[str, Any] = data.summary.get("across") or {}
-    if across.get("h"):
-        ax_map.plot(y, _mirror(across["h"], data), color="w", lw=1.2, ls="--", label="yield line h(y)")
-        ax_map.legend(fontsize=7, loc="lower right")
+    draw_depth_lines(ax_map, data, across, y)
     ax_map.set_ylim(z_faces[-1], 0.0)
     ax_map.set_xlabel("y*  (across the channel, d)")
     ax_map.set_ylabel("z*  (depth, d)")
@@ -399,7 +421,7 @@ def section_figure(data: RunData) -> Figure:
     if across.get("v_surf"):
         ax_v.plot(y, _mirror(across["v_surf"], data), color="C0", lw=1.5, marker=".", label="section V_surf(y)")
     if isinstance(v_column, (int, float)) and np.isfinite(v_column):
-        ax_v.axhline(v_column, color="C3", ls="--", lw=1, label="1-D column (closed form)")
+        ax_v.axhline(v_column, color="C3", ls="--", lw=1, label=column_label(data))
     ax_v.set_xlim(y_faces[0], y_faces[-1])
     ax_v.set_xlabel("y*")
     ax_v.set_ylabel("V_surf*")
@@ -410,7 +432,7 @@ def section_figure(data: RunData) -> Figure:
     ax_u.plot(final[half], z, color="C0", lw=1.5, label=f"centre line (y* = {stored_y[half]:.3g})")
     ax_u.plot(final[0], z, color="C1", lw=1.5, label=f"wall (y* = {stored_y[0]:.3g})")
     if data.closed_form_u is not None:
-        ax_u.plot(data.closed_form_u, z, color="C3", ls="--", lw=1, label="1-D column (closed form)")
+        ax_u.plot(data.closed_form_u, z, color="C3", ls="--", lw=1, label=column_label(data))
     ax_u.set_ylim(z_faces[-1], 0.0)
     ax_u.set_xlabel("u*  (√(gd))")
     ax_u.set_ylabel("z*")

@@ -72,13 +72,3 @@ def test_richardson_recovers_the_limit_and_order_of_a_power_sequence():
     assert fit["value"] == pytest.approx(3.0, rel=1e-13)
     oscillating = sv.richardson([1.0, 1.1, 1.05], 2.0)
     assert np.isnan(oscillating["order"]) and oscillating["error"] == pytest.approx(0.05)
-
-
-def test_column_velocity_depth_is_where_the_closed_form_falls_to_the_fraction():
-    """z(f) has V = f V_surf on the closed form, and the √u extrapolation lands near the yield depth h (u ∝ (h − z)²)."""
-    col = sv.column_values(31.5, 57.0)
-    for f in sv.FRACTIONS:
-        z = np.array([0.0, sv.column_depth_at(col["tan_theta"], 57.0, f)])
-        v = sv.velocity_profile(z, col["tan_theta"], 57.0, sv.MATERIAL)
-        assert v[1] == pytest.approx(f * v[0], rel=1e-9)
-    assert col["h_velocity"] == pytest.approx(col["h"], rel=0.02)
