@@ -19,9 +19,9 @@ it lies after the last stored state (on a fine grid the stored times can be hour
 apart) — and this writes ``summary.json`` with that status and the time reached, then
 raises :class:`RunInterrupted` (the CLI exits 130).
 
-What differs between the two kinds of run lives in :class:`_FixedColumn` and
-:class:`_FedColumn`: how the column is built, what ``states.h5`` records, the
-diagnostics columns, and how the run is called (trackers for :func:`simulate`,
+What differs between the kinds of run lives in :class:`_FixedColumn` (and its
+:class:`_SectionColumn`, :class:`_FluidityColumn`) and :class:`_FedColumn`: how the
+column is built, what ``states.h5`` records, the diagnostics columns, and how the run is called (trackers for :func:`simulate`,
 callbacks of a fed :func:`~heaptransient.run.simulation.simulate`) and resumed.
 Everything else — the directory, the order of the writes, a stop, the summary, the
 plots — is written once, in :func:`_execute`.
@@ -272,9 +272,11 @@ def _write_netcdf(run_dir: Path, finished: tuple[Any, dict[str, Any], Any] | Non
 
 
 def _column(scene: Any) -> _FixedColumn | _FedColumn:
-    """The column of ``scene``, built (and so checked): fed if it has a feed, a section, or else fixed."""
+    """The column of ``scene``, built (and so checked): fed if it has a feed, non-local, a section, or else fixed."""
     if scene.feed is not None:
         return _FedColumn(scene)
+    if scene.rheology.nonlocal_law:  # the scene refuses a non-local law with a feed or a section
+        return _FluidityColumn(scene)
     return _SectionColumn(scene) if scene.numerics.model == "section" else _FixedColumn(scene)
 
 
@@ -360,6 +362,43 @@ class _SectionColumn(_FixedColumn):
         depth = grid.depth
         info = storage_info(scene, depth.centres, depth.faces, self.eq.steady)
         self.info = {**info, "y": grid.y_centres.tolist(), "y_faces": grid.y_faces.tolist(), "model": "section"}
+
+
+class _FluidityColumn(_FixedColumn):
+    """The non-local fluidity column (:class:`~heaptransient.fluidity.heap.HeapFluidityPDE`), run as a fixed surface.
+
+    ``states.h5`` holds the pairs (u(z), g(z)) (py-pde's FieldCollection: ``data`` of shape
+    (count, 2, N)) with the attribute ``fields = ["u", "g"]`` and ``rheology = "nonlocal"``
+    beside the column's (``closed_form_u``: the local law's); ``states.nc`` u(t, z) and g(t, z);
+    ``diagnostics.csv`` the column's fields and the non-local ones
+    (:data:`heaptransient.run.fluidity_diagnostics.FIELDS`); the checkpoint the profiles ``u``
+    and ``g``; the plots the column's, ``profile.png`` with log-velocity and fluidity panels.
+    """
+
+    def __init__(self, scene: Any) -> None:
+        from heaptransient.fluidity.heap import HeapFluidityPDE
+        from heaptransient.output.storage import PAIR_FIELDS
+        from heaptransient.run.fluidity_diagnostics import FIELDS, diagnose
+
+        eq = HeapFluidityPDE(scene)
+        self.scene, self.eq = scene, eq  # type: ignore[assignment]  # the fluidity column, run as a fixed surface
+        self.diagnose = diagnose
+        self.fields = FIELDS
+        self.cells = eq.cells  # the values of a stored state: u and g on every cell
+        info = storage_info(scene, eq.grid.centres, eq.grid.faces, eq.steady)
+        self.info = {**info, "fields": list(PAIR_FIELDS), "rheology": "nonlocal"}
+
+    def check_checkpoint(self, snapshot: dict[str, Any], path: Path) -> None:
+        """RunFileError unless the checkpoint holds the profiles u and g of the scene's cells."""
+        n = self.eq.grid.cells
+        u, g = snapshot["u"], snapshot.get("g")
+        if u.shape != (n,) or g is None:
+            held = f"a profile u of {u.size} values" + ("" if g is not None else " and no fluidity g")
+            raise RunFileError(
+                path,
+                f"holds {held} where the non-local scene in {SCENE} has the profiles u and g of "
+                f"{n} cells: the files are of different runs; {REMAKE}",
+            )
 
 
 class _FedColumn:

@@ -150,6 +150,27 @@ CASES: list[Case] = [
     Case(
         "odd cells_y on the half channel", ("run", "model=section", "cells_y=9"), says=("numerics.cells_y = 9", "even")
     ),
+    Case(
+        "non-local: negative A",
+        ("run", "rheology=nonlocal", "nonlocal_a=-1", "--out", "r"),
+        says=("rheology.a = -1.0", "≥ 0"),
+    ),  # fmt: skip
+    Case("non-local: t0 = 0", ("run", "rheology=nonlocal", "t0=0", "--out", "r"), says=("rheology.t0 = 0.0", "> 0")),
+    Case(
+        "non-local with exact yield",
+        ("run", "rheology=nonlocal", "regularisation=exact", "--out", "r"),
+        says=("numerics.regularisation = 'exact'", "regularisation=sqrt"),
+    ),  # fmt: skip
+    Case(
+        "non-local in the section",
+        ("run", "rheology=nonlocal", "model=section", "--out", "r"),
+        says=("numerics.model = 'section'", "model=column"),
+    ),  # fmt: skip
+    Case(
+        "non-local with a feed",
+        ("run", "rheology=nonlocal", "feed=31.5", "--out", "r"),
+        says=("feed = 31.5", "feed=none"),
+    ),  # fmt: skip
     Case("unknown scenario", ("run", "no_such_scenario"), says=("no_such_scenario", "not found")),
     Case(
         "exact yield on a fed heap",

@@ -260,3 +260,54 @@ def test_a_section_run_stops_keeps_its_states_and_resumes_as_the_uninterrupted_r
     storage = pde.FileStorage(tmp_path / "cut" / "states.h5", write_mode="readonly")
     assert np.asarray(storage.data).shape == (reference.times.size, 4, 16)
     storage.close()
+
+
+def test_a_non_local_run_stops_keeps_u_and_g_and_resumes_as_the_uninterrupted_run(tmp_path):
+    """rheology=nonlocal: a stop (as SIGTERM) after the 40th row, then --resume: the uninterrupted run, bit for bit.
+
+    The state is the pair (u, g): the checkpoint holds both, and the resumed run continues the
+    fluidity where it stopped (from the seed of a fresh start it would take other steps).
+    """
+    from heaptransient.output.checkpoint import read_checkpoint
+    from heaptransient.output.writer import DiagnosticsTable
+
+    scene = Scene().with_overrides(rheology="nonlocal", width=19, angle=24, bottom=10, cells=16)
+    reference, ref_dir = run_to_directory(scene, tmp_path / "whole", plots=False)
+    assert reference.status == "steady"
+    with stop_after(DiagnosticsTable, "write", 40), pytest.raises(RunInterrupted):
+        run_to_directory(scene, tmp_path / "cut", plots=False)
+    cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert cut["status"] == "interrupted" and cut["states_stored"] >= 40
+    snapshot = read_checkpoint(tmp_path / "cut" / "checkpoint.npz", "fixed")
+    assert snapshot["u"].shape == snapshot["g"].shape == (16,) and 0 < snapshot["t"] < reference.t_steady
+    assert np.max(snapshot["g"]) > 0 and np.max(snapshot["u"]) > 0
+    resumed, _ = resume_run(tmp_path / "cut", plots=False)
+    assert resumed.status == "steady" and resumed.t_steady == reference.t_steady
+    np.testing.assert_array_equal(resumed.times, reference.times)
+    np.testing.assert_array_equal(resumed.u, reference.u)
+    np.testing.assert_array_equal(resumed.g, reference.g)
+    rows, ref_rows = (read_diagnostics(d / "diagnostics.csv") for d in (tmp_path / "cut", ref_dir))
+    for key in ("t", "v_surf", "q", "h", "surface_shear_rate", "creep_length", "max_fluidity"):
+        np.testing.assert_array_equal(rows[key], ref_rows[key])
+    storage = pde.FileStorage(tmp_path / "cut" / "states.h5", write_mode="readonly")
+    assert np.asarray(storage.data).shape == (reference.times.size, 2, 16)
+    storage.close()
+
+
+def test_a_local_checkpoint_is_not_resumed_as_a_non_local_run(tmp_path):
+    """A scene.json made non-local beside a local run's files: refused in one line naming the checkpoint."""
+    from heaptransient.errors import RunFileError
+    from heaptransient.output.writer import DiagnosticsTable
+
+    scene = Scene().with_overrides(width=19, angle=24, bottom=10, cells=16)
+    with stop_after(DiagnosticsTable, "write", 10), pytest.raises(RunInterrupted):
+        run_to_directory(scene, tmp_path, plots=False)
+    scene_file = tmp_path / "scene.json"
+    fields = json.loads(scene_file.read_text())
+    fields["rheology"]["law"] = "nonlocal"
+    scene_file.write_text(json.dumps(fields))
+    with pytest.raises(RunFileError) as info:
+        resume_run(tmp_path, plots=False)
+    message = str(info.value)
+    assert message.startswith(str(tmp_path / "checkpoint.npz")) and "no fluidity g" in message
+    assert "different runs" in message and "\n" not in message

@@ -218,12 +218,16 @@ def _print_summary(s: dict[str, Any]) -> None:
     cf, err, si = s["closed_form"], s["errors"], s.get("si", {})
 
     section = s.get("model") == "section"  # its "errors" are the 2-D correction to the column's closed form
+    rheology = s.get("rheology") or {}
+    nonlocal_law = rheology.get("law") == "nonlocal"  # its "errors" are the non-local correction to the local law's
 
     def rel(key: str) -> str:
         if err.get(key) is None:
             return ""
         if section:
             return f"  (1-D column {cf[key]:.6g}, section/column − 1 = {err[key]:+.2e})"
+        if nonlocal_law:
+            return f"  (local law {cf[key]:.6g}, non-local/local − 1 = {err[key]:+.2e})"
         return f"  (closed form {cf[key]:.6g}, rel. error {err[key]:+.2e})"
 
     def in_si(key: str, unit: str, scale: float = 1.0) -> str:
@@ -234,11 +238,18 @@ def _print_summary(s: dict[str, Any]) -> None:
     when = {"steady": "t_steady", "arrested": "t_arrest", "accelerating": "t_accel"}.get(s["status"])
     at = "" if when is None or s[when] is None else f" at t* = {s[when]:.6g}{in_si(when + '_s', 's')}"
     print(f"status        {s['status']}{at}   (t_end reached {s['t_end']:.6g}{in_si('t_end_s', 's')})")
-    print(f"theta         {s['theta_deg']:.6f} deg" + (f"   ({s['theta_source']})" if section else ""))
+    print(f"theta         {s['theta_deg']:.6f} deg" + (f"   ({s['theta_source']})" if section or nonlocal_law else ""))
+    if nonlocal_law:
+        print(
+            f"rheology      non-local fluidity ({rheology['variant']}), A = {rheology['a']:g}, t0 = {rheology['t0']:g}; "
+            f"fluidity at the surface {rheology['surface']}, at the bottom {rheology['bottom']}"
+        )
     centre = " on the centre line" if section else ""
     print(f"V_surf*       {s['v_surf']:.6g}{in_si('v_surf_m_per_s', 'm/s')}{rel('v_surf')}{centre}")
     print(f"q*            {s['q']:.6g}{in_si('q_m2_per_s', 'm²/s')}{rel('q')}{' width-averaged' if section else ''}")
     print(f"h*            {s['h']:.6g}{in_si('h_m', 'mm', 1e3)}{rel('h')}{centre}")
+    if nonlocal_law:
+        _print_nonlocal(s, in_si)
     if section:
         print(
             f"wall          V_surf* {s['v_wall']:.6g}{in_si('v_wall_m_per_s', 'm/s')}, "
@@ -270,6 +281,27 @@ def _print_summary(s: dict[str, Any]) -> None:
     )
     for note in s["notes"]:
         print(f"note          {note}")
+
+
+def _print_nonlocal(s: dict[str, Any], in_si: Any) -> None:
+    """The lines of a non-local run: its surface shear rate and creep length (0 and none in the local law), its thresholds."""
+    creep = s["creep_length"]
+    print(
+        f"γ̇(0)*         {s['surface_shear_rate']:.6g}{in_si('surface_shear_rate_per_s', '1/s')}"
+        "  (local law 0: the surface shear rate)"
+    )
+    tail = "none (nothing creeps there)" if creep is None else f"{creep:.6g}{in_si('creep_length_m', 'mm', 1e3)}"
+    print(f"creep length  {tail}  (5 d below h; local law: no creep)")
+    th = s.get("thresholds") or {}
+    if th.get("h_stop") is not None:
+        print(
+            f"threshold     h_stop* = {th['h_stop']:.6g} (the model's), {th['h_stop_measured_fit']:.6g} (measured fit)"
+        )
+    elif th.get("h_c") is not None:
+        print(
+            f"threshold     θ_c = {th['theta_c_deg']:.4f} deg, h_c* = {th['h_c']:.6g} "
+            f"(on the h_stop line: {th['theta_on_h_stop_line_deg']:.4f} deg, {th['h_on_h_stop_line']:.6g})"
+        )
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:

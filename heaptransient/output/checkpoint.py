@@ -6,7 +6,8 @@ kind, ``"fixed"`` (a surface that does not move) or ``"fed"`` (the surface and t
 outflux are unknowns too):
 
 ``fixed``
-    ``t``; the profile ``u``; ``solver_state``: None (stored before the first step) or
+    ``t``; the profile ``u`` (a section's field u(y, z) flat) and, of a non-local run
+    (``rheology=nonlocal``), its fluidity profile ``g``; ``solver_state``: None (stored before the first step) or
     ``{"t", "dt_next"}`` and, in the exact-yield mode, the previous increment ``du``
     with its step ``dt_prev``; with a step state, the event monitor's memory ``monitor``
     (``peak``, ``t_arrest``, ``accel``, ``t_accel``: a checkpoint without it — format 0, or
@@ -182,7 +183,7 @@ def _read_format_0(path: Path, kind: str, what: str) -> dict[str, Any]:
 
 # ------------------------------------------------------- what a run takes over
 def _check_fixed(path: Path, snap: dict[str, Any]) -> None:
-    """A finite time ≥ 0, a finite profile u, and a step state that fits it (or none).
+    """A finite time ≥ 0, a finite profile u (and g of as many cells, if any), and a step state that fits it (or none).
 
     A step state whose ``dt_next`` is not finite was stored before the first step: it
     becomes None (the resumed run starts its step control afresh, as the first run did).
@@ -194,6 +195,9 @@ def _check_fixed(path: Path, snap: dict[str, Any]) -> None:
         raise RunFileError(path, f"its time t = {t!r} is not a finite time ≥ 0: {damaged}")
     if not isinstance(u, np.ndarray) or u.size == 0 or not np.all(np.isfinite(u)):
         raise RunFileError(path, f"its profile u is empty or not finite: {damaged}")
+    g = snap.get("g", u)  # a non-local run's fluidity, of as many cells
+    if not isinstance(g, np.ndarray) or g.shape != u.shape or not np.all(np.isfinite(g)):
+        raise RunFileError(path, f"its fluidity g is not a finite profile of the {u.size} cells of u: {damaged}")
     if state is not None and not (isinstance(state, dict) and is_number(state.get("dt_next"))):
         raise RunFileError(path, f"its solver state is not an object with a step dt_next: {damaged}")
     if state is not None and "du" in state:

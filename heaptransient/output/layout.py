@@ -9,12 +9,15 @@ writes it with h5netcdf) and :meth:`RunData.to_xarray
                 z(z)      depth below the free surface z*, positive down, in d
                           (z_m(z): in m; z_bounds(z, nv): the faces of each cell)
     variables   u(t, z)   downslope velocity u* in √(gd)
+                g(t, z)   a non-local run's fluidity g* in √(g/d)
                 closed_form_u(z)   the closed-form steady profile V(z), where one exists
                 v_surf(t), q(t), h(t), …   the diagnostics of the run's kind
 
 A section run (``model=section``) adds the dimension and coordinate ``y`` (distance from
 the side wall, in d; ``y_m`` in m, ``y_bounds``) and stores ``u(t, y, z)``; its
-``closed_form_u(z)`` is the column's.
+``closed_form_u(z)`` is the column's. A non-local run (``rheology=nonlocal``) adds its
+fluidity ``g(t, z)`` (in √(g/d), a shear rate: γ̇ = μ g); its ``closed_form_u(z)`` is the
+local law's.
 
 Dimensionless values carry CF's ``units = "1"`` (UDUNITS would read "d" as a day and
 "g" as a gram) with ``unit`` naming the paper's unit (``"sqrt(g d)"``), ``si_units``
@@ -67,6 +70,10 @@ QUANTITIES: dict[str, tuple[str, str | None]] = {
     "bulk_dissipation": ("power dissipated in the bulk per unit area, section", "power"),
     "wall_dissipation": ("power dissipated by wall friction per unit area, section", "power"),
     "wall_share": ("wall friction's share of the dissipation, section", None),
+    "g": ("granular fluidity g* = shear rate / stress ratio, non-local", "rate"),
+    "surface_shear_rate": ("shear rate |du/dz| at the free surface, non-local", "rate"),
+    "creep_length": ("decay length -1/(d ln u/dz) of the creep tail 5 d below h, non-local", "length"),
+    "max_fluidity": ("largest fluidity g* of the profile, non-local", "rate"),
 }
 """Long name and kind (:data:`heaptransient.theory.si.KINDS`; None: dimensionless) of each variable."""
 
@@ -114,6 +121,12 @@ def _number_attrs(prefix: str, values: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _fields_title(data: RunData) -> str:
+    if data.y is not None:
+        return "u(y, z, t)"
+    return "u(z, t)" if data.g is None else "u(z, t) and the fluidity g(z, t)"
+
+
 def layout(data: RunData) -> Layout:
     """The layout of the run ``data`` (module docstring; ``z_bounds`` only when ``data.z_faces`` is known)."""
     from heaptransient import __version__
@@ -143,6 +156,8 @@ def layout(data: RunData) -> Layout:
     dims = {"t": t.size, "z": z.size, "nv": 2}
     if data.y is None:
         variables = {"u": _variable("u", ("t", "z"), data.u, scales)}
+        if data.g is not None:  # a non-local run's fluidity beside its velocity
+            variables["g"] = _variable("g", ("t", "z"), data.g, scales)
     else:  # a section: u(t, y, z), y across the channel from the wall
         y = np.asarray(data.y, dtype=float)
         dims = {"t": t.size, "y": y.size, "z": z.size, "nv": 2}
@@ -174,8 +189,7 @@ def layout(data: RunData) -> Layout:
     events = {key: summary.get(key) for key in ("t_steady", "t_arrest", "t_accel", "t_reached")}
     attrs = {
         "Conventions": CONVENTIONS,
-        "title": f"heaptransient run {data.name}: {'u(z, t)' if data.y is None else 'u(y, z, t)'} of a dense "
-        "granular flow between side walls",
+        "title": f"heaptransient run {data.name}: {_fields_title(data)} of a dense granular flow between side walls",
         "source": f"heaptransient {__version__}",
         "references": "Jop, Forterre & Pouliquen, J. Fluid Mech. 541 (2005) 167-192",
         "heaptransient_format_version": FORMAT_VERSION,

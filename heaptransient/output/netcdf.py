@@ -100,14 +100,15 @@ class NetcdfStates(NamedTuple):
     u: np.ndarray  # (len(times), len(z)); a section's (len(times), len(y), len(z))
     diagnostics: dict[str, np.ndarray]
     attrs: dict[str, Any]
+    g: np.ndarray | None = None  # a non-local run's fluidity g(t, z), as u
 
 
 def read_states_nc(path: str | Path) -> NetcdfStates:
     """The coordinates, profiles, diagnostics and global attributes of a ``states.nc``, checked.
 
     It must be a netCDF-4 (HDF5) file with the dimensions ``t`` and ``z``, the
-    coordinates ``t`` (finite, increasing) and ``z``, the variable ``u(t, z)``, 1-D
-    float variables along ``t`` for the diagnostics, and a
+    coordinates ``t`` (finite, increasing) and ``z``, the variable ``u(t, z)`` (a
+    non-local run's ``g(t, z)`` beside it), 1-D float variables along ``t`` for the diagnostics, and a
     ``heaptransient_format_version`` this heaptransient reads. Anything else — a
     missing, empty, truncated, foreign or newer file — raises one
     :class:`~heaptransient.errors.RunFileError` naming it.
@@ -137,6 +138,9 @@ def read_states_nc(path: str | Path) -> NetcdfStates:
                     path,
                     f"its u is not a variable u({', '.join(dims)}) on 1-D coordinates {' and '.join(dims)}: {foreign}",
                 )
+            g = np.asarray(f.variables["g"][...]) if "g" in f.variables else None
+            if g is not None and (f.variables["g"].dimensions != ("t", "z") or g.shape != u.shape):
+                raise RunFileError(path, f"its g is not a variable g(t, z) of the shape of u: {foreign}")
             diagnostics = {
                 name: np.asarray(var[...])
                 for name, var in f.variables.items()
@@ -148,7 +152,7 @@ def read_states_nc(path: str | Path) -> NetcdfStates:
             raise RunFileError(path, f"cannot be read ({err}): the file is damaged; {REMAKE}") from None
     if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise RunFileError(path, f"its times t are not finite and increasing: the file is damaged; {REMAKE}")
-    return NetcdfStates(t, z, u, diagnostics, attrs)
+    return NetcdfStates(t, z, u, diagnostics, attrs, g)
 
 
 def _plain(value: Any) -> Any:

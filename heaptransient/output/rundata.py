@@ -23,7 +23,7 @@ from heaptransient.output.files import (
     read_summary,
     require_file,
 )
-from heaptransient.output.storage import closed_form_profile, closed_form_record, read_states
+from heaptransient.output.storage import PAIR_FIELDS, closed_form_profile, closed_form_record, read_states
 from heaptransient.theory.si import Scales
 from heaptransient.tools.jsonio import jsonable
 
@@ -45,13 +45,15 @@ class RunData:
     y: np.ndarray | None = None
     """A section's across-channel cell centres (0 at the wall); then u is (len(times), len(y), len(z))."""
     y_faces: np.ndarray | None = None
+    g: np.ndarray | None = None
+    """A non-local run's fluidity profiles (``rheology=nonlocal``), as ``u``: (len(times), len(z)), in √(g/d)."""
 
     def to_xarray(self) -> Any:
         """The states and the diagnostics as one :class:`xarray.Dataset` on the stored times.
 
         The layout of ``states.nc`` (:mod:`heaptransient.output.layout`): coordinates
         ``t`` (t*), ``z`` (z*, positive down) and their SI twins ``t_s``, ``z_m``;
-        ``u(t, z)``, ``closed_form_u(z)`` where a closed form exists, and each
+        ``u(t, z)`` (a non-local run's ``g(t, z)`` too), ``closed_form_u(z)`` where a closed form exists, and each
         diagnostic along ``t``; units and long names as attributes, the scene and the
         closed form as global attributes. Needs xarray (``pip install xarray``).
         """
@@ -114,6 +116,7 @@ class RunData:
             scene=jsonable(result.scene.to_dict()),
             y=getattr(result, "y", None),
             y_faces=None if getattr(result, "y", None) is None else np.asarray(result.pde.grid.y_faces),
+            g=None if getattr(result, "g", None) is None else np.asarray(result.g),
         )
 
 
@@ -167,6 +170,9 @@ def load_run(run_dir: str | Path) -> RunData:
         )
     # keep the states and the rows that both files hold (an interrupt may fall between the two writes)
     times, u = states.times[:rows], states.u[:rows]
+    g = None
+    if states.info.get("fields") == list(PAIR_FIELDS):  # a non-local run's pairs (u, g), checked by read_states
+        u, g = u[:, 0], u[:, 1]
     diagnostics.pop("t")
     summary = read_summary(run_dir / SUMMARY) if (run_dir / SUMMARY).is_file() else {}
     info = states.info
@@ -184,4 +190,5 @@ def load_run(run_dir: str | Path) -> RunData:
         z_faces=None if info.get("z_faces") is None else np.asarray(info["z_faces"]),
         y=None if info.get("y") is None else np.asarray(info["y"]),
         y_faces=None if info.get("y_faces") is None else np.asarray(info["y_faces"]),
+        g=g,
     )

@@ -5,9 +5,11 @@ This is the one module that knows py-pde's storage beyond its public API: the
 attributes (``_file``, ``_data_length``, ``_is_writing``) so that the file is closed and
 consistent after every state, and :func:`cut_states` removes py-pde's ``data_length``
 bookkeeping when a resume cuts the file back. The file holds py-pde's datasets
-``times`` (1-D) and ``data`` (a profile per stored time) and, as JSON attributes,
-:func:`storage_info`: the depths ``z`` of the cells, the closed-form profile and steady
-state, the scene and the run-file ``format_version``.
+``times`` (1-D) and ``data`` (a profile per stored time; a section's field u(y, z); a
+non-local run's pair (u(z), g(z)), shape (2, N), with the attribute ``fields`` =
+``["u", "g"]``) and, as JSON attributes, :func:`storage_info`: the depths ``z`` of the
+cells, the closed-form profile and steady state, the scene and the run-file
+``format_version``.
 """
 
 from __future__ import annotations
@@ -38,6 +40,10 @@ if TYPE_CHECKING:
 
     from heaptransient.config.scene import Scene
     from heaptransient.theory.steady import SteadyState
+
+
+PAIR_FIELDS = ("u", "g")
+"""The fields of each stored state of a non-local run (``rheology=nonlocal``): the attribute ``fields`` of its ``states.h5``."""
 
 
 def closed_form_record(steady: SteadyState) -> dict[str, Any]:
@@ -135,7 +141,7 @@ class StoredStates(NamedTuple):
     """The states of a ``states.h5`` read into memory (:func:`read_states`)."""
 
     times: np.ndarray
-    u: np.ndarray  # (len(times), cells)
+    u: np.ndarray  # (len(times), cells); a section's (len(times), N_y, N_z), a non-local run's (len(times), 2, N)
     info: dict
 
 
@@ -144,7 +150,8 @@ def open_states(path: str | Path, mode: str = "r") -> Iterator[OpenStates]:
     """Open a run's ``states.h5`` with h5py (``mode`` "r", or "a" to change it) after checking it.
 
     It must be an HDF5 file holding py-pde's datasets ``times`` (1-D, float) and
-    ``data`` (2-D, float: a profile per stored time), attributes that are JSON
+    ``data`` (2-D, float: a profile per stored time; 3-D for a section's fields or a
+    non-local run's pairs, with the attributes that say so), attributes that are JSON
     text, among them a ``format_version`` this heaptransient reads (or none: format
     0), the depths ``z`` of the cells (and ``closed_form_u``, if not null, of as
     many), and finite increasing times. A missing, empty, truncated, corrupt,
@@ -226,7 +233,8 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
     times, data = f.get("times"), f.get("data")
     if not isinstance(times, h5py.Dataset) or not isinstance(data, h5py.Dataset):
         raise RunFileError(path, f"is an HDF5 file without the datasets 'times' and 'data' of stored states: {foreign}")
-    # profiles u(z), or a section's fields u(y, z) (attribute model = "section", checked below)
+    # profiles u(z), a section's fields u(y, z) (attribute model = "section") or a non-local run's
+    # pairs (u(z), g(z)) (attribute fields = ["u", "g"]), checked below
     if (
         times.ndim != 1
         or data.ndim not in (2, 3)
@@ -247,7 +255,14 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
             raise RunFileError(path, f"its attribute {key!r} is not JSON text: {foreign}") from None
     check_format_version(path, info.get("format_version"), "states.h5")
     cells = data.shape[-1]
-    if data.ndim == 3:
+    if data.ndim == 3 and info.get("fields") is not None:  # a non-local run's pairs (u, g)
+        if info["fields"] != list(PAIR_FIELDS) or data.shape[1] != len(PAIR_FIELDS):
+            raise RunFileError(
+                path,
+                f"holds 'data' {data.shape} with the fields {info['fields']!r}, not the pairs "
+                f"{list(PAIR_FIELDS)} of a non-local run: {foreign}",
+            )
+    elif data.ndim == 3:
         across = info.get("y")
         if info.get("model") != "section" or not (
             isinstance(across, list) and len(across) == data.shape[1] and all(is_number(v) for v in across)

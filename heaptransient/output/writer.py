@@ -241,8 +241,10 @@ class Checkpoints:
 def fixed_snapshot(eq: Any, u: np.ndarray, t: float) -> dict[str, Any]:
     """The checkpoint snapshot of a fixed run at time ``t``: the profile (a section's field flat) and the solver's step state.
 
-    The step state is what the solver left in ``eq.solver_state`` (none before the
-    first step): the next step and, in the exact-yield mode, the previous increment.
+    ``u`` is the state's data: a profile, a section's field u(y, z), or a non-local run's pair
+    (u, g) (``eq.nonlocal_law``), kept as the profiles ``u`` and ``g``. The step state is what
+    the solver left in ``eq.solver_state`` (none before the first step): the next step and, in
+    the exact-yield mode, the previous increment.
     """
     state = getattr(eq, "solver_state", None) or {}
     solver: dict[str, Any] | None = None
@@ -251,7 +253,11 @@ def fixed_snapshot(eq: Any, u: np.ndarray, t: float) -> dict[str, Any]:
         du = state.get("du")
         if du is not None and np.size(du):
             solver.update(du=np.array(du), dt_prev=float(state["dt_prev"]))
-    snapshot = {"t": float(t), "u": np.ravel(u).copy(), "solver_state": solver}  # a section's u(y, z) flat
+    if getattr(eq, "nonlocal_law", False):
+        velocity, fluidity = eq.split(u)
+        snapshot = {"t": float(t), "u": velocity.copy(), "g": fluidity.copy(), "solver_state": solver}
+    else:
+        snapshot = {"t": float(t), "u": np.ravel(u).copy(), "solver_state": solver}  # a section's u(y, z) flat
     monitor = getattr(eq, "monitor", None)
     if solver is not None and monitor is not None and hasattr(monitor, "state"):
         snapshot["monitor"] = monitor.state()  # the event monitor's memory of the solver's last step

@@ -32,8 +32,12 @@ CREEP_DEPTH = 5.0
 """The creep length is measured this many grain diameters below the static depth h."""
 
 
-def diagnose(eq: Any, y: np.ndarray) -> dict[str, float]:
-    """All diagnostics (:data:`FIELDS`) of the state y = (u, g) of a :class:`~heaptransient.fluidity.model.FluidityColumnPDE`."""
+def diagnose(eq: Any, y: np.ndarray, t: float = 0.0) -> dict[str, float]:
+    """All diagnostics (:data:`FIELDS`) of the state y = (u, g) of a :class:`~heaptransient.fluidity.model.FluidityColumnPDE`.
+
+    With the signature of the column's :func:`heaptransient.run.diagnostics.diagnose` (the CSV
+    rows of a run directory call it so); the state alone decides them, not the time ``t``.
+    """
     y = np.asarray(y, dtype=float).ravel()
     u, g = eq.split(y)
     op, grid, phi = eq.operator, eq.grid, eq.phi

@@ -70,8 +70,8 @@ def simulate(
         where the stored profiles go (default: a :class:`pde.MemoryStorage`).
     trackers : extra py-pde trackers of the velocity field (e.g. CSV rows, checkpoints, a progress bar).
     resume : ``(snapshot, history)`` to go on from: the snapshot of a stored time (a fixed
-        run's ``{"t", "u", "solver_state"}``; a fed run's state vector, solver state, phase,
-        events, monitor state and counters, :func:`heaptransient.run.fed_simulation.simulate_fed`)
+        run's ``{"t", "u", "solver_state"}``, a non-local run's with its fluidity ``"g"``; a fed
+        run's state vector, solver state, phase, events, monitor state and counters, :func:`heaptransient.run.fed_simulation.simulate_fed`)
         and ``(times, diagnostics, profiles)`` stored up to it. The resumed run takes
         exactly the steps the uninterrupted one takes.
     on_record, checkpoint, progress, prepared : a fed run's callbacks of every stored time,
@@ -117,7 +117,11 @@ def simulate(
         eq = _column_of(scene)
     if resume is not None:
         snapshot, history = resume
-        state, t_start, solver_state = eq.make_state(snapshot["u"]), snapshot["t"], snapshot["solver_state"]
+        if isinstance(eq, HeapFluidityPDE):  # its snapshot holds the pair (u, g)
+            state = eq.make_state(snapshot["u"], snapshot["g"])
+        else:
+            state = eq.make_state(snapshot["u"])
+        t_start, solver_state = snapshot["t"], snapshot["solver_state"]
         monitor_state = snapshot.get("monitor")
     import pde
 

@@ -394,7 +394,7 @@ class FluidityProfile:
     nodes: int
 
 
-def _friction(
+def static_friction(
     tan_theta: float, width: float | None, mu_w: float, z: npt.NDArray[np.float64]
 ) -> npt.NDArray[np.float64]:
     """τ/P = tan θ − μw z/W from statics (tan θ without walls)."""
@@ -513,7 +513,7 @@ def steady_profile(
 
     def rhs(s: npt.NDArray[np.float64], y: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
         g, f, u, _ = y
-        mu = _friction(tan_theta, width, mu_w, s * s)
+        mu = static_friction(tan_theta, width, mu_w, s * s)
         m = np.abs(mu)
         return np.vstack(
             (
@@ -532,7 +532,7 @@ def steady_profile(
     s_end = math.sqrt(depth)
     s0 = np.linspace(0.0, s_end, 401)
     z0 = s0 * s0
-    mu0 = _friction(tan_theta, width, mu_w, z0)
+    mu0 = static_friction(tan_theta, width, mu_w, z0)
     scale = float(np.max(law.local_fluidity(mu0, phi * math.cos(math.atan(tan_theta)) * np.maximum(z0, 1e-12))))
     if not scale > 0:
         scale = 1.0
@@ -556,7 +556,7 @@ def steady_profile(
         )
     z = np.linspace(0.0, depth, points)
     y = sol.sol(np.sqrt(z))
-    mu = _friction(tan_theta, width, mu_w, z)
+    mu = static_friction(tan_theta, width, mu_w, z)
     g = y[0]
     max_g = float(np.max(np.abs(sol.y[0])))
     return FluidityProfile(

@@ -11,6 +11,7 @@ length         d                     :math:`d`                                  
 time           √(d/g)                :math:`\sqrt{d/g}`                          s
 velocity       √(g d)                :math:`\sqrt{g d}`                          m/s
 acceleration   g                     :math:`g`                                   m/s²
+rate           √(g/d)                :math:`\sqrt{g/d}`                          1/s
 flux           d √(g d)              :math:`d\sqrt{g d}` (per unit width)        m²/s
 area           d²                    :math:`d^2` (a volume per unit width)       m²
 energy         ρs g d²               :math:`\rho_s g d^2` (per unit area)        J/m²
@@ -47,6 +48,7 @@ KINDS = {
     "time": Kind("sqrt(d/g)", "s", "_s"),
     "velocity": Kind("sqrt(g d)", "m s-1", "_m_per_s"),
     "acceleration": Kind("g", "m s-2", "_m_per_s2"),
+    "rate": Kind("sqrt(g/d)", "s-1", "_per_s"),  # a shear rate, the fluidity of rheology=nonlocal
     "flux": Kind("d sqrt(g d)", "m2 s-1", "_m2_per_s"),
     "area": Kind("d2", "m2", "_m2"),
     "energy": Kind("rho_s g d2", "J m-2", "_J_per_m2"),
@@ -75,6 +77,7 @@ class Scales(NamedTuple):
             "time": math.sqrt(d / g),
             "velocity": math.sqrt(g * d),
             "acceleration": g,
+            "rate": math.sqrt(g / d),
             "flux": d * math.sqrt(g * d),
             "area": d * d,
             "energy": self.rho_s * g * d * d,
@@ -99,6 +102,9 @@ SUMMARY_KINDS: dict[str, str] = {
     "surface_acceleration": "acceleration",
     "v_wall": "velocity",  # a section run's values at the side wall
     "h_wall": "length",
+    "surface_shear_rate": "rate",  # a non-local run's (rheology=nonlocal)
+    "creep_length": "length",
+    "max_fluidity": "rate",
 }
 NESTED_KINDS: dict[str, dict[str, str]] = {
     "closed_form": {"v_surf": "velocity", "q": "flux", "h": "length", "yield_depth": "length"},

@@ -7,7 +7,10 @@ accelerating). A second panel traces V_surf(t) and q(t) against their steady val
 with a cursor at the frame's time. A cross-channel section (``model=section``) is shown
 as the cross-section u(y, z) filling from rest (heat map on the colour scale of the last
 state, with the last state's yield line h(y)) above the surface velocity V_surf(y) against
-the 1-D column's closed form (:func:`animate_section`).
+the 1-D column's closed form (:func:`animate_section`). A non-local run (``rheology=nonlocal``)
+shows u(z, t) on linear and log-velocity axes (the creep tail growing below the static depth)
+and its fluidity g(z, t), each beside the local law's steady reference, above V_surf(t), q(t)
+and the surface shear rate γ̇(0)(t) (:func:`animate_fluidity`).
 
 Animation reads the storage after the run: it never slows the solver. MP4 frames
 (the blitted canvas's RGBA pixels) are piped to ffmpeg through the public
@@ -163,18 +166,20 @@ def animate_run(
 
     if data.y is not None:
         return animate_section(data, out, fps=fps, max_frames=max_frames, use_mp4=use_mp4, dpi=dpi)
+    if data.g is not None:
+        return animate_fluidity(data, out, fps=fps, max_frames=max_frames, use_mp4=use_mp4, dpi=dpi)
     frames = frame_indices(data.times, max_frames)
     z, u, t, d = data.z, data.u, data.times, data.diagnostics
     cf = data.closed_form
-    from heaptransient.viz.plotting import _depth_limit, _log_time, has_steady_state, mark_events, scene_label
+    from heaptransient.viz.plotting import _depth_limit, _finite, has_steady_state, scene_label
 
     fig, (ax, ax_t) = plt.subplots(1, 2, figsize=(8.0, 4.5), dpi=dpi, gridspec_kw={"width_ratios": [1.1, 1]})
     umax = max(float(np.max(u)), float(np.max(data.closed_form_u)) if data.closed_form_u is not None else 0.0)
     umax = umax if umax > 0 else 1.0
     if data.closed_form_u is not None:
         ax.plot(data.closed_form_u, z, "k--", lw=1.2, label="closed form (steady)")
-    h_cf = cf.get("yield_depth") if has_steady_state(data) else None  # above θ2 there is no steady h
-    if h_cf is not None and np.isfinite(h_cf) and h_cf > 0:
+    h_cf = _finite(cf.get("yield_depth")) if has_steady_state(data) else None  # above θ2 no steady h; a plane's is inf
+    if h_cf is not None and h_cf > 0:
         ax.axhline(h_cf, color="k", ls=":", lw=1, label=f"closed-form h* = {h_cf:.4g}")
     (line,) = ax.plot(u[0], z, color="C0", lw=2, label="u(z, t)")
     h_line = ax.axhline(np.nan, color="C3", ls="-.", lw=1.2, label="yield depth h*(t)")
@@ -194,25 +199,7 @@ def animate_run(
     )
     ax.set_title(f"{data.name}\n{scene_label(data)}", fontsize=9)
 
-    keep = t > 0 if _log_time(t) else np.ones_like(t, dtype=bool)
-    for key, colour, ref in (("v_surf", "C0", cf.get("v_surf")), ("q", "C1", cf.get("q"))):
-        scale = ref if ref is not None and np.isfinite(ref) and ref > 0 else max(1e-300, float(np.max(np.abs(d[key]))))
-        ax_t.plot(
-            t[keep],
-            d[key][keep] / scale,
-            color=colour,
-            lw=1.5,
-            label=f"{key} / {'steady' if scale == ref else 'max'} ({scale:.4g})",
-        )
-    ax_t.axhline(1.0, color="k", ls="--", lw=0.8)
-    if _log_time(t):
-        ax_t.set_xscale("log")
-    mark_events(ax_t, data, log_t=_log_time(t))
-    cursor = ax_t.axvline(t[keep][0] if keep.any() else t[0], color="C3", lw=1)
-    ax_t.set_xlabel("t*  (time / √(d/g))")
-    ax_t.set_ylabel("value / reference")
-    ax_t.set_title("approach to the steady state", fontsize=10)
-    ax_t.legend(fontsize=7, loc="upper left")
+    keep, cursor = _approach_panel(ax_t, data)
     fig.tight_layout()
 
     animated = (line, h_line, cursor, label)
@@ -227,6 +214,37 @@ def animate_run(
         label.set_text(f"t* = {t[i]:.4g}\nstatus: {data.status_at(t[i])}\nV_surf* = {d['v_surf'][i]:.4g}")
 
     return _save(fig, out, _blit_frames(fig, frames, draw, animated), fps, use_mp4)
+
+
+def _approach_panel(ax_t: Any, data: RunData, series: tuple[str, ...] = ("v_surf", "q")) -> tuple[np.ndarray, Any]:
+    """The time series ``series`` against their steady closed forms (else their maxima) and a cursor; ``(kept times, cursor)``.
+
+    ``kept``: the stored times drawn (the positive ones on a log time axis).
+    """
+    from heaptransient.viz.plotting import _finite, _log_time, mark_events
+
+    t, d, cf = data.times, data.diagnostics, data.closed_form
+    keep = t > 0 if _log_time(t) else np.ones_like(t, dtype=bool)
+    for n, key in enumerate(series):
+        ref = _finite(cf.get(key))
+        scale = ref if ref is not None and ref > 0 else max(1e-300, float(np.max(np.abs(d[key]))))
+        ax_t.plot(
+            t[keep],
+            d[key][keep] / scale,
+            color=f"C{n}",
+            lw=1.5,
+            label=f"{key} / {'steady' if scale == ref else 'max'} ({scale:.4g})",
+        )
+    ax_t.axhline(1.0, color="k", ls="--", lw=0.8)
+    if _log_time(t):
+        ax_t.set_xscale("log")
+    mark_events(ax_t, data, log_t=_log_time(t))
+    cursor = ax_t.axvline(t[keep][0] if keep.any() else t[0], color="C3", lw=1)
+    ax_t.set_xlabel("t*  (time / √(d/g))")
+    ax_t.set_ylabel("value / reference")
+    ax_t.set_title("approach to the steady state", fontsize=10)
+    ax_t.legend(fontsize=7, loc="upper left")
+    return keep, cursor
 
 
 def _save(fig: Figure, out: Path, frames: Iterable[np.ndarray], fps: int, use_mp4: bool) -> Path:
@@ -295,5 +313,75 @@ def animate_section(data: RunData, out: Path, *, fps: int, max_frames: int, use_
         mesh.set_array(states[i].T.ravel())
         v_line.set_ydata(surface[i])
         label.set_text(f"t* = {t[i]:.4g}\nstatus: {data.status_at(t[i])}")
+
+    return _save(fig, out, _blit_frames(fig, frames, draw, animated), fps, use_mp4)
+
+
+def animate_fluidity(data: RunData, out: Path, *, fps: int, max_frames: int, use_mp4: bool, dpi: int) -> Path:
+    """The animation of a non-local run (module docstring): u(z, t) on linear and log axes, g(z, t), and the approach.
+
+    The local law's closed form V(z) and its fluidity g_loc(μ(z), P)
+    (:func:`heaptransient.viz.plotting.local_fluidity_profile`) are drawn dashed as the
+    references the non-local profiles approach from rest; the static depth h(t) moves with
+    the frames.
+    """
+    from heaptransient.viz.plotting import _depth_limit, _finite, _pyplot, local_fluidity_profile, scene_label
+
+    plt = _pyplot()
+    frames = frame_indices(data.times, max_frames)
+    z, u, g, t, d = data.z, np.asarray(data.u), np.asarray(data.g), data.times, data.diagnostics
+    fig, axes = plt.subplots(2, 2, figsize=(9.0, 7.5), dpi=dpi)
+    (ax_u, ax_log), (ax_g, ax_t) = axes
+    cf_u = data.closed_form_u
+    umax = max(float(np.max(u)), float(np.max(cf_u)) if cf_u is not None else 0.0) or 1.0
+    if cf_u is not None:
+        ax_u.plot(cf_u, z, "k--", lw=1.2, label="local law's closed form (steady)")
+        ax_log.plot(np.where(cf_u > 0, cf_u, np.nan), z, "k--", lw=1.2, label="local law V(z)")
+    (line,) = ax_u.plot(u[0], z, color="C0", lw=2, label="non-local u(z, t)")
+    (log_line,) = ax_log.plot(np.where(u[0] > 0, u[0], np.nan), z, color="C0", lw=2, label="non-local u(z, t)")
+    h_line = ax_u.axhline(np.nan, color="C3", ls="-.", lw=1.2, label="static depth h*(t)")
+    positive = u[u > 0]
+    floor = max(float(np.min(positive)), 1e-14 * umax) if positive.size else 1e-14 * umax
+    g_loc = local_fluidity_profile(data)
+    if g_loc is not None:
+        ax_g.plot(g_loc, z, "k--", lw=1.2, label="local law g_loc(μ(z), P)")
+    (g_line,) = ax_g.plot(g[0], z, color="C2", lw=2, label="non-local g(z, t)")
+    gmax = max(float(np.max(g)), float(np.nanmax(g_loc)) if g_loc is not None else 0.0) or 1.0
+    depth = _depth_limit(data)
+    for ax, xlabel in (
+        (ax_u, "u*  (velocity / √(gd))"),
+        (ax_log, "u*  (log scale: the creep tail)"),
+        (ax_g, "g*  (fluidity / √(g/d))"),
+    ):
+        ax.set_ylim(depth, 0)
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("z*  (depth / d)")
+        ax.legend(fontsize=7, loc="lower right" if ax is not ax_log else "upper left")
+    ax_u.set_xlim(min(0.0, float(np.min(u))), 1.05 * umax)
+    ax_log.set_xscale("log")
+    ax_log.set_xlim(0.5 * floor, 2.0 * umax)
+    ax_g.set_xlim(0.0, 1.05 * gmax)
+    label = ax_u.text(
+        0.03, 0.04, "", transform=ax_u.transAxes, fontsize=9, family="monospace",
+        bbox=dict(boxstyle="round", fc="w", alpha=0.8),
+    )  # fmt: skip
+    ax_u.set_title(f"{data.name}: non-local, from rest\n{scene_label(data)}", fontsize=9)
+    keep, cursor = _approach_panel(ax_t, data, ("v_surf", "q", "surface_shear_rate"))
+    fig.tight_layout()
+    animated = (line, log_line, h_line, g_line, cursor, label)
+    for artist in animated:
+        artist.set_animated(True)
+
+    def draw(i: int) -> None:
+        line.set_xdata(u[i])
+        log_line.set_xdata(np.where(u[i] > 0, u[i], np.nan))
+        g_line.set_xdata(g[i])
+        h = _finite(d["h"][i]) if "h" in d else None
+        h_line.set_ydata([np.nan if h is None or h <= 0 else h] * 2)
+        cursor.set_xdata([max(t[i], t[keep][0]) if keep.any() else t[i]] * 2)
+        label.set_text(
+            f"t* = {t[i]:.4g}\nstatus: {data.status_at(t[i])}\nV_surf* = {d['v_surf'][i]:.4g}\n"
+            f"γ̇(0)* = {d['surface_shear_rate'][i]:.4g}"
+        )
 
     return _save(fig, out, _blit_frames(fig, frames, draw, animated), fps, use_mp4)

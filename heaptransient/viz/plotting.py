@@ -18,6 +18,10 @@ drawn only where the theory gives one:
   steady value; θ(t) and H(t) where the surface moves (the fed heaps), θ(t) with
   the closed-form θ(Q) of the feed (:func:`heaptransient.theory.steady.angle_from_flux`);
 - :func:`kymograph_figure`: u(z, t) as colour, with h(t) over it;
+- a non-local run (``rheology=nonlocal``, u and the fluidity g): :func:`fluidity_profile_figure`
+  as its profile plot — u(z) beside the local law's closed form V(z) on linear and on
+  log-velocity axes (the creep tail below the static depth), and g(z) beside the local law's
+  g_loc(μ(z), P) — the time series with the surface shear rate γ̇(0)(t), and the kymograph;
 - a section run (``model=section``, u(y, z, t)): :func:`section_figure`, three panels of the
   last stored state — the cross-section u(y, z) over the whole channel (a half-channel run
   mirrored about y = W/2, :func:`full_channel`) with the yield line h(y) of the final summary,
@@ -153,19 +157,21 @@ def draw_profile(
     u: np.ndarray,
     *,
     closed_form: np.ndarray | None = None,
-    h: float | None = None,
-    h_cf: float | None = None,
+    h: Any = None,
+    h_cf: Any = None,
     label: str = "simulation",
     color: str = "C0",
     lw: float = 2.0,
+    reference: str = "closed form V(z) (steady)",
 ) -> None:
-    """One velocity profile, depth downward, with the closed form and the yield depths marked."""
+    """One velocity profile, depth downward, with the closed form (labelled ``reference``) and the yield depths marked."""
     ax.plot(u, z, color=color, lw=lw, label=label, zorder=3)
     if closed_form is not None:
-        ax.plot(closed_form, z, "--", color="C3", lw=1.2, label="closed form V(z) (steady)", zorder=4)
-    if h_cf is not None and np.isfinite(h_cf) and h_cf > 0:
+        ax.plot(closed_form, z, "--", color="C3", lw=1.2, label=reference, zorder=4)
+    h_cf, h = _finite(h_cf), _finite(h)  # a stored closed form holds "inf" for the yield depth of a plane
+    if h_cf is not None and h_cf > 0:
         ax.axhline(h_cf, color="C3", ls=":", lw=1, label=f"closed-form yield depth h* = {h_cf:.4g}")
-    if h is not None and np.isfinite(h) and h > 0:
+    if h is not None and h > 0:
         ax.axhline(h, color=color, ls="-.", lw=1, label=f"simulated yield depth h* = {h:.4g}")
     ax.set_xlabel("u*  (velocity / √(gd))")
     ax.set_ylabel("z*  (depth / d)")
@@ -182,23 +188,33 @@ def _snapshots(times: np.ndarray, n: int) -> np.ndarray:
     return picks[picks < len(times) - 1]
 
 
-def profile_figure(data: RunData, n_snapshots: int = 8) -> Figure:
+def _draw_snapshots(fig: Figure, ax: Axes, data: RunData, values: np.ndarray, n_snapshots: int, *, bar: bool) -> None:
+    """The profiles ``values`` at about ``n_snapshots`` earlier stored times, coloured by t* (with its colour bar if ``bar``)."""
     from matplotlib.colors import LogNorm, Normalize
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6.0, 4.6), gridspec_kw=_margins(6.0, 4.6, right=1.0, top=0.55))
     times = data.times
-    picks = _snapshots(times, n_snapshots)
     positive = times[times > 0]
     log_t = _log_time(times) and positive.size
     vmin = float(positive[0]) if log_t else float(times[0])
     vmax = float(times[-1]) if times[-1] > vmin else vmin + 1.0
     norm = LogNorm(vmin, vmax) if log_t else Normalize(vmin, vmax)
     cmap = plt.get_cmap("viridis")
-    for i in picks:
-        ax.plot(data.u[i], data.z, color=cmap(norm(max(times[i], vmin))), lw=1.0, zorder=2)
-    mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
-    fig.colorbar(mappable, ax=ax, label="t* of the earlier profiles  (time / √(d/g))", pad=0.02)
+    for i in _snapshots(times, n_snapshots):
+        ax.plot(values[i], data.z, color=cmap(norm(max(times[i], vmin))), lw=1.0, zorder=2)
+    if bar:
+        mappable = plt.cm.ScalarMappable(norm=norm, cmap=cmap)
+        fig.colorbar(mappable, ax=ax, label="t* of the earlier profiles  (time / √(d/g))", pad=0.02)
+
+
+def profile_figure(data: RunData, n_snapshots: int = 8) -> Figure:
+    """u(z) at stored times and the closed form (module docstring); a non-local run's: :func:`fluidity_profile_figure`."""
+    if data.g is not None:
+        return fluidity_profile_figure(data, n_snapshots)
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 4.6), gridspec_kw=_margins(6.0, 4.6, right=1.0, top=0.55))
+    times = data.times
+    _draw_snapshots(fig, ax, data, data.u, n_snapshots, bar=True)
     steady = has_steady_state(data)
     draw_profile(
         ax,
@@ -260,6 +276,8 @@ def _panels(data: RunData) -> list[tuple[str, str, float | None]]:
     for key, label in (("theta", "θ (deg)"), ("surface", "H*")):  # moving surface (fed heaps)
         if key in d and np.ptp(d[key]) > 0:
             panels.append((key, label, None))
+    if "surface_shear_rate" in d:  # a non-local run's: 0 in the local law (no reference line drawn)
+        panels.append(("surface_shear_rate", "γ̇(0)*", None))
     panels.append(("residual", "steady residual", _finite(data.scene.get("run", {}).get("steady_tol"))))
     return panels
 
@@ -281,7 +299,8 @@ def timeseries_figure(data: RunData) -> Figure:
     for n, (ax, (key, label, ref)) in enumerate(zip(axes, panels)):
         ax.plot(t[keep], d[key][keep], color="C0", lw=1.5, label="simulation" if n == 0 else None)
         if ref is not None:
-            ax.axhline(ref, color="C3", ls="--", lw=1, label="closed form" if key != "residual" else "steady_tol")
+            reference = "closed form" if data.g is None else "local law's closed form"  # a non-local run's
+            ax.axhline(ref, color="C3", ls="--", lw=1, label=reference if key != "residual" else "steady_tol")
         if key == "v_surf" and not has_steady_state(data):
             _draw_acceleration_bound(ax, data, keep)
         if key == "theta":
@@ -347,6 +366,90 @@ def kymograph_figure(data: RunData) -> Figure:
     ax.set_ylabel("z*  (depth / d)")
     _title(ax, data, "u(z, t)")
     ax.legend(fontsize=7, loc="lower left", framealpha=0.5)
+    return fig
+
+
+# ------------------------------------------------------------ a non-local run
+def local_fluidity_profile(data: RunData) -> np.ndarray | None:
+    r"""The local law's fluidity :math:`g_{loc}(\mu(z), P(z))` at the run's final angle, None without a steady state.
+
+    In a steady column the stress ratio is fixed by the momentum balance alone, whatever the
+    law: :math:`\mu(z) = \tan\theta - \mu_w z/W` (no walls: :math:`\tan\theta`), and
+    :math:`P = \phi\cos\theta\,z`; :meth:`~heaptransient.theory.fluidity.FluidityLaw.local_fluidity`
+    of them is what g would be without the non-local term (A → 0), the reference of g(z).
+    """
+    from heaptransient.config.scene import Scene
+    from heaptransient.theory.fluidity import FluidityLaw, static_friction
+
+    theta = _finite(data.summary.get("theta_deg"))
+    if theta is None or not has_steady_state(data):
+        return None
+    scene = Scene.from_dict(data.scene)
+    m, rh = scene.material, scene.rheology
+    z = np.asarray(data.z, dtype=float)
+    mu = static_friction(math.tan(math.radians(theta)), scene.width, m.mu_w, z)
+    law = FluidityLaw.from_material(m, rh.a, rh.variant)
+    with np.errstate(invalid="ignore"):
+        g = law.local_fluidity(np.minimum(mu, m.mu_2), m.phi * math.cos(math.radians(theta)) * z)
+    return np.where(np.isfinite(g), g, np.nan)
+
+
+def fluidity_profile_figure(data: RunData, n_snapshots: int = 8) -> Figure:
+    """The profiles of a non-local run (``rheology=nonlocal``), three panels sharing the depth axis.
+
+    u(z) at stored times with the local law's closed form V(z) beside the final one; the same
+    on a log-velocity axis, where the non-local creep tail below the static depth h shows
+    (the local law's V(z) ends at its yield depth); and the fluidity g(z) at the same times
+    with the local law's :func:`local_fluidity_profile`.
+    """
+    plt = _pyplot()
+    width, height = 12.0, 4.8
+    fig, (ax_u, ax_log, ax_g) = plt.subplots(
+        1, 3, figsize=(width, height), sharey=True,
+        gridspec_kw={**_margins(width, height, right=1.0, top=0.65), "wspace": 0.12},
+    )  # fmt: skip
+    steady = has_steady_state(data)
+    final_label = f"non-local, final t* = {data.times[-1]:.4g} ({data.status})"
+    h = data.diagnostics.get("h", [np.nan])[-1]
+    h_cf = data.closed_form.get("yield_depth") if steady else None
+    closed_form = data.closed_form_u if steady else None
+    _draw_snapshots(fig, ax_u, data, data.u, n_snapshots, bar=False)
+    draw_profile(
+        ax_u, data.z, data.u[-1], closed_form=closed_form, h=h, h_cf=h_cf, label=final_label, color="k",
+        reference="local law's closed form V(z) (steady)",
+    )  # fmt: skip
+    umax = max(float(np.max(np.abs(data.u))), float(np.max(closed_form)) if closed_form is not None else 0.0) or 1.0
+    ax_u.set_xlim(min(0.0, float(np.min(data.u))) - 0.04 * umax, 1.05 * umax)
+    ax_u.legend(fontsize=7, loc="lower right")
+    _title(ax_u, data, "velocity")
+
+    final = np.asarray(data.u[-1], dtype=float)
+    positive = final[final > 0]
+    floor = max(float(np.min(positive)), 1e-14 * umax) if positive.size else 1e-14 * umax
+    ax_log.plot(np.where(final > 0, final, np.nan), data.z, color="k", lw=2.0, label="non-local u(z), final")
+    if closed_form is not None:
+        cf = np.asarray(closed_form, dtype=float)
+        ax_log.plot(np.where(cf > 0, cf, np.nan), data.z, "--", color="C3", lw=1.2, label="local law V(z)")
+    creep = _finite(data.summary.get("creep_length"))
+    if _finite(h) is not None and h > 0:
+        ax_log.axhline(h, color="k", ls="-.", lw=1, label=f"static depth h* = {h:.4g}")
+    if creep is not None:
+        ax_log.plot([], [], " ", label=f"creep length {creep:.3g} d, 5 d below h")
+    ax_log.set_xscale("log")
+    ax_log.set_xlim(0.5 * floor, 2.0 * umax)
+    ax_log.set_xlabel("u*  (log scale: the creep tail)")
+    ax_log.legend(fontsize=7, loc="upper left")
+
+    g = np.asarray(data.g, dtype=float)
+    _draw_snapshots(fig, ax_g, data, g, n_snapshots, bar=True)
+    ax_g.plot(g[-1], data.z, color="k", lw=2.0, label="non-local g(z), final", zorder=3)
+    g_loc = local_fluidity_profile(data)
+    if g_loc is not None:
+        ax_g.plot(g_loc, data.z, "--", color="C3", lw=1.2, label="local law g_loc(μ(z), P)", zorder=4)
+    ax_g.set_xlim(0.0, 1.05 * max(float(np.max(g)), float(np.nanmax(g_loc)) if g_loc is not None else 0.0, 1e-300))
+    ax_g.set_xlabel("g*  (fluidity / √(g/d))")
+    ax_g.legend(fontsize=7, loc="lower right")
+    ax_u.set_ylim(_depth_limit(data), 0)
     return fig
 
 

@@ -245,3 +245,21 @@ def test_a_damaged_monitor_memory_is_refused_naming_it(tmp_path, memory):
     write_checkpoint(tmp_path / "checkpoint.npz", "fixed", snap)
     with pytest.raises(RunFileError, match="event monitor"):
         read_checkpoint(tmp_path / "checkpoint.npz", "fixed")
+
+
+def test_a_non_local_snapshot_keeps_its_fluidity_exactly(tmp_path):
+    """rheology=nonlocal: the profiles u and g side by side, both read back bit for bit."""
+    rng = np.random.default_rng(10)
+    snap = {**_fixed_snapshot(rng), "g": rng.random(40)}
+    write_checkpoint(tmp_path / "checkpoint.npz", "fixed", snap)
+    assert _equal(read_checkpoint(tmp_path / "checkpoint.npz", "fixed"), snap)
+
+
+@pytest.mark.parametrize("g", [np.ones(39), np.array([np.nan] * 40), [0.5] * 40], ids=["short", "nan", "list"])
+def test_a_fluidity_that_does_not_fit_its_profile_is_refused_naming_it(tmp_path, g):
+    path = tmp_path / "checkpoint.npz"
+    snap = {**_fixed_snapshot(np.random.default_rng(11)), "g": g}
+    write_checkpoint(path, "fixed", snap)
+    with pytest.raises(RunFileError) as info:
+        read_checkpoint(path, "fixed")
+    _one_line(info.value, path, "fluidity g", "40 cells")

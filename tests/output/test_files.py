@@ -465,3 +465,20 @@ def test_a_row_cut_short_by_a_kill_is_dropped_not_refused(run_copy):
     text = path.read_text()
     path.write_text(text + "0.5,0.12", newline="")
     assert len(load_run(run_copy).times) == 10
+
+
+@pytest.mark.parametrize(
+    ("fields", "shape"), [(["u", "x"], (3, 2, 4)), (["u", "g"], (3, 3, 4)), ("u, g", (3, 2, 4))], ids=str
+)
+def test_stored_pairs_that_are_not_a_non_local_run_s_u_and_g_are_refused(tmp_path, fields, shape):
+    """A states.h5 of 3-D data naming its fields must hold the pairs (u, g) of a non-local run."""
+    from heaptransient.output.storage import read_states
+
+    path = tmp_path / "states.h5"
+    with h5py.File(path, "w") as f:
+        f["times"], f["data"] = np.arange(3.0), np.zeros(shape)
+        f.attrs["z"], f.attrs["fields"] = json.dumps([0.5, 1.5, 2.5, 3.5]), json.dumps(fields)
+    with pytest.raises(RunFileError) as info:
+        read_states(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: ") and "\n" not in message and "['u', 'g'] of a non-local run" in message

@@ -37,6 +37,17 @@ def test_absent_and_null_entries_stay_so():
     assert si["t_steady_s"] is None and "t_arrest_s" not in si and "mass_flow_kg_per_s" not in si
 
 
+def test_a_non_local_run_s_shear_rate_and_creep_length_in_si():
+    """A shear rate and a fluidity scale with √(g/d) (1/s), the creep length with d (m)."""
+    material = Scene().with_overrides(d_mm=2.0).material
+    d = 2e-3
+    si = si_summary({"surface_shear_rate": 0.05, "creep_length": 2.5, "max_fluidity": 0.3}, material)
+    assert si["surface_shear_rate_per_s"] == pytest.approx(0.05 * math.sqrt(G / d), rel=1e-14)
+    assert si["max_fluidity_per_s"] == pytest.approx(0.3 * math.sqrt(G / d), rel=1e-14)
+    assert si["creep_length_m"] == pytest.approx(2.5 * d, rel=1e-14)
+    assert si_summary({"creep_length": None}, material)["creep_length_m"] is None  # nothing creeps: none
+
+
 @pytest.mark.parametrize("d_mm", [0.53, 2.0])
 def test_a_run_s_summary_json_and_its_json_output_carry_si_for_its_grain_size(tmp_path, capsys, d_mm):
     args = ["run", "width=19", "flux=1", "cells=40", f"d_mm={d_mm}", "--no-plots", "--json", "--out", str(tmp_path)]

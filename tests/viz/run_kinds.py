@@ -1,4 +1,5 @@
-"""The kinds of run the plots must draw: steady, arrested, accelerating, fed (small and quick) and interrupted."""
+"""The kinds of run the plots must draw: steady, arrested, accelerating, fed, on an incline without side walls,
+non-local (``rheology=nonlocal``), all small and quick, and interrupted."""
 
 from __future__ import annotations
 
@@ -12,5 +13,7 @@ KINDS = {
     "fed": Scene(name="fed").with_overrides(
         width=57, feed=20, feed_to=31.5, feed_time=500, length=1000, initial="steady", cells=40, t_end=3000
     ),
+    "no_walls": Scene(name="no_walls").with_overrides(width="inf", bottom=20, angle=25, cells=40),
+    "nonlocal": Scene(name="nonlocal").with_overrides(rheology="nonlocal", width=19, angle=24, cells=40),
 }
 RUN_KINDS = (*KINDS, "interrupted")

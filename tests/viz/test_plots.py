@@ -41,7 +41,8 @@ def test_each_plot_renders_for_each_kind_of_run(run_dirs, kind, figure, tmp_path
     texts = " | ".join(_texts(fig))
     _pyplot().close(fig)
     assert data.name in texts and f"({data.status})" in texts
-    assert "W* = " in texts and ("Q* = " in texts or "angle " in texts or "Q_in* = " in texts)
+    assert ("no side walls" if kind == "no_walls" else "W* = ") in texts
+    assert "Q* = " in texts or "angle " in texts or "Q_in* = " in texts
     assert "θ = " in texts
     if figure != "profile":
         assert "t*  (time / √(d/g))" in texts
@@ -71,7 +72,9 @@ def test_the_animation_renders_for_each_kind_of_run_with_its_units_and_scene(run
     assert path.stat().st_size > 0
     texts = " | ".join(titles)
     assert "u*  (velocity / √(gd))" in texts and "z*  (depth / d)" in texts and "t*  (time / √(d/g))" in texts
-    assert "W* = " in texts
+    assert ("no side walls" if kind == "no_walls" else "W* = ") in texts
+    if kind == "nonlocal":  # its fluidity and its creep tail beside the velocity
+        assert "g*  (fluidity / √(g/d))" in texts and "u*  (log scale: the creep tail)" in texts
 
 
 def test_the_profiles_are_coloured_by_time_with_a_colour_bar_and_the_final_one_in_black(run_dirs):
@@ -145,3 +148,34 @@ def test_run_all_of_a_scenario_without_a_comparison_figure_draws_none(tmp_path):
     from heaptransient.cli import commands
 
     assert commands.comparison_figure("default_pile", [], tmp_path) == []
+
+
+def test_a_non_local_profile_plot_shows_u_on_linear_and_log_axes_and_g_beside_the_local_law(run_dirs):
+    """The local law's references, computed here: V(z) stored with the run, μ g_loc = √P (μ − μs)/b (linear variant)."""
+    import math
+
+    from heaptransient.config.scene import Scene
+
+    data = load_run(run_dirs["nonlocal"])
+    fig = MAKERS["profile"](data)
+    ax_u, ax_log, ax_g, bar = fig.axes
+    assert ax_log.get_xscale() == "log" and ax_u.get_xscale() == "linear" and "t*" in bar.get_ylabel()
+
+    def line(ax, label):
+        (found,) = [ln for ln in ax.get_lines() if str(ln.get_label()).startswith(label)]
+        return np.asarray(found.get_xdata(), dtype=float)
+
+    np.testing.assert_array_equal(line(ax_u, "non-local, final"), data.u[-1])
+    np.testing.assert_array_equal(line(ax_u, "local law's closed form"), data.closed_form_u)
+    tail = line(ax_log, "non-local u(z)")
+    below = data.z > 1.5 * data.diagnostics["h"][-1]  # the creep tail: the local law has no velocity there
+    assert np.all(np.isnan(line(ax_log, "local law V(z)")[below])) and np.all(tail[below] > 0)
+    np.testing.assert_array_equal(line(ax_g, "non-local g(z), final"), data.g[-1])
+    m = Scene.from_dict(data.scene).material
+    tan = math.tan(math.radians(24.0))
+    mu = tan - m.mu_w * data.z / 19.0
+    p = m.phi * math.cos(math.radians(24.0)) * data.z
+    b = (m.mu_2 - m.mu_s) / m.i0
+    expected = np.where(mu > m.mu_s, np.sqrt(p) * (mu - m.mu_s) / b / mu, 0.0)
+    np.testing.assert_allclose(line(ax_g, "local law g_loc"), expected, rtol=1e-12, atol=1e-15)
+    _pyplot().close(fig)
