@@ -345,8 +345,8 @@ class _SectionColumn(_FixedColumn):
 
     ``states.h5`` holds the fields u(y, z) (N_y, N_z) with their depths and across-channel
     positions (``y``, ``y_faces``) beside the column's attributes, ``states.nc`` u(t, y, z), its
-    plots ``section.png`` and ``timeseries.png``; the checkpoint u(y, z) flat. The animation, of depth
-    profiles, is not made for it (yet: :func:`run_to_directory` refuses ``animate``).
+    plots ``section.png`` and ``timeseries.png``; the checkpoint u(y, z) flat; the animation (``animate``)
+    the cross-section filling from rest (:func:`heaptransient.viz.animate.animate_section`).
     """
 
     def __init__(self, scene: Any) -> None:

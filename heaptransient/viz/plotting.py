@@ -556,7 +556,7 @@ MAKERS = {
 
 
 SECTION_FIGURES = ("section", "timeseries")
-"""The plots of a section run (``data.y`` set): :func:`heaptransient.viz.section_plots.section_figure` and the time series."""
+"""The plots of a section run (``data.y`` set): :func:`section_figure` and the time series."""
 
 
 def plot_run(data: RunData, out_dir: str | Path) -> list[Path]:
