@@ -17,6 +17,7 @@ Imported by ``work_precision.py`` from its own folder (``benchmarks/`` on ``sys.
 from __future__ import annotations
 
 import json
+import math
 import statistics
 import subprocess
 import sys
@@ -189,6 +190,156 @@ def fed_work_precision(cells=(50, 100, 200, 400), rtols=(1e-2, 1e-3, 1e-4), log=
                 f"fed heap N={n} rtol={rtol:g}: {res.status} t_steady*={_fmt(res.t_steady)}, "
                 f"err θ {_fmt(err['theta_deg'])}° V {_fmt(err['v_surf'])}, {res.wall_time:.3f} s"
             )
+    return rows
+
+
+# ------------------------------------------------------------ the section
+SECTION_GRIDS = ((12, 24), (24, 48), (48, 96))
+"""(cells across the half channel, cells in depth) of the section's work–precision rows."""
+SECTION_MODES = {"transient": 100.0, "steady": 3000.0}
+"""t_end of the section rows: a fixed-time transient from rest, and on to the steady state (t* ≈ 1000)."""
+HEAP_RTOLS = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
+SECTION_SOLVERS = {
+    "heap-section-exact": {"options": {"newton": "exact"}, "rtols": HEAP_RTOLS},
+    "heap-section-chord": {"options": {"newton": "chord"}, "rtols": HEAP_RTOLS},
+    "heap-section-chord-ntol0.1": {"options": {"newton": "chord", "newton_tol": 0.1}, "rtols": HEAP_RTOLS},
+    "pde-scipy-sparse": {"options": {}, "rtols": (1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7)},
+}
+"""heaptransient's section solver (TR-BDF2; exact or chord Newton, the chord also with the Newton
+tolerance 0.1 of the error scale instead of 1e-3) and py-pde's fastest stock solver on it."""
+SECTION_EPS = 1e-3
+
+
+def section_problem(ny, nz):
+    """The section of the benchmark: W* = 57 at the column's θ(Q* = 31.5), half channel, Coulomb walls, γ̇ε = 1e-3."""
+    from heaptransient.column.grid import DepthGrid
+    from heaptransient.section import SectionGrid, SectionPDE
+
+    steady = Scene().with_overrides(width=57.0, flux=31.5).steady()
+    grid = SectionGrid(DepthGrid(1.6 * steady.h, nz, "quadratic"), 57.0, ny, "coulomb", True, 0.5)
+    material = Scene().material
+    eq = SectionPDE(grid, material, steady.tan_theta, eps=SECTION_EPS, velocity_scale=steady.v_surf)
+    return eq, steady.v_surf
+
+
+def section_stepper(eq, solver, rtol, v_scale):
+    """(py-pde solver, stepper, state at rest) of one section row; ``solver`` a key of :data:`SECTION_SOLVERS`.
+
+    Both get atol = rtol × V_surf of the column. The stock BDF gets the section's 3×3-block
+    ``jac_sparsity`` (what a careful user passes) and ``SectionPDE.evolution_rate`` (the same
+    compiled F, divided by the mass).
+    """
+    from pde.solvers.base import SolverBase
+    from scipy.sparse import csr_matrix
+
+    atol = rtol * v_scale
+    if solver.startswith("heap"):
+        options = SECTION_SOLVERS[solver]["options"]
+        py_pde = SolverBase.from_name("heap-section", pde=eq, rtol=rtol, atol=atol, **options)
+    else:
+        op = eq.operator
+        pattern = csr_matrix((np.ones(op.nonzeros), op.indices, op.indptr), shape=(eq.cells, eq.cells))
+        py_pde = SolverBase.from_name(
+            "scipy", pde=eq, backend="numpy", method="BDF", rtol=rtol, atol=atol, jac_sparsity=pattern
+        )
+    state = eq.make_state()
+    return py_pde, py_pde.make_stepper(state, 1e-3), state
+
+
+def section_errors(eq, u, reference):
+    """Max-norm distance of ``u`` to ``reference`` over max |reference|, and of V_surf(W/2) and q, relative."""
+    scale = float(np.abs(reference).max())
+    v, v_ref = eq.surface_velocity(u)[-1], eq.surface_velocity(reference)[-1]
+    return {
+        "err_u": float(np.abs(u - reference).max()) / scale,
+        "err_v_surf": abs(float(v) / float(v_ref) - 1.0),
+        "err_q": abs(eq.flux(u) / eq.flux(reference) - 1.0),
+    }
+
+
+class _PastLimit(Exception):
+    """A section row's stepping passed its wall-time limit."""
+
+
+def _limit_rate(eq, deadline):
+    """Make ``eq.evolution_rate`` (what py-pde's scipy solver calls) raise :class:`_PastLimit` after ``deadline[0]``."""
+    rate = eq.evolution_rate
+
+    def limited(state, t=0.0):
+        if time.perf_counter() > deadline[0]:
+            raise _PastLimit
+        return rate(state, t)
+
+    eq.evolution_rate = limited
+
+
+def section_work_precision(grids=SECTION_GRIDS, modes=SECTION_MODES, repeats=3, limit=30.0, log=print):
+    """Stepping time against accuracy of the section: heaptransient's solver and py-pde's BDF (rows of section.csv).
+
+    For each grid and mode (:data:`SECTION_MODES`) the reference is the same grid's solution
+    at t_end: of ``heap-section`` with the chord Newton at rtol = atol/V = 1e-9 for the
+    transient, the steady section (:func:`heaptransient.section.steady.steady_section`, Newton to
+    1e-10) for ``steady``. Each row is the median stepping wall time of ``repeats`` runs from
+    rest to t_end (one run if the first took more than 5 s). py-pde's BDF is stopped once its
+    stepping passes ``limit`` (status ``> limit``: at rtol = 1e-2 it can stall for minutes).
+    """
+    from heaptransient.section.steady import steady_section
+
+    rows = []
+    deadline = [math.inf]
+    for ny, nz in grids:
+        eq, v_scale = section_problem(ny, nz)
+        _limit_rate(eq, deadline)
+        for mode, t_end in modes.items():
+            if mode == "steady":
+                reference, _ = steady_section(eq)
+            else:
+                _, stepper, state = section_stepper(eq, "heap-section-chord", 1e-9, v_scale)
+                stepper(state, 0.0, t_end)
+                reference = state.data.ravel().copy()
+            for solver, spec in SECTION_SOLVERS.items():
+                for rtol in spec["rtols"]:
+                    times, status = [], "ok"
+                    while len(times) < repeats:
+                        py_pde, stepper, state = section_stepper(eq, solver, rtol, v_scale)
+                        start = time.perf_counter()
+                        deadline[0] = start + limit
+                        try:
+                            stepper(state, 0.0, t_end)
+                        except _PastLimit:
+                            status = f"> {limit:g} s"
+                        finally:
+                            deadline[0] = math.inf
+                        times.append(time.perf_counter() - start)
+                        if times[0] > 5.0 or status != "ok":
+                            break
+                    info = py_pde.info
+                    err = section_errors(eq, state.data.ravel(), reference)
+                    if status != "ok":
+                        err = dict.fromkeys(err, math.inf)
+                    row = {
+                        "status": status,
+                        "mode": mode,
+                        "t_end": t_end,
+                        "solver": solver,
+                        "cells": eq.cells,
+                        "ny": ny,
+                        "nz": nz,
+                        "eps": SECTION_EPS,
+                        "rtol": rtol,
+                        "stepping_wall_s": statistics.median(times),
+                        "repeats": len(times),
+                        "steps": info.get("steps"),
+                        "newton_iterations": info.get("newton_iterations"),
+                        "factorisations": getattr(getattr(py_pde, "newton_matrix", None), "factorisations", None),
+                        **err,
+                    }
+                    rows.append(row)
+                    log(
+                        f"section {mode} {eq.cells} cells {solver} rtol={rtol:g}: {status}, "
+                        f"{row['stepping_wall_s']:.4g} s, err u {err['err_u']:.2e} V {err['err_v_surf']:.2e} "
+                        f"q {err['err_q']:.2e}"
+                    )
     return rows
 
 

@@ -1,11 +1,13 @@
 """Cost of one Newton iteration of the section against the number of cells (assembly, SuperLU, AMG-GMRES).
 
-    PYTHONPATH=. python3 benchmarks/section_newton_cost.py [--max-cells 100000]
+    PYTHONPATH=. python3 benchmarks/section_newton_cost.py [--max-cells 100000] [--orderings]
 
 At W* = 57 and the column's θ(Q* = 31.5), on a flowing state (the coarse steady section
 interpolated), one backward-Euler Newton matrix M − hJ with h one flow-through time: the
 time of F and J, of a SuperLU factorisation + solve, of an AMG set-up + GMRES solve and of a
-GMRES solve reusing the hierarchy; then the fitted exponents of time against cells.
+GMRES solve reusing the hierarchy; then the fitted exponents of time against cells. With
+``--orderings``, also SuperLU's factorisation time and fill nnz(L + U) of the same matrix under
+each of its column orderings (:data:`ORDERINGS`; the package uses the first).
 """
 
 from __future__ import annotations
@@ -23,6 +25,29 @@ from heaptransient.section import SectionGrid, SectionPDE
 from heaptransient.section.steady import steady_section
 from heaptransient.solvers.sparse_newton import NewtonMatrix
 
+ORDERINGS = (("MMD_AT_PLUS_A", {"SymmetricMode": True}), ("COLAMD", {}), ("MMD_ATA", {}))
+"""SuperLU's fill-reducing orderings compared by ``--orderings`` (the first is NewtonMatrix's)."""
+
+
+def orderings(lu_matrix, h, jac):
+    """'name time fill' of SuperLU's factorisation of M − hJ under each of :data:`ORDERINGS`."""
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    a = lu_matrix.matrix(h, jac)
+    op = lu_matrix.operator
+    transposed = csc_matrix((a.data, op.indices, op.indptr), shape=a.shape)  # as NewtonMatrix factorises it
+    out = []
+    for spec, options in ORDERINGS:
+
+        def factorise(spec=spec, options=options):
+            return splu(transposed, permc_spec=spec, options=options)
+
+        seconds = best(factorise, 2)
+        lu = factorise()
+        out.append(f"{spec} {seconds * 1e3:.1f} ms fill {lu.L.nnz + lu.U.nnz}")
+    return "  ".join(out)
+
 
 def best(fn, repeat=3):
     times = []
@@ -37,6 +62,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--max-cells", type=int, default=100_000)
     parser.add_argument("--amg-max-cells", type=int, default=20_000, help="measure AMG only up to this many cells")
+    parser.add_argument("--orderings", action="store_true", help="also compare SuperLU's column orderings")
     args = parser.parse_args()
     scene = Scene().with_overrides(width=57.0, flux=31.5)
     steady = scene.steady()
@@ -77,10 +103,14 @@ def main() -> None:
         rows.append((eq.cells, t_fj, t_lu, t_amg, t_reuse))
         print(f"cells={eq.cells:7d}  F+J={t_fj * 1e3:8.2f} ms  LU={t_lu * 1e3:8.2f} ms  "
               f"AMG set-up+solve={t_amg * 1e3:8.2f} ms  AMG reused={t_reuse * 1e3:8.2f} ms")  # fmt: skip
+        if args.orderings:
+            print(f"             SuperLU orderings: {orderings(lu, h, jac)}")
         ny = int(round(ny * math.sqrt(2)))
     data = np.array(rows)
     for k, name in ((1, "F+J"), (2, "LU"), (3, "AMG set-up+solve"), (4, "AMG reused")):
         big = (data[:, 0] >= 4000) & np.isfinite(data[:, k])
+        if big.sum() < 2:
+            continue  # too few sizes of at least 4000 cells to fit
         slope = np.polyfit(np.log(data[big, 0]), np.log(data[big, k]), 1)[0]
         print(f"{name}: time ∝ cells^{slope:.2f} (cells ≥ 4000)")
 

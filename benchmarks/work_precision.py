@@ -14,6 +14,7 @@ Usage (from the repository root)::
     python3 benchmarks/work_precision.py                    # everything (~45 min on 2 cores)
     python3 benchmarks/work_precision.py --sections scaling,physical
     python3 benchmarks/work_precision.py --report-only      # figures + docs tables from the CSVs
+    python3 benchmarks/work_precision.py --sections section # the cross-channel section (~5 min)
 
 Results: benchmarks/results/*.csv|json (not committed); figures: docs/figures/*.png;
 tables: the marked blocks of docs/performance.md.
@@ -52,6 +53,7 @@ SECTIONS = (
     "fed",
     "coldstart",
     "e2e",
+    "section",
 )
 
 
@@ -98,6 +100,9 @@ def run(sections, out, limit, repeats, solvers=None):
     if "fed" in sections:
         rows = harness.fed_work_precision(log=log)
         write_table(rows, out / "fed.csv", list(rows[0]))
+    if "section" in sections:
+        rows = harness.section_work_precision(repeats=repeats, limit=limit, log=log)
+        write_table(rows, out / "section.csv", list(rows[0]))
     if "coldstart" in sections:
         cs = harness.cold_start(repeats=max(5, repeats))
         write_json(out / "coldstart.json", cs, indent=1)
@@ -784,6 +789,51 @@ def tables(out):
     return blocks
 
 
+SECTION_TOLERANCES = {"transient": (1e-2, 1e-3, 1e-4), "steady": (1e-5, 1e-6, 1e-7)}
+"""Accuracy targets of the section rows (error at t_end against the reference): the steady rows all end within 1e-5."""
+
+
+def section_tables(out):
+    """The cross-channel section's block (``section``) from ``section.csv``; {} without it.
+
+    For each mode, grid and tolerance: heaptransient's fastest row (over its Newton settings and
+    rtols) and py-pde's fastest whose error (max-norm distance to the reference, relative) is
+    within the tolerance, and their ratio (the issue's floor: ≥ 20× in stepping time). py-pde's
+    scipy solver reports solve_ivp's F evaluations (finite-difference Jacobians included) as its
+    ``steps``.
+    """
+    path = out / "section.csv"
+    if not path.exists():
+        return {}
+    rows = _read(path)
+
+    def fastest(pool, tol):
+        ok = [r for r in pool if r["status"] == "ok" and r["err_u"] <= tol]
+        return min(ok, key=lambda r: r["stepping_wall_s"]) if ok else None
+
+    table = []
+    for mode, tolerances in SECTION_TOLERANCES.items():
+        for cells in sorted({r["cells"] for r in rows if r["mode"] == mode}):
+            pool = [r for r in rows if r["mode"] == mode and r["cells"] == cells]
+            for tol in tolerances:
+                h = fastest([r for r in pool if r["solver"].startswith("heap")], tol)
+                s = fastest([r for r in pool if r["solver"].startswith("pde")], tol)
+                ratio = s["stepping_wall_s"] / h["stepping_wall_s"] if h and s else None
+                table.append(
+                    [mode, cells, _f(tol),
+                     f"{h['solver'][len('heap-section-'):]}, rtol {_f(h['rtol'])}" if h else "not reached",
+                     _f(h["stepping_wall_s"]) if h else "–", _f(h["err_u"], 2) if h else "–",
+                     f"{h['steps']} / {h['factorisations']}" if h else "–",
+                     f"rtol {_f(s['rtol'])}" if s else "not reached",
+                     _f(s["stepping_wall_s"]) if s else "–", _f(s["err_u"], 2) if s else "–",
+                     _f(s["steps"]) if s else "–",
+                     f"{ratio:.2g}×" if ratio else "–", "yes" if ratio and ratio >= 20 else "no"]
+                )  # fmt: skip
+    header = ["mode", "cells", "error ≤", "heap-section (Newton, rtol)", "[s]", "error", "steps / LU",
+              "py-pde BDF + sparsity", "[s]", "error", "F evals", "ratio", "≥ 20×"]  # fmt: skip
+    return {"section": _table(header, table)}
+
+
 def floors(runs, targets, summary, out):
     """The issue's floors, each with the measured number and whether it is met."""
     from heaptransient import bench
@@ -940,9 +990,12 @@ def main(argv=None):
         solvers = None if a.solvers is None else [s.strip() for s in a.solvers.split(",") if s.strip()]
         run(sections, a.out, a.limit, a.repeats, solvers)
     if not a.no_report:
-        for path in figures(a.out):
-            print(f"wrote {path}")
-        update_doc(tables(a.out))
+        blocks = section_tables(a.out)
+        if (a.out / "runs.csv").exists():  # the column's sweeps (a run of --sections section alone has none)
+            for path in figures(a.out):
+                print(f"wrote {path}")
+            blocks.update(tables(a.out))
+        update_doc(blocks)
         print(f"updated {DOC.relative_to(ROOT)}")
     return 0
 

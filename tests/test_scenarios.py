@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from heaptransient import Scene
@@ -37,8 +38,35 @@ EXPECTED = {
     "fed_step": "steady",
     "fed_plane_to_pile": "steady",
     "fed_above_q_max": "accelerating",
+    "section_surface_velocity": "steady",
+    "section_vmax": "steady",
+    "section_thickness": "steady",
+    "section_narrow_channel": "steady",
+    "section_rough_walls": "steady",
 }
 FAST = {"default_pile", "arrest_below_theta_s", "plane_vs_pile"}
+
+# The cross-channel section is not the column: its closed-form values are the 2-D correction's
+# reference, not its truth. What is true of every steady section is the energy budget (gravity
+# power = bulk + wall dissipation, the issue's 1e-6); of a narrow channel, W/h ≤ 0.1, the column's
+# V_surf and q to 1e-3, the correction falling as (W/h)² (scenarios/section_narrow_channel.py).
+SECTION_ENERGY_TOL = 1e-6
+SECTION_COLUMN_LIMIT = {"section_narrow_channel": ("v_surf", "q")}
+NARROW = 0.1
+"""W/h (the column's h) up to which a section scenario of SECTION_COLUMN_LIMIT is the column to 1e-3."""
+
+
+def check_steady_values(name, summary):
+    """A steady scenario's values against what is true of them: the column's closed form, or the section's budget."""
+    if summary.get("model") != "section":
+        for key in ("v_surf", "q", "h", "profile"):
+            assert abs(summary["errors"][key]) < 1e-3, (key, summary["errors"])
+        return
+    energy = summary["energy"]
+    assert abs(energy["dissipation"] / energy["gravity_power"] - 1) < SECTION_ENERGY_TOL, energy
+    if summary["width"] <= NARROW * summary["closed_form"]["h"]:
+        for key in SECTION_COLUMN_LIMIT.get(name, ()):
+            assert abs(summary["errors"][key]) < 1e-3, (key, summary["errors"])
 
 
 def test_the_issue_scenarios_exist():
@@ -76,6 +104,20 @@ def test_main_returns_the_result_with_overrides():
     assert result.status == "steady"
     assert result.scene.width == 19 and result.scene.numerics.cells == 80
     assert abs(result.errors()["q"]) < 1e-3
+
+
+def test_the_narrow_channel_reduces_to_the_column():
+    """W* = 5 between walls with μw = 0.005 (h/W = 17): uniform across and the column's V_surf and q to 1e-3.
+
+    The section's 2-D correction falls as (W/h)² (3e-4 here, the docstring of
+    scenarios/section_narrow_channel.py); the coarse grid keeps the test fast (≈ 2 s).
+    """
+    module = load_module(ROOT / "scenarios" / "section_narrow_channel.py")
+    result = module.main(cells=40, cells_y=8)
+    summary = result.summary()
+    assert summary["model"] == "section" and summary["status"] == "steady"
+    check_steady_values("section_narrow_channel", summary)
+    assert 0 <= 1 - summary["v_wall"] / summary["v_surf"] < 1e-4  # the wall slides at the centre line's speed
 
 
 def _cli(args, tmp_path, *, script=True):
@@ -116,9 +158,9 @@ def test_every_scenario_runs_green_through_heaptransient_run(name, tmp_path):
     proc = _cli(["run", f"scenarios/{name}.py", "--out", str(tmp_path / name), "--json"], tmp_path, script=False)
     summary = _check(proc, name, tmp_path / name)
     if summary["status"] == "steady":
-        for key in ("v_surf", "q", "h", "profile"):
-            assert abs(summary["errors"][key]) < 1e-3, (key, summary["errors"])
-    assert (tmp_path / name / "profile.png").is_file()
+        check_steady_values(name, summary)
+    plot = "section.png" if summary.get("model") == "section" else "profile.png"
+    assert (tmp_path / name / plot).is_file()
 
 
 @pytest.mark.slow
@@ -132,6 +174,13 @@ def test_all_scenes_of_a_scenario(name, tmp_path):
     summaries = [json.loads(line) for line in proc.stdout.strip().splitlines()]
     assert [s["scene"] for s in summaries] == [s.name for s in module.SCENES]
     assert all(s["status"] == EXPECTED[name] for s in summaries)
+    for s in summaries:
+        if s["status"] == "steady":
+            check_steady_values(name, s)
+    for key in SECTION_COLUMN_LIMIT.get(name, ()):  # the section's distance to the column ∝ (W/h)²
+        narrowness = np.log([s["width"] / s["closed_form"]["h"] for s in summaries])
+        order = np.polyfit(narrowness, np.log([abs(s["errors"][key]) for s in summaries]), 1)[0]
+        assert 1.8 < order < 2.3, (key, order)
     for s in module.SCENES:
         assert (tmp_path / s.name / "states.h5").is_file()
 

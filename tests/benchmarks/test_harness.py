@@ -81,3 +81,35 @@ def test_run_plan_skips_what_the_rule_dominates_without_running_it(monkeypatch):
     ran.clear()
     bench.run_plan([first, second], limit=1.0, repeats=1, log=lambda msg: None, t_ends={"pile": 10.0})
     assert ran == [first, second]
+
+
+def test_section_rows_converge_to_their_references_and_stop_a_stock_run_past_the_limit(monkeypatch, tmp_path):
+    """The section's work–precision rows: each solver's error falls with its rtol, and ends near the steady section.
+
+    Transient to t* = 20 against heap-section at rtol 1e-9 (the reference), steady to t* = 3000
+    against the steady section (Newton), on the coarsest grid; a zero limit stops py-pde's BDF.
+    """
+    import work_precision
+
+    solvers = {name: dict(spec, rtols=(1e-3, 1e-5)) for name, spec in harness.SECTION_SOLVERS.items()}
+    monkeypatch.setattr(harness, "SECTION_SOLVERS", solvers)
+    rows = harness.section_work_precision(
+        grids=((12, 24),), modes={"transient": 20.0, "steady": 3000.0}, repeats=1, log=lambda msg: None
+    )
+    assert len(rows) == 2 * len(solvers) * 2 and all(r["status"] == "ok" and r["cells"] == 288 for r in rows)
+    for mode in ("transient", "steady"):
+        for name in solvers:
+            loose, tight = (r["err_u"] for r in rows if r["mode"] == mode and r["solver"] == name)
+            assert tight < loose < 1e-2, (mode, name, loose, tight)
+    assert max(r["err_u"] for r in rows if r["mode"] == "steady") < 1e-4  # t* = 3000 is past t_steady ≈ 1000
+    path = tmp_path / "section.csv"
+    from heaptransient.tools.tables import write_table
+
+    write_table(rows, path, list(rows[0]))
+    block = work_precision.section_tables(tmp_path)["section"]
+    assert block.count("\n") == 1 + sum(len(t) for t in work_precision.SECTION_TOLERANCES.values())
+
+    stopped = harness.section_work_precision(
+        grids=((12, 24),), modes={"transient": 20.0}, repeats=1, limit=0.0, log=lambda msg: None
+    )
+    assert all((r["status"] == "ok") == r["solver"].startswith("heap") for r in stopped)
