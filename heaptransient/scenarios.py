@@ -36,6 +36,23 @@ if TYPE_CHECKING:
 
 
 # ------------------------------------------------ pieces shared by the scripts
+SECTION_EPS_HAT = 2e-3
+"""The section scenarios' γ̇ε relative to the column's mean shear rate V_col/h_col at their (W*, Q*)."""
+
+
+def section_scene(name: str, width: float, flux: float, cells_y: int = 24) -> Any:
+    """The section scene of the scenario scripts at (W*, Q*): a coarse grid (48 cells in depth, ``cells_y``
+    across, the grid 2.5 closed-form depths deep) and γ̇ε = :data:`SECTION_EPS_HAT` · V_col/h_col, the
+    scaling of ``benchmarks/section_validation.py`` (its limit ε̂ → 0 is the converged section)."""
+    from heaptransient.config.scene import Scene
+
+    column = Scene().with_overrides(width=width, flux=flux).steady()
+    eps = float(f"{SECTION_EPS_HAT * column.v_surf / column.h:.3g}")
+    return Scene(name=name).with_overrides(
+        model="section", width=width, flux=flux, cells=48, cells_y=cells_y, depth_factor=2.5, eps=eps
+    )
+
+
 def plot_result(result: AnyResult, out_dir: str | Path) -> list[Path]:
     """profile.png, timeseries.png, kymograph.png of one Result into ``out_dir`` (a scenario's ``plot``).
 

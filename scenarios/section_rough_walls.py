@@ -15,8 +15,8 @@ from the wall to the centre line for both). Each finds its own θ(Q* = 31.5) (``
 runs from rest to steady on 48 × 24 cells, γ̇ε = 10⁻⁴ (≈ 10⁻³ of V_col/h_col).
 
 Expected: both ``steady``; Coulomb walls θ = 24.42°, V*_surf(W/2) = 2.98 and 2.48 at the
-wall, h* = 30.6 on the centre line and 24.9 at the wall; no-slip walls θ = 25.88° (steeper
-than the column's 25.00°), V*_surf(W/2) = 3.96 and 0 at the wall, h* = 27.9 and 17.6. Beside
+wall, h_yield* = 30.6 on the centre line and 24.9 at the wall; no-slip walls θ = 25.88° (steeper
+than the column's 25.00°), V*_surf(W/2) = 3.96 and 0 at the wall, h_yield* = 27.9 and 17.6 (the yield surface; the summary's h is the velocity criterion's flowing depth). Beside
 the no-slip wall the first cell column carries a surface jet (V_surf 4.7 at y* = 0.6, faster
 than the centre line, within z* < 1): the tensorial law spends the strength μ(I) P, small near
 the free surface, on the shear across the wall layer and leaves little to hold the surface

@@ -29,22 +29,11 @@ transient; W* = 570 the longest); ``--all`` ≈ 40 s with plots.
 
 import sys
 
-from heaptransient import Scene, simulate
+from heaptransient import simulate
 from heaptransient.figures import PAPER_WIDTHS
-from heaptransient.scenarios import plot_result, script
+from heaptransient.scenarios import plot_result, script, section_scene
 
 FLUX = 89.0
-EPS_HAT = 2e-3
-"""γ̇ε relative to the column's mean shear rate V_col/h_col at the scene's (W*, Q*)."""
-
-
-def section_scene(name, width, flux):
-    """The section at (W*, Q*) with the regularisation scaled with the flow (module docstring)."""
-    column = Scene().with_overrides(width=width, flux=flux).steady()
-    eps = float(f"{EPS_HAT * column.v_surf / column.h:.3g}")
-    return Scene(name=name).with_overrides(
-        model="section", width=width, flux=flux, cells=48, cells_y=24, depth_factor=2.5, eps=eps
-    )
 
 
 SCENE = section_scene("section_surface_velocity", 570.0, FLUX)

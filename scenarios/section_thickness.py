@@ -14,29 +14,21 @@ The section finds its own θ(Q* = 16.5) (``flux=``) and runs from rest to steady
 48 × 24-cell grid 2.5 h_col deep. ``section.png`` draws the cross-section with the
 yield line h(y), V_surf(y) against the 1-D value and the centre and wall profiles.
 
-Expected: ``steady`` at θ = 22.21° (the column's 22.75°); on this grid h* = 35.8 on the
-centre line and 24.0 at the wall, V*_surf(W/2) = 1.34 (the summary's h is the stress
-criterion |τ| = μs P; converged by the same criterion 35.35 and 22.15, by the velocity
-criterion 35.1 and 20.1, docs/validation.md), against the paper's 26.5 and 17.5 and the
-column's 29.0.
+Expected: ``steady`` at θ = 22.21° (the column's 22.75°); on this grid h* = 36.7 on the
+centre line and 23.6 at the wall, V*_surf(W/2) = 1.34 (the summary's h is the flowing depth of
+the velocity criterion, converged 35.1 and 20.1; its yield surface h_yield, |τ| = μs P, is 35.8
+and 24.0 here, converged 35.35 and 22.15; docs/validation.md), against the paper's 26.5 and
+17.5 and the column's 29.0 (29.3 by the velocity criterion).
 
 Run time: about 4 s of solving (seven steady solves for θ(Q*), then the transient).
 """
 
 import sys
 
-from heaptransient import Scene, simulate
-from heaptransient.scenarios import plot_result, script
+from heaptransient import simulate
+from heaptransient.scenarios import plot_result, script, section_scene
 
-EPS_HAT = 2e-3
-"""γ̇ε relative to the column's mean shear rate V_col/h_col at W* = 142, Q* = 16.5."""
-
-_BASE = Scene(name="section_thickness").with_overrides(model="section", width=142, flux=16.5)
-_COLUMN = _BASE.steady()
-
-SCENE = _BASE.with_overrides(
-    cells=48, cells_y=24, depth_factor=2.5, eps=float(f"{EPS_HAT * _COLUMN.v_surf / _COLUMN.h:.3g}")
-)
+SCENE = section_scene("section_thickness", 142.0, 16.5)
 
 
 def main(**overrides):

@@ -30,26 +30,13 @@ Run time: 5–10 s of solving per scene; ``--all`` (40 scenes) ≈ 9 minutes wit
 
 import sys
 
-from heaptransient import Scene, simulate
+from heaptransient import simulate
 from heaptransient.figures import PAPER_FLUXES, PAPER_WIDTHS
-from heaptransient.scenarios import plot_result, script
+from heaptransient.scenarios import plot_result, script, section_scene
 
-EPS_HAT = 2e-3
-"""γ̇ε relative to the column's mean shear rate V_col/h_col at the scene's (W*, Q*)."""
+SCENE = section_scene("section_vmax", 142.0, 16.5, cells_y=32)
 
-
-def section_scene(name, width, flux):
-    """The section at (W*, Q*) with the regularisation scaled with the flow (module docstring)."""
-    column = Scene().with_overrides(width=width, flux=flux).steady()
-    eps = float(f"{EPS_HAT * column.v_surf / column.h:.3g}")
-    return Scene(name=name).with_overrides(
-        model="section", width=width, flux=flux, cells=48, cells_y=32, depth_factor=2.5, eps=eps
-    )
-
-
-SCENE = section_scene("section_vmax", 142.0, 16.5)
-
-SCENES = [section_scene(f"section_vmax-W{w:g}-Q{q:g}", w, q) for w in PAPER_WIDTHS for q in PAPER_FLUXES]
+SCENES = [section_scene(f"section_vmax-W{w:g}-Q{q:g}", w, q, cells_y=32) for w in PAPER_WIDTHS for q in PAPER_FLUXES]
 
 
 def main(**overrides):
