@@ -37,6 +37,9 @@ EXPECTED = {
     "fed_step": "steady",
     "fed_plane_to_pile": "steady",
     "fed_above_q_max": "accelerating",
+    "nonlocal_heap": "steady",
+    "nonlocal_incline": "steady",
+    "nonlocal_threshold": "steady",
 }
 FAST = {"default_pile", "arrest_below_theta_s", "plane_vs_pile"}
 
@@ -115,7 +118,8 @@ def test_a_scenario_runs_by_name_through_heaptransient_run(tmp_path):
 def test_every_scenario_runs_green_through_heaptransient_run(name, tmp_path):
     proc = _cli(["run", f"scenarios/{name}.py", "--out", str(tmp_path / name), "--json"], tmp_path, script=False)
     summary = _check(proc, name, tmp_path / name)
-    if summary["status"] == "steady":
+    local = summary.get("rheology", {}).get("law", "local") == "local"  # a non-local run's "errors" are its correction
+    if summary["status"] == "steady" and local:
         for key in ("v_surf", "q", "h", "profile"):
             assert abs(summary["errors"][key]) < 1e-3, (key, summary["errors"])
     assert (tmp_path / name / "profile.png").is_file()

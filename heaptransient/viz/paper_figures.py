@@ -254,3 +254,107 @@ def fig16(rows: Sequence[Row], path: PathT, material: Material, angle: float, wi
     fig.suptitle(f"fig. 16: plane versus pile, θ = {angle:g}°, W* = {width:g}", fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
+
+
+# ------------------------------------------------------- the non-local model (issue #15, docs/nonlocal.md)
+def nonlocal_profiles(rows: Sequence[Row], path: PathT, title: str) -> PathT:
+    """Steady profiles of several laws side by side: V*(z*) on linear axes and on a log-velocity axis.
+
+    Each row: ``label``, ``z``, ``u`` (cell values) and optionally ``u_cf`` (the local closed form at
+    the same depths, drawn dashed). The log axis shows what the linear one hides: the local law's
+    static zone (u = 0 below h; a regularised run creeps at its floor) against the non-local creep tail.
+    """
+    plt = _pyplot()
+    fig, (lin, log) = plt.subplots(1, 2, figsize=(8.0, 4.0), sharey=True)
+    depth = max(float(r["z"][-1]) for r in rows)
+    cf_label: str | None = "local closed form"
+    for i, r in enumerate(rows):
+        z, u = np.asarray(r["z"]), np.asarray(r["u"])
+        for ax in (lin, log):
+            ax.plot(u, z, "-", color=f"C{i}", lw=1.5, label=r["label"])
+        if r.get("u_cf") is not None:
+            u_cf = np.asarray(r["u_cf"], dtype=float)
+            lin.plot(u_cf, z, "k--", lw=0.8, label=cf_label)
+            log.plot(np.where(u_cf > 0, u_cf, np.nan), z, "k--", lw=0.8)  # 0 below h: off the log axis
+            cf_label = None
+    lin.set_xlim(left=0)
+    lin.set_xlabel("V*")
+    log.set_xscale("log")
+    top = max(float(np.max(r["u"])) for r in rows)
+    log.set_xlim(1e-12 * top, 2 * top)
+    log.set_xlabel("V* (log)")
+    lin.set_ylim(depth, 0)
+    lin.set_ylabel("z*")
+    lin.legend(fontsize=7, loc="lower right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def nonlocal_hstop(
+    curves: Mapping[str, tuple[np.ndarray, np.ndarray]], points: Sequence[Row], path: PathT, material: Material
+) -> PathT:
+    r"""h_stop(θ) on an incline: the model's curves, the Forterre–Pouliquen fit and transient runs.
+
+    ``curves``: label → (θ in degrees, h_stop/d), drawn as lines (the model's
+    :math:`c\pi A/\sqrt{\tan\theta-\mu_s}` and the fit :math:`1.65(\mu_2-\tan\theta)/(\tan\theta-\mu_s)`).
+    ``points``: rows with ``theta_deg``, ``h`` and ``status`` of transient runs: filled where the
+    layer flowed, open where it arrested.
+    """
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(6.0, 4.0))
+    for i, (label, (theta, h)) in enumerate(curves.items()):
+        ax.plot(
+            theta, h, "--" if "fit" in label else "-", color="k" if "fit" in label else f"C{i}", lw=1.3, label=label
+        )
+    for status, style in (("steady", {"mfc": "C3"}), ("arrested", {"mfc": "none"})):
+        sel = [p for p in points if p["status"] == status]
+        if sel:
+            ax.plot(
+                [p["theta_deg"] for p in sel], [p["h"] for p in sel], "o", color="C3", ms=5,
+                label=f"transient run: {'flows' if status == 'steady' else 'arrests'}", **style,
+            )  # fmt: skip
+    ax.set_yscale("log")
+    ax.set_xlim(math.degrees(math.atan(material.mu_s)), 30.0)
+    ax.set_ylim(0.5, 100)
+    return _finish(
+        fig, ax, path, "θ (°)", "h_stop / d", "h_stop(θ) on an incline: the non-local model and the measured fit"
+    )
+
+
+def nonlocal_threshold(rows: Sequence[Row], path: PathT, material: Material, l0_over_d: float) -> PathT:
+    r"""The heap's threshold in the (tan θ, h) plane (the paper's fig. scalinghc) with the model's h_c(W).
+
+    Rows per width: ``width``, ``tan_theta_airy``, ``h_c_airy`` and, where measured, ``tan_theta_run``,
+    ``h_c_run`` (the transient threshold). Drawn over the heap lines h = W(tan θ − μs)/μw and the
+    measured stopping line :math:`(L_0/d)(\mu_2-\tan\theta)/(\tan\theta-\mu_s)` on which the paper finds
+    the threshold states.
+    """
+    plt = _pyplot()
+    m = material
+    fig, ax = plt.subplots(figsize=(6.8, 4.0))
+    x = np.geomspace(1e-3, 0.15, 600)  # tan θ − μs
+    ax.plot(x, l0_over_d * (m.mu_2 - m.mu_s - x) / x, "k--", lw=1.3, label="measured $h_{stop}$ (plane)")
+    for i, r in enumerate(rows):
+        w = float(r["width"])
+        ax.plot(x, w * x / m.mu_w, "-", color=f"C{i}", lw=0.8)
+        ax.plot(r["tan_theta_airy"] - m.mu_s, r["h_c_airy"], MARKERS.get(w, "o"), color=f"C{i}", mfc="none", ms=7)
+        if r.get("h_c_run") is not None:
+            ax.plot(
+                r["tan_theta_run"] - m.mu_s,
+                r["h_c_run"],
+                MARKERS.get(w, "o"),
+                color=f"C{i}",
+                ms=3.5,
+                label=f"W* = {w:g}",
+            )
+    ax.plot([], [], "ko", mfc="none", ms=7, label="model h_c: Airy (open)")
+    ax.plot([], [], "ko", ms=3.5, label="model h_c: transient runs (filled)")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(1e-3, 0.15)
+    ax.set_ylim(1, 100)
+    return _finish(
+        fig, ax, path, "tan θ − μs", "h / d", "the heap's flow threshold: model against the h_stop line",
+        loc="upper left", bbox_to_anchor=(1.01, 1.0),
+    )  # fmt: skip

@@ -54,3 +54,18 @@ def test_a_layer_on_an_incline_stops_below_h_stop_and_flows_above(factor, status
     if status == "arrested":
         assert result.t_arrest is not None and result.t_arrest > 0
         assert np.max(result.g[-1]) < 1e-4
+
+
+def test_steady_runs_from_rest_do_not_depend_on_t0():
+    """t0 = 0.1 and 10 only change how fast the heap gets there: the steady V_surf and q equal the steady solve's to 1e-8."""
+    scene = HEAP.with_overrides(cells=60, steady_tol=1e-11, t_end=1e6)
+    eq = HeapFluidityPDE(scene)
+    y, _ = eq.steady_state(tol=1e-12)
+    t_steady = []
+    for t0 in (0.1, 10.0):
+        result = simulate(scene.with_overrides(t0=t0))
+        assert result.status == "steady"
+        assert abs(result.final["v_surf"] / eq.surface_velocity(y) - 1.0) < 1e-8
+        assert abs(result.final["q"] / eq.flux(y) - 1.0) < 1e-8
+        t_steady.append(result.t_steady)
+    assert t_steady[1] > 2 * t_steady[0]  # the fluidity's time scale sets how fast, not where

@@ -47,3 +47,39 @@ def test_the_drawing_reads_its_settings_from_its_arguments(rows, tmp_path):
     assert one != other
     same = paper_figures.fig15(scaling, tmp_path / "c.png", material, 1.65).read_bytes()
     assert same == one  # deterministic: a difference above is the argument's
+
+
+def test_the_non_local_figures_are_drawn_from_their_rows(tmp_path):
+    """The three figures of docs/nonlocal.md from rows of the shapes the scenarios make (closed forms, no run)."""
+    import numpy as np
+
+    from heaptransient.theory.fluidity import FP_L0, FluidityLaw, forterre_pouliquen_hstop, heap_threshold
+    from heaptransient.theory.fluidity import stopping_thickness as h_stop
+    from heaptransient.theory.steady import velocity_profile
+
+    m = Scene().material
+    law = FluidityLaw.from_material(m)
+    z = np.linspace(0.05, 40.0, 200)
+    u = velocity_profile(z, 0.4663, 57.0, m)
+    creep = u + 1e-3 * np.exp(-z / 3.0)
+    path = paper_figures.nonlocal_profiles(
+        [{"label": "local", "z": z, "u": u}, {"label": "nonlocal", "z": z, "u": creep, "u_cf": u}],
+        tmp_path / "p.png",
+        "profiles",
+    )
+    theta = np.linspace(21.0, 30.0, 50)
+    tan = np.tan(np.radians(theta))
+    curves = {
+        "model": (theta, np.array([h_stop(t, law) for t in tan])),
+        "fit": (theta, forterre_pouliquen_hstop(tan, m)),
+    }
+    points = [{"theta_deg": 25.0, "h": 2.5, "status": "arrested"}, {"theta_deg": 25.0, "h": 2.7, "status": "steady"}]
+    hstop = paper_figures.nonlocal_hstop(curves, points, tmp_path / "h.png", m)
+    rows = []
+    for w in (19.0, 570.0):
+        th = heap_threshold(w, law, m.mu_w)
+        rows.append({"width": w, "tan_theta_airy": th.tan_theta_c, "h_c_airy": th.onset_depth})
+    rows[0].update(tan_theta_run=rows[0]["tan_theta_airy"], h_c_run=rows[0]["h_c_airy"])
+    threshold = paper_figures.nonlocal_threshold(rows, tmp_path / "t.png", m, FP_L0)
+    for p in (path, hstop, threshold):
+        assert p.read_bytes().startswith(PNG) and p.stat().st_size > 5000
