@@ -43,6 +43,9 @@ EXPECTED = {
     "section_thickness": "steady",
     "section_narrow_channel": "steady",
     "section_rough_walls": "steady",
+    "nonlocal_heap": "steady",
+    "nonlocal_incline": "steady",
+    "nonlocal_threshold": "steady",
 }
 FAST = {"default_pile", "arrest_below_theta_s", "plane_vs_pile"}
 
@@ -57,7 +60,12 @@ NARROW = 0.1
 
 
 def check_steady_values(name, summary):
-    """A steady scenario's values against what is true of them: the column's closed form, or the section's budget."""
+    """A steady scenario's values against what is true of them: the column's closed form, or the section's and the
+    non-local column's energy budget (their "errors" are their correction to the closed form, not errors)."""
+    if summary.get("rheology", {}).get("law", "local") == "nonlocal":
+        energy = summary["energy"]
+        assert abs(energy["dissipation"] / energy["gravity_power"] - 1) < SECTION_ENERGY_TOL, energy
+        return
     if summary.get("model") != "section":
         for key in ("v_surf", "q", "h", "profile"):
             assert abs(summary["errors"][key]) < 1e-3, (key, summary["errors"])
