@@ -12,7 +12,9 @@ The error control of the creep tail: below the flowing layer u and g decay by ma
 (Airy-like, :mod:`heaptransient.theory.fluidity`). An absolute tolerance atol·V would lose
 them; the scales are therefore ``atol·V·creep_resolution + rtol·|u|`` (and the same for g with
 its own reference), so that the tail is held to rtol relative accuracy down to
-``creep_resolution`` × the surface values.
+(atol/rtol)·``creep_resolution`` × the surface values (1e-8 at the defaults). Tighter, 1e-8, made
+a run from rest fail at t = 0 (W* = 57 at 21.44°, 80 cells: every u = 0, an absolute scale of
+1e-16 V no first step meets).
 """
 
 from __future__ import annotations
@@ -53,8 +55,8 @@ def _check_compiled_sources() -> None:
         freshness.refresh("fluidity", fluidity_sources(), freshness.cached_functions([operator]))
 
 
-CREEP_RESOLUTION = 1e-8
-"""The absolute error scale of u and g relative to their references (module docstring)."""
+CREEP_RESOLUTION = 1e-6
+"""The absolute error scale of u and g relative to atol × their references (module docstring)."""
 
 
 class FluidityColumnPDE(PDEBase):

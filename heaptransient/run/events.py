@@ -37,7 +37,7 @@ late on the spin-down of ``tests/run/test_events.py``).
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -112,7 +112,7 @@ class FixedRunMonitor:
         self.eq = eq
         self.creep = diag.creep_velocity(eq) if creep is None else creep
         """The arrest level: the column's creep velocity (``creep``: another model's, the section's)."""
-        self.peak = peak_speed(u_start)
+        self.peak = self.speed(u_start)
         self.t_arrest: float | None = float(t_start) if self.peak <= self.creep else None
         a_pred = diag.predicted_surface_acceleration(eq)
         self.accel_level = 0.5 * a_pred if eq.steady.regime == "accelerating" and a_pred > 0 else None
@@ -138,6 +138,14 @@ class FixedRunMonitor:
         self.peak = float(peak)
         self.t_arrest, self.accel, self.t_accel = memory["t_arrest"], memory["accel"], memory["t_accel"]
 
+    def speed(self, u: np.ndarray) -> float:
+        r"""The flow speed the arrest is judged by: :math:`\max_i|u_i|` of the state u (:func:`peak_speed`)."""
+        return peak_speed(u)
+
+    def final_speed(self, result: Any) -> float:
+        """:meth:`speed` of a run's last stored state (the status's arrest test)."""
+        return peak_speed(result.u[-1])
+
     def surface_acceleration(self, u: np.ndarray, t: float) -> float:
         """:math:`dV_{surf}/dt` of state u: the surface value of :math:`M^{-1}F(u, t)`."""
         eq = self.eq
@@ -145,7 +153,7 @@ class FixedRunMonitor:
 
     def __call__(self, u0: np.ndarray, t0: float, u1: np.ndarray, t1: float) -> str | None:
         long_step = not short_enough(t0, t1)
-        peak1 = peak_speed(u1)
+        peak1 = self.speed(u1)
         t_arrest = self.t_arrest
         if peak1 > self.creep:
             t_arrest = None

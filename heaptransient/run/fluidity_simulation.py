@@ -42,12 +42,30 @@ class FluidityRecorder(FixedRecorder):
 
 
 class FluidityRunMonitor(FixedRunMonitor):
-    """:class:`~heaptransient.run.events.FixedRunMonitor` on the velocities of the state y = (u, g)."""
+    r""":class:`~heaptransient.run.events.FixedRunMonitor` on the state y = (u, g): the arrest by the flow the fluidity allows.
+
+    The flow speed is :math:`\min(\max_i|u_i|,\; \mu_2 D \max_i g_{+,i})`: a velocity is the integral of
+    γ̇ = μ g over the depth, so where g has collapsed only the regularisations' creep is left — the
+    walls' sign carries a stopped pile's weight at u of a few uε (24 uε near θc in
+    benchmarks/fluidity_threshold.py, above the arrest level 10 uε: by max|u| alone such a pile ran to
+    t_end ``unfinished``, or, before the fluidity's residual was relative, ended ``steady``).
+    """
 
     def __init__(self, eq: Any, y_start: np.ndarray, t_start: float = 0.0) -> None:
         self._y = np.ravel(y_start)
         n = eq.grid.cells
+        self._bound = eq.operator.law.mu_2 * eq.grid.depth
         super().__init__(eq, self._y[:n], t_start, creep=eq.creep_velocity)
+
+    def _flow_speed(self, u: np.ndarray, g: np.ndarray) -> float:
+        return min(float(np.max(np.abs(u))), self._bound * max(float(np.max(g)), 0.0))
+
+    def speed(self, u: np.ndarray) -> float:
+        n = self.eq.grid.cells
+        return self._flow_speed(u, self._y[n : 2 * n])
+
+    def final_speed(self, result: Any) -> float:
+        return self._flow_speed(result.u[-1], result.g[-1])
 
     def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None:
         n = self.eq.grid.cells

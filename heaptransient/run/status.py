@@ -78,7 +78,7 @@ def steady_time(result: Any, t_stopped: float | None, after: float = -math.inf) 
 def _decide_fixed(result: Any, stop: Any, monitor: Any, t_start: float) -> None:
     eq = result.pde
     times, d = result.times, result.diagnostics
-    if events.peak_speed(result.u[-1]) <= monitor.creep:
+    if monitor.final_speed(result) <= monitor.creep:
         result.status = "arrested"
         result.t_arrest = monitor.t_arrest
         if t_start > 0 and monitor.t_arrest == t_start:

@@ -69,3 +69,27 @@ def test_steady_runs_from_rest_do_not_depend_on_t0():
         assert abs(result.final["q"] / eq.flux(y) - 1.0) < 1e-8
         t_steady.append(result.t_steady)
     assert t_steady[1] > 2 * t_steady[0]  # the fluidity's time scale sets how fast, not where
+
+
+def test_a_pile_below_the_threshold_arrests_from_rest_on_a_coarse_grid():
+    """W* = 57 at 21.44° (below the model's θc = 21.58°), 80 cells: arrested (it failed at t = 0 when the
+    absolute error scale was 1e-16 V: every u = 0 at the start)."""
+    result = simulate(Scene(name="below").with_overrides(rheology="nonlocal", width=57, angle=21.4428, cells=80))
+    assert result.status == "arrested" and result.t_arrest > 0
+    assert result.summary()["thresholds"]["theta_c_deg"] > 21.4428
+
+
+def test_the_arrest_is_judged_by_the_flow_the_fluidity_allows():
+    """A pile whose g has collapsed creeps only by the walls' regularisation (a few uε): arrested by
+    min(max|u|, μ2 D max g₊), not by max|u| alone; a flowing state keeps its max|u|."""
+    from heaptransient.run.fluidity_simulation import FluidityRunMonitor
+
+    eq = HeapFluidityPDE(HEAP)
+    n = eq.grid.cells
+    creep = eq.creep_velocity
+    stopped = np.concatenate([np.full(n, 5.0 * creep), np.full(n, 1e-15)])
+    monitor = FluidityRunMonitor(eq, stopped)
+    assert monitor.speed(stopped[:n]) < creep < 5.0 * creep
+    flowing = np.concatenate([np.linspace(2.0, 0.0, n), np.full(n, 0.1)])
+    monitor = FluidityRunMonitor(eq, flowing)
+    assert monitor.speed(flowing[:n]) == pytest.approx(2.0)
