@@ -48,42 +48,37 @@ def main_all(**overrides):
 
 def plot(results, out_dir):
     """V_surf(y)/V_col from the wall to the centre line, and |section/column − 1| of V_surf and q against W/h."""
-    from pathlib import Path
-
     if not isinstance(results, (list, tuple)):
         return plot_result(results, out_dir)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, (ax_v, ax_e) = plt.subplots(1, 2, figsize=(10, 4), gridspec_kw={"wspace": 0.35})
-    ratio, err_v, err_q = [], [], []
-    for k, r in enumerate(results):
-        s = r.summary()
-        cf = r.closed_form
-        ax_v.plot(np.asarray(s["across"]["y"]) / r.scene.width, np.asarray(s["across"]["v_surf"]) / cf.v_surf,
-                  marker=".", color=f"C{k}", label=f"μw = {r.scene.material.mu_w:g}, h/W = {cf.h / r.scene.width:.3g}")  # fmt: skip
-        ratio.append(r.scene.width / cf.h)
-        err_v.append(abs(s["errors"]["v_surf"]))
-        err_q.append(abs(s["errors"]["q"]))
-    ax_v.axhline(1.0, color="k", ls=":", lw=1)
-    ax_v.set_xlabel("y/W (wall to centre line)")
-    ax_v.set_ylabel("V_surf(y) / V_surf of the column")
-    ax_v.legend(fontsize=7)
-    ratio = np.asarray(ratio)
-    ax_e.loglog(ratio, err_v, "o-", label="|V_surf(W/2)/V_col − 1|")
-    ax_e.loglog(ratio, err_q, "s-", label="|q/q_col − 1|")
-    ax_e.loglog(ratio, err_v[0] * (ratio / ratio[0]) ** 2, "k:", label="∝ (W/h)²")
-    ax_e.set_xlabel("W/h (column)")
-    ax_e.set_ylabel("section against the column")
-    ax_e.legend(fontsize=7)
-    path = out_dir / "narrow_channel.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    from heaptransient.viz.plotting import scenario_figure
+
+    with scenario_figure(out_dir, "narrow_channel.png", 2, figsize=(10, 4), gridspec_kw={"wspace": 0.35}) as (
+        fig,
+        (ax_v, ax_e),
+        path,
+    ):
+        ratio, err_v, err_q = [], [], []
+        for k, r in enumerate(results):
+            s = r.summary()
+            cf = r.closed_form
+            ax_v.plot(np.asarray(s["across"]["y"]) / r.scene.width, np.asarray(s["across"]["v_surf"]) / cf.v_surf,
+                      marker=".", color=f"C{k}", label=f"μw = {r.scene.material.mu_w:g}, h/W = {cf.h / r.scene.width:.3g}")  # fmt: skip
+            ratio.append(r.scene.width / cf.h)
+            err_v.append(abs(s["errors"]["v_surf"]))
+            err_q.append(abs(s["errors"]["q"]))
+        ax_v.axhline(1.0, color="k", ls=":", lw=1)
+        ax_v.set_xlabel("y/W (wall to centre line)")
+        ax_v.set_ylabel("V_surf(y) / V_surf of the column")
+        ax_v.legend(fontsize=7)
+        ratio = np.asarray(ratio)
+        ax_e.loglog(ratio, err_v, "o-", label="|V_surf(W/2)/V_col − 1|")
+        ax_e.loglog(ratio, err_q, "s-", label="|q/q_col − 1|")
+        ax_e.loglog(ratio, err_v[0] * (ratio / ratio[0]) ** 2, "k:", label="∝ (W/h)²")
+        ax_e.set_xlabel("W/h (column)")
+        ax_e.set_ylabel("section against the column")
+        ax_e.legend(fontsize=7)
     return [path]
 
 

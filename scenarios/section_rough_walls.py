@@ -55,36 +55,27 @@ def main_all(**overrides):
 
 def plot(results, out_dir):
     """V_surf(y) and h(y) from the wall to the centre line for each wall, with the 1-D column's values."""
-    from pathlib import Path
-
     if not isinstance(results, (list, tuple)):
         return plot_result(results, out_dir)
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, (ax_v, ax_h) = plt.subplots(1, 2, figsize=(10, 4))
-    for k, r in enumerate(results):
-        s = r.summary()
-        y = np.asarray(s["across"]["y"]) / r.scene.width
-        label = f"{r.scene.channel.wall} walls, θ = {s['theta_deg']:.2f}°"
-        ax_v.plot(y, s["across"]["v_surf"], marker=".", color=f"C{k}", label=label)
-        ax_h.plot(y, s["across"]["h"], marker=".", color=f"C{k}", label=label)
-    cf = results[0].closed_form
-    ax_v.axhline(cf.v_surf, color="k", ls=":", lw=1, label=f"1-D column (Coulomb), θ = {cf.theta_deg:.2f}°")
-    ax_h.axhline(cf.yield_depth, color="k", ls=":", lw=1, label="1-D column (Coulomb)")
-    for ax, name in ((ax_v, "V*_surf"), (ax_h, "h*")):
-        ax.set_xlabel("y/W (wall to centre line)")
-        ax.set_ylabel(name)
-        ax.legend(fontsize=7)
-    ax_h.invert_yaxis()
-    path = out_dir / "rough_walls.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    from heaptransient.viz.plotting import scenario_figure
+
+    with scenario_figure(out_dir, "rough_walls.png", 2, figsize=(10, 4)) as (fig, (ax_v, ax_h), path):
+        for k, r in enumerate(results):
+            s = r.summary()
+            y = np.asarray(s["across"]["y"]) / r.scene.width
+            label = f"{r.scene.channel.wall} walls, θ = {s['theta_deg']:.2f}°"
+            ax_v.plot(y, s["across"]["v_surf"], marker=".", color=f"C{k}", label=label)
+            ax_h.plot(y, s["across"]["h"], marker=".", color=f"C{k}", label=label)
+        cf = results[0].closed_form
+        ax_v.axhline(cf.v_surf, color="k", ls=":", lw=1, label=f"1-D column (Coulomb), θ = {cf.theta_deg:.2f}°")
+        ax_h.axhline(cf.yield_depth, color="k", ls=":", lw=1, label="1-D column (Coulomb)")
+        for ax, name in ((ax_v, "V*_surf"), (ax_h, "h*")):
+            ax.set_xlabel("y/W (wall to centre line)")
+            ax.set_ylabel(name)
+            ax.legend(fontsize=7)
+        ax_h.invert_yaxis()
     return [path]
 
 

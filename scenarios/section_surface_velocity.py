@@ -64,36 +64,26 @@ def across(result):
 
 def plot(results, out_dir):
     """Fig. vel (a) V*_surf(y) of every width and (c) V_surf/V_max for the narrowest and widest."""
-    from pathlib import Path
-
     if not isinstance(results, (list, tuple)):
         return plot_result(results, out_dir)
-    import matplotlib
+    from heaptransient.viz.plotting import scenario_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, (ax_a, ax_c) = plt.subplots(1, 2, figsize=(10, 4))
-    for k, r in enumerate(results):
-        y, v = across(r)
-        label = f"W* = {r.scene.width:g}"
-        ax_a.plot(y, v, marker=".", color=f"C{k}", label=label)
-        ax_a.axhline(r.closed_form.v_surf, color=f"C{k}", ls=":", lw=1)
-        if r.scene.width in (min(x.scene.width for x in results), max(x.scene.width for x in results)):
-            ax_c.plot(y, v / r.final["v_surf"], marker=".", color=f"C{k}", label=label)
-    ax_a.set_xlabel("y/W")
-    ax_a.set_ylabel("V*_surf")
-    ax_a.set_title(f"(a) Q* = {results[0].scene.drive.flux:g}; dotted: 1-D column", fontsize=9)
-    ax_a.legend(fontsize=7, loc="center right")
-    ax_c.set_xlabel("y/W")
-    ax_c.set_ylabel("V_surf / V_max")
-    ax_c.set_title("(c) normalised: plug (narrow) against curved (wide)", fontsize=9)
-    ax_c.legend(fontsize=7)
-    path = out_dir / "fig_vel_surface_velocity.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    with scenario_figure(out_dir, "fig_vel_surface_velocity.png", 2, figsize=(10, 4)) as (fig, (ax_a, ax_c), path):
+        for k, r in enumerate(results):
+            y, v = across(r)
+            label = f"W* = {r.scene.width:g}"
+            ax_a.plot(y, v, marker=".", color=f"C{k}", label=label)
+            ax_a.axhline(r.closed_form.v_surf, color=f"C{k}", ls=":", lw=1)
+            if r.scene.width in (min(x.scene.width for x in results), max(x.scene.width for x in results)):
+                ax_c.plot(y, v / r.final["v_surf"], marker=".", color=f"C{k}", label=label)
+        ax_a.set_xlabel("y/W")
+        ax_a.set_ylabel("V*_surf")
+        ax_a.set_title(f"(a) Q* = {results[0].scene.drive.flux:g}; dotted: 1-D column", fontsize=9)
+        ax_a.legend(fontsize=7, loc="center right")
+        ax_c.set_xlabel("y/W")
+        ax_c.set_ylabel("V_surf / V_max")
+        ax_c.set_title("(c) normalised: plug (narrow) against curved (wide)", fontsize=9)
+        ax_c.legend(fontsize=7)
     return [path]
 
 

@@ -51,32 +51,22 @@ def main_all(**overrides):
 
 def plot(results, out_dir):
     """V*_max against Q* for each width (points: the section; lines: the column's closed form)."""
-    from pathlib import Path
-
     if not isinstance(results, (list, tuple)):
         return plot_result(results, out_dir)
-    import matplotlib
+    from heaptransient.viz.plotting import scenario_figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    fig, ax = plt.subplots(figsize=(5.5, 4.5))
-    for k, w in enumerate(PAPER_WIDTHS):
-        runs = sorted((r for r in results if r.scene.width == w), key=lambda r: r.scene.drive.flux)
-        if not runs:
-            continue
-        q = [r.scene.drive.flux for r in runs]
-        ax.loglog(q, [r.final["v_surf"] for r in runs], "o", color=f"C{k}", label=f"W* = {w:g}")
-        ax.loglog(q, [r.closed_form.v_surf for r in runs], "-", color=f"C{k}", lw=1)
-    ax.set_xlabel("Q*")
-    ax.set_ylabel("V*_max = V*_surf(W/2)")
-    ax.set_title("points: section; lines: 1-D column (closed form)", fontsize=9)
-    ax.legend(fontsize=7)
-    path = out_dir / "fig_vel_vmax.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    with scenario_figure(out_dir, "fig_vel_vmax.png", 1, figsize=(5.5, 4.5)) as (fig, ax, path):
+        for k, w in enumerate(PAPER_WIDTHS):
+            runs = sorted((r for r in results if r.scene.width == w), key=lambda r: r.scene.drive.flux)
+            if not runs:
+                continue
+            q = [r.scene.drive.flux for r in runs]
+            ax.loglog(q, [r.final["v_surf"] for r in runs], "o", color=f"C{k}", label=f"W* = {w:g}")
+            ax.loglog(q, [r.closed_form.v_surf for r in runs], "-", color=f"C{k}", lw=1)
+        ax.set_xlabel("Q*")
+        ax.set_ylabel("V*_max = V*_surf(W/2)")
+        ax.set_title("points: section; lines: 1-D column (closed form)", fontsize=9)
+        ax.legend(fontsize=7)
     return [path]
 
 

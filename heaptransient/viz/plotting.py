@@ -38,6 +38,8 @@ drawn only where the theory gives one:
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -69,6 +71,24 @@ def _pyplot() -> ModuleType:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+@contextmanager
+def scenario_figure(
+    out_dir: str | Path, filename: str, ncols: int = 1, figsize: tuple[float, float] = (10.0, 4.0), **kwargs: Any
+) -> Iterator[tuple[Figure, Any, Path]]:
+    """A scenario script's comparison figure: ``(figure, axes, path)`` to draw on; on leaving, saved to
+    ``out_dir/filename`` (``out_dir`` made if missing) at 120 dpi and closed. ``kwargs`` go to ``subplots``."""
+    plt = _pyplot()
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    fig, axes = plt.subplots(1, ncols, figsize=figsize, **kwargs)
+    path = out / filename
+    try:
+        yield fig, axes, path
+        fig.savefig(path, dpi=120)
+    finally:
+        plt.close(fig)
 
 
 def _margins(
