@@ -26,12 +26,13 @@ import numpy as np
 from pde import FieldCollection, PDEBase, ScalarField
 
 from heaptransient.fluidity.operator import FluidityOperator
+from heaptransient.solvers.protocol import FixedDrive
 from heaptransient.solvers.sparse import SparseSolver, pseudo_transient_steady
 
 if TYPE_CHECKING:
     from heaptransient.column.effects import Effect
     from heaptransient.column.grid import DepthGrid
-    from heaptransient.solvers.protocol import Border, Column, YieldProblem
+    from heaptransient.solvers.protocol import Column, YieldProblem
 
 _compiled_sources_checked = False
 
@@ -59,7 +60,7 @@ CREEP_RESOLUTION = 1e-6
 """The absolute error scale of u and g relative to atol × their references (module docstring)."""
 
 
-class FluidityColumnPDE(PDEBase):
+class FluidityColumnPDE(FixedDrive, PDEBase):
     """The fluidity column under a fixed surface (module docstring).
 
     Parameters
@@ -75,9 +76,6 @@ class FluidityColumnPDE(PDEBase):
     monitor: Any = None
     solver_state: dict[str, Any] | None = None
     solver_info: dict[str, Any] | None = None
-    state_scale = 1.0
-    border: Border | None = None
-    """A fixed surface: no surface rows."""
 
     def __init__(
         self,
@@ -152,18 +150,6 @@ class FluidityColumnPDE(PDEBase):
 
     def compiled(self, t: float = 0.0) -> Any:
         """No compiled assembler: the sparse solver calls the operator."""
-        return None
-
-    def feed(self, t: float, piece: int | None = None) -> float:
-        """No feed: 0."""
-        return 0.0
-
-    def next_breakpoint(self, t: float) -> float:
-        """No explicit time dependence: inf."""
-        return math.inf
-
-    def piece_of_step(self, t0: float, t1: float) -> int | None:
-        """No pieces."""
         return None
 
     def error_scale(self, y0: np.ndarray, y1: np.ndarray | None, atol: float, rtol: float) -> np.ndarray:

@@ -24,9 +24,10 @@ from heaptransient.column import freshness
 from heaptransient.section.flowing_depth import flowing_depths
 from heaptransient.section.grid import SectionGrid
 from heaptransient.section.operator import SectionOperator
+from heaptransient.solvers.protocol import FixedDrive
 
 if TYPE_CHECKING:
-    from heaptransient.solvers.protocol import Border, YieldProblem
+    from heaptransient.solvers.protocol import YieldProblem
 
 _compiled_sources_checked = False
 
@@ -48,7 +49,7 @@ def _check_compiled_sources() -> None:
         freshness.refresh("section", sources, freshness.cached_functions(sources[1:]))
 
 
-class SectionPDE(PDEBase):
+class SectionPDE(FixedDrive, PDEBase):
     """The cross-channel section under a flat, fixed free surface (module docstring).
 
     Parameters
@@ -69,9 +70,6 @@ class SectionPDE(PDEBase):
     monitor: Any = None
     solver_state: dict[str, Any] | None = None
     solver_info: dict[str, Any] | None = None
-    state_scale = 1.0
-    border: Border | None = None
-    """A fixed surface: no surface rows."""
 
     def __init__(
         self,
@@ -132,18 +130,6 @@ class SectionPDE(PDEBase):
     def compiled(self, t: float = 0.0) -> Any:
         """The compiled kernel's parameters (:func:`heaptransient.section.operator.section_force`)."""
         return self.operator.params
-
-    def feed(self, t: float, piece: int | None = None) -> float:
-        """No feed: 0."""
-        return 0.0
-
-    def next_breakpoint(self, t: float) -> float:
-        """No explicit time dependence: inf."""
-        return math.inf
-
-    def piece_of_step(self, t0: float, t1: float) -> int | None:
-        """No pieces."""
-        return None
 
     def error_scale(self, y0: np.ndarray, y1: np.ndarray | None, atol: float, rtol: float) -> np.ndarray:
         """atol·v_ref + rtol·|u| per cell (the column's rule)."""

@@ -20,6 +20,7 @@ effects that are on — and caches it on disk.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Protocol
 
@@ -101,6 +102,27 @@ class Column(Protocol):
 
     def body_force(self, t: float) -> np.ndarray:
         """The u-independent part of F at time t (gravity, forcing)."""
+
+
+class FixedDrive:
+    """What a column under a fixed surface with no explicit time dependence answers the solvers alike
+    (the cross-channel section, the fluidity column): no feed, no breakpoints, no pieces, no surface rows."""
+
+    border: Border | None = None
+    """A fixed surface: no surface rows."""
+    state_scale = 1.0
+
+    def feed(self, t: float, piece: int | None = None) -> float:
+        """No feed: 0."""
+        return 0.0
+
+    def next_breakpoint(self, t: float) -> float:
+        """No explicit time dependence: inf."""
+        return math.inf
+
+    def piece_of_step(self, t0: float, t1: float) -> int | None:
+        """No pieces."""
+        return None
 
 
 @dataclass(frozen=True)
