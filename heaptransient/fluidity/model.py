@@ -28,6 +28,7 @@ from pde import FieldCollection, PDEBase, ScalarField
 from heaptransient.fluidity.operator import FluidityOperator
 from heaptransient.solvers.protocol import FixedDrive
 from heaptransient.solvers.sparse import SparseSolver, pseudo_transient_steady
+from heaptransient.tools.crossings import deepest_crossing
 
 if TYPE_CHECKING:
     from heaptransient.column.effects import Effect
@@ -233,15 +234,7 @@ class FluidityColumnPDE(FixedDrive, PDEBase):
         In a steady heap it is W (tan θ − μs)/μw whatever A (statics sets μ(z)); below it the layer creeps.
         """
         mu = self.operator.friction(np.asarray(y).ravel())
-        z = self.grid.centres
-        above = np.nonzero(mu >= self.operator.law.mu_s)[0]
-        if above.size == 0:
-            return 0.0
-        i = int(above[-1])
-        if i == mu.size - 1:
-            return float(self.grid.depth)
-        frac = (mu[i] - self.operator.law.mu_s) / (mu[i] - mu[i + 1])
-        return float(z[i] + frac * (z[i + 1] - z[i]))
+        return float(deepest_crossing(self.grid.centres, mu, self.operator.law.mu_s)[0])
 
     def decay_length(self, y: np.ndarray, depth: float) -> float:
         """−1/(d ln u/dz) at ``depth``: a quadratic through ln u at the four nearest cell centres (inf where u ≤ 0)."""

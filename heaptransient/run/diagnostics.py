@@ -25,6 +25,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
+from heaptransient.tools.crossings import deepest_crossing
+
 if TYPE_CHECKING:
     from heaptransient.column.model import HeapFlowPDE as ColumnPDE  # a fixed column: its angle is known
     from heaptransient.config.scene import Numerics
@@ -121,21 +123,8 @@ def _row_forces(eq: ColumnPDE, profiles: np.ndarray, times: np.ndarray) -> tuple
 
 def _yield_depth_rows(eq: ColumnPDE, tau: np.ndarray) -> np.ndarray:
     """:func:`yield_depth` of every row from its face stresses (regularised modes)."""
-    mu_s = eq.scene.material.mu_s
     ratio = np.abs(tau) / eq.stress.pressure
-    above = ratio >= mu_s
-    faces = eq.grid.faces[1:]
-    n = faces.size
-    last = n - 1 - np.argmax(above[:, ::-1], axis=1)  # deepest face at or above μs
-    out = np.zeros(tau.shape[0])
-    rows = np.nonzero(above.any(axis=1))[0]
-    at_bottom = rows[last[rows] == n - 1]
-    out[at_bottom] = faces[-1]
-    inner = rows[last[rows] < n - 1]
-    j = last[inner]
-    r0, r1 = ratio[inner, j], ratio[inner, j + 1]
-    out[inner] = faces[j] + (r0 - mu_s) / (r0 - r1) * (faces[j + 1] - faces[j])
-    return out
+    return deepest_crossing(eq.grid.faces[1:], ratio, eq.scene.material.mu_s)
 
 
 def diagnose_rows(

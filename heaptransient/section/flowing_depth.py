@@ -32,6 +32,7 @@ import numpy as np
 import numpy.typing as npt
 
 from heaptransient.theory.steady import flowing_depth, velocity_profile
+from heaptransient.tools.crossings import deepest_crossing
 
 FRACTIONS = (0.05, 0.2)
 """The fractions of the local V_surf whose depths locate the base (module docstring)."""
@@ -49,21 +50,8 @@ def fraction_depths(z: npt.ArrayLike, rows: npt.ArrayLike, tops: npt.ArrayLike, 
 
     ``rows`` has shape (n, N_z) (u at the centres ``z`` of each column), ``tops`` (n,).
     """
-    zc = np.asarray(z, dtype=float)
-    u = np.atleast_2d(np.asarray(rows, dtype=float))
     threshold = fraction * np.asarray(tops, dtype=float).reshape(-1)
-    above = u >= threshold[:, None]
-    n = zc.size
-    last = n - 1 - np.argmax(above[:, ::-1], axis=1)  # deepest centre at or above the threshold
-    out = np.zeros(u.shape[0])
-    rows_with = np.nonzero(above.any(axis=1))[0]
-    bottom = rows_with[last[rows_with] == n - 1]
-    out[bottom] = zc[-1]
-    inner = rows_with[last[rows_with] < n - 1]
-    i = last[inner]
-    u0, u1, t = u[inner, i], u[inner, i + 1], threshold[inner]
-    out[inner] = zc[i] + (u0 - t) / (u0 - u1) * (zc[i + 1] - zc[i])
-    return out
+    return deepest_crossing(z, rows, threshold)
 
 
 def flowing_depths(z: npt.ArrayLike, rows: npt.ArrayLike, tops: npt.ArrayLike, bottom: float) -> np.ndarray:

@@ -1,0 +1,35 @@
+r"""The deepest crossing of a level, row by row: where a profile last reaches it, linear in between.
+
+Every flowing or yield depth of the package is one: the deepest face where |τ|/P reaches μs (the
+column's yield depth), the deepest centre where u reaches a fraction of V_surf (the section's
+flowing depth), the deepest centre where μ reaches μs (the fluidity column's static depth).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import numpy.typing as npt
+
+
+def deepest_crossing(positions: npt.ArrayLike, values: npt.ArrayLike, levels: npt.ArrayLike) -> np.ndarray:
+    r"""For each row of ``values`` (n, N) at ``positions`` (N,): the deepest position where it reaches its level.
+
+    With i the last index where :math:`v_i \ge \ell`: :math:`x_i + (v_i - \ell)/(v_i - v_{i+1})\,(x_{i+1} - x_i)`;
+    the last position when that is the last index; 0 for a row that never reaches its level.
+    ``levels`` is one level or one per row.
+    """
+    x = np.asarray(positions, dtype=float)
+    v = np.atleast_2d(np.asarray(values, dtype=float))
+    level = np.broadcast_to(np.asarray(levels, dtype=float), (v.shape[0],))
+    above = v >= level[:, None]
+    n = x.size
+    last = n - 1 - np.argmax(above[:, ::-1], axis=1)  # deepest index at or above the level
+    out = np.zeros(v.shape[0])
+    rows = np.nonzero(above.any(axis=1))[0]
+    at_bottom = rows[last[rows] == n - 1]
+    out[at_bottom] = x[-1]
+    inner = rows[last[rows] < n - 1]
+    i = last[inner]
+    v0, v1, t = v[inner, i], v[inner, i + 1], level[inner]
+    out[inner] = x[i] + (v0 - t) / (v0 - v1) * (x[i + 1] - x[i])
+    return out
