@@ -278,10 +278,8 @@ def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
     if section:
         row |= {key: s["energy"][key] if key == "wall_share" else s.get(key) for key in SECTION_COLUMNS}
     for key in SI_COLUMNS + (SECTION_SI_COLUMNS if section else ()):
-        if key == "h_cf_m" and section:
-            row[key] = None if row["h_cf"] is None else row["h_cf"] * si["grain_diameter_m"]  # lengths are in d
-        elif key == "h_cf_m":
-            row[key] = si_cf.get("yield_depth_m" if pile else "h_m")
+        if key == "h_cf_m":
+            row[key] = si_cf.get("h_velocity_m" if section else "yield_depth_m" if pile else "h_m")
         elif key in _CF_SI:
             row[key] = si_cf.get(_CF_SI[key])
         else:

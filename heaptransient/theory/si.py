@@ -102,12 +102,14 @@ SUMMARY_KINDS: dict[str, str] = {
     "surface_acceleration": "acceleration",
     "v_wall": "velocity",  # a section run's values at the side wall
     "h_wall": "length",
+    "h_yield": "length",  # a section run's yield surface beside its flowing depth h
+    "h_yield_wall": "length",
     "surface_shear_rate": "rate",  # a non-local run's (rheology=nonlocal)
     "creep_length": "length",
     "max_fluidity": "rate",
 }
 NESTED_KINDS: dict[str, dict[str, str]] = {
-    "closed_form": {"v_surf": "velocity", "q": "flux", "h": "length", "yield_depth": "length"},
+    "closed_form": {"v_surf": "velocity", "q": "flux", "h": "length", "yield_depth": "length", "h_velocity": "length"},
     "feed": {
         "q_in_final": "flux",
         "length": "length",

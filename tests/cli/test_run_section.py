@@ -43,6 +43,11 @@ def test_run_section_json_and_directory(tmp_path, capsys):
     scale = si["v_surf_m_per_s"] / summary["v_surf"]
     assert si["v_wall_m_per_s"] == pytest.approx(summary["v_wall"] * scale, rel=1e-14)
     assert si["h_wall_m"] == pytest.approx(summary["h_wall"] * si["grain_diameter_m"], rel=1e-14)
+    for key in ("h_yield", "h_yield_wall"):
+        assert si[f"{key}_m"] == pytest.approx(summary[key] * si["grain_diameter_m"], rel=1e-14)
+    assert si["closed_form"]["h_velocity_m"] == pytest.approx(
+        summary["closed_form"]["h_velocity"] * si["grain_diameter_m"], rel=1e-14
+    )
     assert si["energy"]["wall_dissipation_W_per_m2"] > 0
     from heaptransient.cli import _print_summary
 
