@@ -146,6 +146,17 @@ class FixedRunMonitor:
         """:meth:`speed` of a run's last stored state (the status's arrest test)."""
         return peak_speed(result.u[-1])
 
+    def arrest_note(self, result: Any) -> str | None:
+        """Why an arrested run stopped where the closed form flows (None where it does not flow)."""
+        cf = self.eq.steady
+        if cf.regime not in ("pile", "plane"):
+            return None
+        return (
+            f"the closed form flows (V_surf = {cf.v_surf:.3g}) slower than the creep of the "
+            f"regularised bed ({self.creep:.3g}): the regularisation hides this flow; use "
+            "regularisation='exact' (or a much smaller eps)"
+        )
+
     def surface_acceleration(self, u: np.ndarray, t: float) -> float:
         """:math:`dV_{surf}/dt` of state u: the surface value of :math:`M^{-1}F(u, t)`."""
         eq = self.eq

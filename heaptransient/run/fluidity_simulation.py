@@ -67,6 +67,23 @@ class FluidityRunMonitor(FixedRunMonitor):
     def final_speed(self, result: Any) -> float:
         return self._flow_speed(result.u[-1], result.g[-1])
 
+    def arrest_note(self, result: Any) -> str | None:
+        """Where the local law's closed form flows, the non-local law's own reason to stop: its threshold."""
+        eq: Any = self.eq  # a HeapFluidityPDE
+        cf = eq.steady
+        if cf.regime not in ("pile", "plane"):
+            return None
+        flows = f"the local law's closed form flows here (V_surf = {cf.v_surf:.3g}), the non-local law stops the layer"
+        th = result.thresholds()
+        if "h_stop" in th:  # an incline without walls
+            h_stop = th["h_stop"]
+            limit = "none" if h_stop is None else f"{h_stop:.4g}"
+            return f"{flows}: the layer (h = {eq.grid.depth:.4g}) is not thicker than its h_stop = {limit}"
+        return (
+            f"{flows}: θ = {eq.theta_deg:.4g}° is below its flow threshold θc = {th['theta_c_deg']:.4g}° "
+            f"(h_c = {th['h_c']:.4g}; thresholds in the summary)"
+        )
+
     def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None:
         n = self.eq.grid.cells
         self._y = np.ravel(y1)

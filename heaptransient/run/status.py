@@ -83,13 +83,9 @@ def _decide_fixed(result: Any, stop: Any, monitor: Any, t_start: float) -> None:
         result.t_arrest = monitor.t_arrest
         if t_start > 0 and monitor.t_arrest == t_start:
             result.t_arrest = _stored_arrest_time(result, monitor.creep)  # arrested before a resume
-        cf = eq.steady
-        if cf.regime in ("pile", "plane"):
-            result.notes.append(
-                f"the closed form flows (V_surf = {cf.v_surf:.3g}) slower than the creep of the "
-                f"regularised bed ({monitor.creep:.3g}): the regularisation hides this flow; use "
-                "regularisation='exact' (or a much smaller eps)"
-            )
+        note = monitor.arrest_note(result)
+        if note is not None:
+            result.notes.append(note)
         return
     if stop.t_steady is not None:
         result.status = "steady"

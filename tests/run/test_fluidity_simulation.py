@@ -54,6 +54,7 @@ def test_a_layer_on_an_incline_stops_below_h_stop_and_flows_above(factor, status
     if status == "arrested":
         assert result.t_arrest is not None and result.t_arrest > 0
         assert np.max(result.g[-1]) < 1e-4
+        assert "not thicker than its h_stop = 2.595" in result.notes[-1]
 
 
 def test_steady_runs_from_rest_do_not_depend_on_t0():
@@ -77,6 +78,9 @@ def test_a_pile_below_the_threshold_arrests_from_rest_on_a_coarse_grid():
     result = simulate(Scene(name="below").with_overrides(rheology="nonlocal", width=57, angle=21.4428, cells=80))
     assert result.status == "arrested" and result.t_arrest > 0
     assert result.summary()["thresholds"]["theta_c_deg"] > 21.4428
+    # the reason is the model's threshold, not the local law's regularisation hiding a flow
+    assert len(result.notes) == 1 and "below its flow threshold θc = 21.58°" in result.notes[0]
+    assert "regularisation" not in result.notes[0]
 
 
 def test_the_arrest_is_judged_by_the_flow_the_fluidity_allows():
