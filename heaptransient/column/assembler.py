@@ -40,6 +40,11 @@ COLUMN = new_tag()
 """The tag of a compiled column ``(COLUMN, effects, surface)`` (:func:`column_params`)."""
 
 
+def body_first(effects: Any) -> tuple[Any, ...]:
+    """The effects in the compiled assembler's order: the body forces (u-independent) first, then the rest as given."""
+    return tuple(e for e in effects if not e.depends_on_u) + tuple(e for e in effects if e.depends_on_u)
+
+
 def column_params(effects: tuple[Any, ...], surface: Any) -> tuple[Any, tuple[Any, ...], Any]:
     """The compiled column: the effects' parameters and the surface's :data:`~heaptransient.column.surface.SurfaceParams`."""
     return (COLUMN, effects, surface)

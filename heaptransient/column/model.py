@@ -34,7 +34,7 @@ import numpy as np
 from pde import PDEBase, ScalarField
 
 from heaptransient.column import freshness
-from heaptransient.column.assembler import column_params
+from heaptransient.column.assembler import body_first, column_params
 from heaptransient.column.effects import Advection, Bands, Effect, Gravity, MuIStress, SurfaceState, WallFriction
 from heaptransient.column.grid import MAPPINGS, DepthGrid, resolve_mapping
 from heaptransient.column.surface import FixedSurface, HeapGeometry, InclineGeometry
@@ -203,9 +203,7 @@ class ColumnPDE(PDEBase):
         self.flux_weights = widths
         self.border = Border(geometry.kappa, np.ascontiguousarray(widths, dtype=float)) if self.moving else None
         # the compiled assembler adds the body forces first, then the u-dependent effects (as the kernel always did)
-        self._compiled_order = tuple(e for e in self.effects if not e.depends_on_u) + tuple(
-            e for e in self.effects if e.depends_on_u
-        )
+        self._compiled_order = body_first(self.effects)
         if next(e for e in self._compiled_order if e.depends_on_u) is not self.stress:
             raise ValueError("the μ(I) stress must be the first effect that depends on u (it sets the Jacobian bands)")
         self._surface_params = geometry.params(widths)

@@ -54,7 +54,7 @@ from typing import Any
 
 import numpy as np
 
-from heaptransient.column.assembler import assemble_column
+from heaptransient.column.assembler import assemble_column, body_first
 from heaptransient.column.effects import Effect
 from heaptransient.column.grid import DepthGrid
 from heaptransient.theory.fluidity import FluidityLaw
@@ -162,8 +162,9 @@ class FluidityOperator:
         from heaptransient.column.assembler import column_params
         from heaptransient.column.surface import FixedSurface
 
-        ordered = [e for e in self.effects if not e.depends_on_u] + [e for e in self.effects if e.depends_on_u]
-        column = column_params(tuple(e.compiled() for e in ordered), FixedSurface(tan_theta).params(self.grid.widths))
+        column = column_params(
+            tuple(e.compiled() for e in body_first(self.effects)), FixedSurface(tan_theta).params(self.grid.widths)
+        )
         law = self.law
         variant = 0 if law.variant == "linear" else 1
         return (
@@ -245,7 +246,7 @@ class FluidityOperator:
         out = np.zeros(2 * n)
         fu, fg = out[:n], out[n:]
         blocks = np.zeros((4, 3, n)) if with_jac else None
-        for effect in self.effects:  # gravity, walls, forcing: the column's, on the u-rows
+        for effect in body_first(self.effects):  # gravity, walls, forcing: the column's, on the u-rows (its order)
             effect.add(u, 0.0, fu, None if blocks is None else blocks[_UU])
         fc = self.faces(u, g)
         tau = fc["tau"]
