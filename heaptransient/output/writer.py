@@ -15,7 +15,6 @@ identically, so one a little behind the storage loses nothing.
 
 from __future__ import annotations
 
-import csv
 import datetime as _dt
 import math
 from collections.abc import Callable, Mapping, Sequence
@@ -46,6 +45,7 @@ from heaptransient.run.trackers import Throttle, tracker_base
 from heaptransient.theory.si import si_summary
 from heaptransient.tools.jsonio import write_json
 from heaptransient.tools.paths import check_writable_dir, refuse_existing_dir
+from heaptransient.tools.tables import csv_text
 
 
 # ------------------------------------------------------------ the directory
@@ -154,7 +154,8 @@ def write_stopped_summary(run_dir: Path, scene: Any, t_reached: float) -> None:
 class DiagnosticsTable:
     """``diagnostics.csv``: a header ``t, *fields``, then one row per stored time, each flushed as it is written.
 
-    Values are written with ``repr`` (they read back exactly); a field a row lacks is
+    The rows go through the one CSV writer (:mod:`heaptransient.tools.tables`), the values as
+    Python writes floats (they read back exactly); a field a row lacks is
     NaN. ``last_time`` is the time of the last row written (the summary of a stopped
     run reports it).
     """
@@ -162,25 +163,23 @@ class DiagnosticsTable:
     def __init__(self, path: Path, fields: Sequence[str], *, last_time: float = 0.0) -> None:
         self.path, self.fields = Path(path), tuple(fields)
         self.last_time = last_time
+        self._columns = ("t", *self.fields)
         self._stream: Any = None
-        self._writer: Any = None
 
-    def _row(self, t: float, values: Mapping[str, float]) -> list[str]:
-        return [repr(float(t)), *(repr(float(values.get(k, math.nan))) for k in self.fields)]
+    def _row(self, t: float, values: Mapping[str, float]) -> dict[str, float]:
+        # floats as Python writes them (str = repr: they read back exactly), NumPy scalars included
+        return {"t": float(t), **{k: float(values.get(k, math.nan)) for k in self.fields}}
 
     def start(self, rows: Sequence[tuple[float, Mapping[str, float]]] = ()) -> None:
         """Write the file afresh: the header and ``rows`` (``(t, values)`` pairs)."""
         with self.path.open("w", newline="") as fh:
-            writer = csv.writer(fh)
-            writer.writerow(["t", *self.fields])
-            writer.writerows(self._row(t, values) for t, values in rows)
+            fh.write(csv_text((self._row(t, values) for t, values in rows), self._columns))
 
     def write(self, t: float, values: Mapping[str, float]) -> None:
         """Append the row of time ``t`` and flush it."""
         if self._stream is None:
             self._stream = self.path.open("a", newline="")
-            self._writer = csv.writer(self._stream)
-        self._writer.writerow(self._row(t, values))
+        self._stream.write(csv_text([self._row(t, values)], self._columns, header=False))
         self._stream.flush()
         self.last_time = float(t)
 
