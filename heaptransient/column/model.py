@@ -212,6 +212,7 @@ class ColumnPDE(PDEBase):
         self._body: np.ndarray | None = None
         self._u0 = None if u0 is None else np.asarray(u0, dtype=float).copy()
         self._exact_record: tuple[np.ndarray, float] | None = None
+        self._inverse_widths: tuple[float, np.ndarray] = (math.nan, widths)  # (ℓ, 1/(ℓ Δζ)) of the last residual
 
     # ------------------------------------------------------------ py-pde API
     @property
@@ -262,6 +263,9 @@ class ColumnPDE(PDEBase):
 
     def unpack_into(self, y: np.ndarray, u: np.ndarray) -> None:
         """u[...] = the velocities of y; the surface unknowns of y become :attr:`extra`."""
+        if not self.moving:  # y is u (every stored time asks: no copies)
+            u[...] = y
+            return
         values, extra = self.unpack(y)
         u[...] = values
         self.extra[...] = extra
@@ -414,8 +418,10 @@ class ColumnPDE(PDEBase):
         """
         geo = self.stress.reference if geo is None else geo
         ell = geo.ell
-        density = float(np.dot(rate * rate, 1.0 / (ell * self.grid.widths))) / (ell * self.grid.depth)
-        return float(math.sqrt(density) / (self.phi * geo.sin))
+        if self._inverse_widths[0] != ell:  # a fixed surface computes them once (every step asks)
+            self._inverse_widths = (ell, 1.0 / (ell * self.grid.widths))
+        density = float(np.dot(rate * rate, self._inverse_widths[1])) / (ell * self.grid.depth)
+        return math.sqrt(density) / (self.phi * geo.sin)
 
     def _exact_residual(self, u: np.ndarray, t: float) -> float:
         record = self._exact_record

@@ -96,29 +96,37 @@ def diagnose(eq: ColumnPDE, u: npt.ArrayLike, t: float = 0.0) -> dict[str, float
     return {key: float(values[0]) for key, values in rows.items()}
 
 
-def _row_forces(eq: ColumnPDE, profiles: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    r"""F of every row of ``profiles`` (count, cells), and the dissipation of each row.
+def _row_forces(
+    eq: ColumnPDE, profiles: np.ndarray, times: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    r"""F of every row of ``profiles`` (count, cells), the dissipation of each row, and the face stresses τ.
 
     Each effect adds its numpy form (:meth:`~heaptransient.column.effects.base.Effect.contribute`)
     in the model's order into one array, as :meth:`~heaptransient.column.model.ColumnPDE.rate`
     does for one state (the same values), on all rows at once; an effect with an explicit time
-    dependence (a forcing) row by row at its time. The dissipation is
+    dependence (a forcing) row by row at its time. The μ(I) stress adds its divergence from the
+    face stresses it returns (:meth:`~heaptransient.column.effects.stress.MuIStress.add_divergence`,
+    what its ``contribute`` does): the yield depth reads them (None in the exact mode). The dissipation is
     :math:`-\sum_i u_i F^e_i` summed over the dissipative effects (for the stress this is
     :math:`\sum_j\tau_j\dot\gamma_j\Delta_j`, by summation by parts with :math:`\tau_0 = 0` and
     u = 0 below the last face): the discrete budget dE/dt = gravity power − dissipation is exact.
     """
     force = np.zeros_like(profiles)
     dissipation = np.zeros(profiles.shape[0])
+    tau = None
     for effect in eq.effects:
         before = force.copy() if effect.dissipative else None
-        if effect.explicit_time:
+        if effect is eq.stress and not eq.exact:
+            tau = effect.face_stress(profiles, effect.reference)[1]
+            effect.add_divergence(tau, force)
+        elif effect.explicit_time:
             for i, t in enumerate(times):
                 effect.contribute(profiles[i], effect.reference, t, force[i])
         else:
             effect.contribute(profiles, effect.reference, 0.0, force)
         if before is not None:
             dissipation -= np.einsum("ij,ij->i", profiles, force - before)
-    return force, dissipation
+    return force, dissipation, tau
 
 
 def _yield_depth_rows(eq: ColumnPDE, tau: np.ndarray) -> np.ndarray:
@@ -138,12 +146,12 @@ def diagnose_rows(
     profiles = np.asarray(profiles, dtype=float)
     times = np.asarray(times, dtype=float)
     grid, m = eq.grid, eq.scene.material
-    force, dissipation = _row_forces(eq, profiles, times)
+    force, dissipation, tau = _row_forces(eq, profiles, times)
     q = np.asarray(grid.integrate(profiles))
-    if eq.exact:
+    if tau is None:  # the exact mode
         h = np.array([yield_depth(eq, u) for u in profiles])
     else:
-        h = _yield_depth_rows(eq, eq.stress.face_stress(profiles)[1])
+        h = _yield_depth_rows(eq, tau)
     if residuals is None and eq.exact:
         residuals = [eq.residual(u, t) for u, t in zip(profiles, times)]
     elif residuals is None:

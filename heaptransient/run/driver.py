@@ -118,16 +118,17 @@ def solve_phase(phase: Phase) -> Outcome:
     """Run one phase through py-pde (its monitor set on the column)."""
     eq = phase.eq
     eq.monitor = phase.monitor
-    final, info = eq.solve(
+    final = eq.solve(
         phase.state,
         t_range=(phase.t_start, phase.t_end),
         dt=phase.dt,
         tracker=phase.trackers,
-        ret_info=True,
+        ret_info=False,  # py-pde's info is a deep copy of eq.diagnostics (the state, the step history): read it there
         resume_state=phase.resume_state,
         **({} if phase.first_step is None else {"first_step": phase.first_step}),
         **phase.options,
     )
+    info = eq.diagnostics  # this solve's: its controller's entries, and "solver", the solver's own info dict
     # py-pde's controller catches Ctrl-C, finalises the trackers and returns what it has
     interrupted = info.get("controller", {}).get("stop_reason") == INTERRUPTED
     return Outcome(phase, final, info["solver"], interrupted)

@@ -26,6 +26,7 @@ from heaptransient.run import events, status
 from heaptransient.run.driver import Phase, drive, first_dt, solver_options
 from heaptransient.run.fluidity_result import FluidityResult
 from heaptransient.run.fluidity_simulation import FluidityRecorder, FluidityRunMonitor
+from heaptransient.run.landings import StoredTimes
 from heaptransient.run.recorder import FixedRecorder
 from heaptransient.run.result import FedResult, Result
 from heaptransient.run.section_result import SectionResult
@@ -193,8 +194,11 @@ class _FixedPlan:
         if t_start > 0:  # ``last_stored``: the last time the interrupted run stored
             times = run.times_still_to_store(t_start, last_stored)
 
+        # the recorder and the steady stop: py-pde calls them at t_start, the solver at the later stored times
+        at_start = StoredTimes.at_start(times, t_start)
+
         def interrupts() -> FixedInterrupts:  # one stateful interrupt object per tracker
-            return FixedInterrupts(times)
+            return FixedInterrupts(at_start)
 
         if isinstance(eq, HeapFluidityPDE):
             self.recorder: FixedRecorder = FluidityRecorder(eq, interrupts(), storage)
@@ -215,7 +219,10 @@ class _FixedPlan:
             [self.recorder, *trackers, self.stop],
             self.monitor,
             resume_state=solver_state,
-            options=solver_options(eq, eq.scene.numerics),
+            options={
+                **solver_options(eq, eq.scene.numerics),
+                "landings": StoredTimes(times, t_start, [self.recorder, self.stop]),
+            },
             first_step=1e-4,
         )
 

@@ -12,8 +12,12 @@ solver=NAME, ...)``), one step of a :class:`~heaptransient.solvers.schemes.Schem
   non-finite step) is retried with a quarter of the step; below ``dt_min``
   :class:`pde.solvers.base.ConvergenceError` says what to change.
 * **landing.** A step never crosses the column's breakpoints (the knots of a feed
-  schedule, :meth:`~heaptransient.solvers.protocol.Column.next_breakpoint`) nor the end of
-  the call; a step clipped to them says nothing about the next step size.
+  schedule, :meth:`~heaptransient.solvers.protocol.Column.next_breakpoint`), the
+  ``landings`` (:class:`~heaptransient.solvers.protocol.Landings`: the stored times, shown
+  the state there without a return to py-pde) nor the end of the call; a step clipped to
+  them says nothing about the next step size. A landing is therefore stepped exactly as
+  the end of a call: handing the stepper back at every stored time or landing on them
+  in one call takes the same steps.
 * **events.** Before a step is accepted ``pde.monitor(y0, t0, y1, t1)`` (if set) sees it:
   ``"refine"`` retries it with a quarter of its size (an event inside it needs a
   shorter step), a string is a reason to stop (the step is accepted, ``info["stop"]``
@@ -44,7 +48,7 @@ from heaptransient.tools import interrupt
 if TYPE_CHECKING:
     from pde.tools.typing import StepperType, TField
 
-    from heaptransient.solvers.protocol import Column
+    from heaptransient.solvers.protocol import Column, Landings
 
 NEWTON_HINT = (
     "Loosen the stress regularisation (increase numerics.eps), refine the grid (numerics.cells) "
@@ -81,6 +85,7 @@ class ColumnSolver(SolverBase):
         newton_max_iter: int = 25,
         resume_state: dict[str, Any] | None = None,
         first_step: float | None = None,
+        landings: Landings | None = None,
     ) -> None:
         super().__init__(pde, backend="numpy")  # type: ignore[arg-type]  # a Column is a PDEBase
         if not hasattr(pde, "compiled"):
@@ -103,6 +108,8 @@ class ColumnSolver(SolverBase):
         # the first step when it is not py-pde's dt: py-pde fires a tracker within dt/2 of its time,
         # so the dt it is given must stay below the gap to the next stored time
         self.first_step = first_step
+        self.landings = landings  # times the stepper lands on and reports without returning to py-pde
+        self._stop: str | None = None  # a landing's reason to stop, raised at the next stepper call
         self._counts = np.zeros(3, dtype=np.int64)
         self._border = pde.border
         n = pde.cells
@@ -269,19 +276,25 @@ class ColumnSolver(SolverBase):
             scheme.restore(rs)
         pde.solver_info = info  # read by checkpoints between steps
 
+        landings = self.landings
+        history_t, history_residual = info["history_t"], info["history_residual"]
+
         def stepper(state: TField, t_start: float, t_end: float) -> float:
             t = t_start
+            if self._stop is not None:  # a landing stopped the run: py-pde has run its trackers of that time
+                raise FinishedSimulation(self._stop)
             if cache["t"] == t and np.array_equal(cache["u"], state.data):
                 y, f, f_piece = cache["y"], cache["f"], cache["piece"]  # first-same-as-last
             else:
                 y, f, f_piece = pde.pack(state.data), None, None
             scheme.begin(t)
             dt_next = info["dt_next"]
+            t_land = math.inf if landings is None else landings.next_time(t)
             while t < t_end - 1e-12 * max(1.0, abs(t_end)):
                 if interrupt.requested:  # a requested stop happens here, between steps
                     finish(state, t, y, f, f_piece, dt_next)  # the run's checkpoint takes this step boundary
                     interrupt.check()
-                t_stop = min(t_end, pde.next_breakpoint(t))
+                t_stop = min(t_end, pde.next_breakpoint(t), t_land)
                 dt = min(dt_next, self.dt_max, t_stop - t)
                 last = dt >= (t_stop - t) * (1 - 1e-12)
                 if last:  # land exactly on the end or a knot (a feed's mass is booked exactly)
@@ -302,7 +315,8 @@ class ColumnSolver(SolverBase):
                     dt_next = self.shrink_after_rejection(dt, t, err)
                     continue
                 t1 = t_stop if last else t + dt
-                reason = pde.monitor(y, t, y1, t1) if pde.monitor is not None else None
+                monitor = pde.monitor
+                reason = monitor(y, t, y1, t1) if monitor is not None else None
                 if reason == "refine":  # an event inside the step: locate it with shorter steps
                     info["event_refinements"] += 1
                     dt_next = 0.25 * dt
@@ -310,18 +324,28 @@ class ColumnSolver(SolverBase):
                 residual = scheme.accept(y, y1, f1, t1, dt, piece)
                 y, f, t = y1, f1, t1
                 info["steps"] += 1
-                info["history_t"].append(t)
-                info["history_residual"].append(residual)
+                history_t.append(t)
+                history_residual.append(residual)
                 if self.adaptive:
                     grow = 5.0 if err == 0 else min(5.0, max(0.2, 0.9 * err**scheme.exponent))
-                    # a step clipped to the end or a knot says nothing about the next one
+                    # a step clipped to the end, a knot or a landing says nothing about the next one
                     dt_next = max(dt_next, dt * grow) if last else dt * grow
                 info["dt_last"] = dt
-                info["dt_max_accepted"] = max(info["dt_max_accepted"], dt)
+                if dt > info["dt_max_accepted"]:
+                    info["dt_max_accepted"] = dt
                 if reason:
                     finish(state, t, y, f, f_piece, dt_next)
                     info["stop"] = reason
                     raise FinishedSimulation(f"{reason} at t = {t:.6g}")
+                if t == t_land:
+                    assert landings is not None
+                    pde.unpack_into(y, state.data)  # the state of the landing, for its trackers
+                    info["t_reached"] = t
+                    stop = landings.land(state, t)
+                    t_land = landings.next_time(t)
+                    if stop is not None:  # py-pde's own trackers of t run first; the next call raises
+                        self._stop = stop
+                        break
             finish(state, t, y, f, f_piece, dt_next)
             return t
 

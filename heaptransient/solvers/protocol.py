@@ -104,6 +104,30 @@ class Column(Protocol):
         """The u-independent part of F at time t (gravity, forcing)."""
 
 
+class Landings(Protocol):
+    """Times a solver lands on and reports itself, between the times py-pde hands it back (solver option ``landings``).
+
+    py-pde's controller runs its tracker loop each time the stepper returns; with
+    ``landings`` the stepper also lands on :meth:`next_time` (a step is clipped to it,
+    exactly as to the end of a stepper call, so the steps taken are those of a stepper
+    handed back at every one of them) and shows the state there to :meth:`land`
+    without returning. The stored times of a run are its landings (a recorder and a
+    steady stop: :class:`heaptransient.run.landings.StoredTimes`), so py-pde's loop
+    runs only at the times of the trackers it still calls itself (progress bars,
+    checkpoints, CSV rows), not at every stored time.
+    """
+
+    def next_time(self, t: float) -> float:
+        """The first landing after t (inf: none left)."""
+
+    def land(self, state: Any, t: float) -> str | None:
+        """The stepper stands at the landing t with ``state`` (the py-pde field, written); a reason to stop there, or None.
+
+        On a reason the stepper returns t to py-pde (whose trackers of t then run)
+        and ends the run with :class:`~pde.trackers.base.FinishedSimulation` at its next call.
+        """
+
+
 class FixedDrive:
     """What a column under a fixed surface with no explicit time dependence answers the solvers alike
     (the cross-channel section, the fluidity column): no feed, no breakpoints, no pieces, no surface rows."""

@@ -54,6 +54,9 @@ W0 = (1.0 - GAMMA) ** 2 / (GAMMA * (2.0 - GAMMA))
 C_ERR = (-3.0 * GAMMA**2 + 4.0 * GAMMA - 2.0) / (12.0 * (2.0 - GAMMA))
 STOPPED = object()
 """What a step returns when a stop was requested between its stages: the step is dropped."""
+SPLIT_ABOVE = 50_000
+"""Unknowns above which TR-BDF2's compiled twin runs its stages as two calls, so that a stop request between
+them is honoured (a stage takes tens of ms there); below, one call (:func:`trbdf2_step`) saves the Python between."""
 
 
 class Scheme:
@@ -144,6 +147,14 @@ class TRBDF2(Scheme):
         yg, fg, y1, f1 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
         counts[:] = 0
         first = pde.compiled(t + GAMMA * dt)
+        if m <= SPLIT_ABOVE:
+            second = pde.compiled(t + dt)
+            status, err = trbdf2_step(
+                first, second, second is first, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol,
+                s.newton_max_iter, q_g, q_1, s._kappa, s._weights, yg, fg, y1, f1, s._jac, s._parts, counts, s._work,
+            )  # fmt: skip
+            s.count_newton(counts)
+            return (y1, f1, err) if status == OK else None
         status = trbdf2_first(
             first, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
             q_g, s._kappa, s._weights, yg, fg, s._jac, s._parts, counts,
@@ -270,6 +281,28 @@ def trbdf2_second(
     for i in range(m):
         raw[i] = k * (f0[i] / GAMMA - fg[i] / g2 + f1[i] / g3)
     return _filtered_norm(mass, hd, jac, parts, kappa, weights, raw, base, rtol, y0, y1, work)
+
+
+@cached_njit
+def trbdf2_step(
+    first: Any, second: Any, same_column: bool, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray,
+    base: np.ndarray, rtol: float, tol: float, max_iter: int, q_g: float, q_1: float, kappa: float,
+    weights: np.ndarray, yg: np.ndarray, fg: np.ndarray, y1: np.ndarray, f1: np.ndarray, jac: np.ndarray,
+    parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray, work: np.ndarray,
+) -> tuple[int, float]:  # fmt: skip
+    """Both stages of :meth:`TRBDF2.step` in one call (:func:`trbdf2_first`, then :func:`trbdf2_second`): (status, err).
+
+    ``first`` and ``second`` are the compiled columns at the two stages' times;
+    ``same_column`` that they are one (no explicit time dependence). ``counts`` adds up
+    the Newton counts of both stages.
+    """
+    status = trbdf2_first(first, y0, f0, dt, mass, base, rtol, tol, max_iter, q_g, kappa, weights, yg, fg, jac, parts, counts)  # fmt: skip
+    if status != OK:
+        return status, 0.0
+    return trbdf2_second(
+        second, y0, f0, yg, fg, dt, mass, base, rtol, tol, max_iter, q_1, kappa, weights, y1, f1, jac, parts,
+        counts, work, same_column,
+    )  # fmt: skip
 
 
 @cached_njit

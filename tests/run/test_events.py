@@ -133,3 +133,12 @@ def test_a_restored_monitor_decides_as_the_one_it_was_saved_from():
     assert restored.state() == memory and restored.t_arrest is None
     (t0, u0), (t1, u1) = steps[1], steps[2]
     assert restored(u0, t0, u1, t1) == saved(u0, t0, u1, t1) == "refine"  # the fall to creep lies in a long step
+
+
+@pytest.mark.parametrize("shape", [(7,), (3, 5), (2, 40)])
+def test_peak_speed_is_the_largest_magnitude_of_any_array(shape):
+    rng = np.random.default_rng(3)
+    for u in (rng.normal(size=shape), -np.abs(rng.normal(size=shape)), np.abs(rng.normal(size=shape)), np.zeros(shape)):
+        assert peak_speed(u) == np.max(np.abs(u))
+    sliced = rng.normal(size=(4, 9))[:, 2]  # not contiguous
+    assert peak_speed(sliced) == np.max(np.abs(sliced))

@@ -8,6 +8,7 @@ import heaptransient.solvers.implicit  # noqa: F401  (registers "heap-implicit")
 from heaptransient.column.fed_setup import build_pde
 from heaptransient.column.model import HeapFlowPDE
 from heaptransient.config.scene import Scene
+from heaptransient.solvers import schemes
 from heaptransient.solvers.controller import ColumnSolver
 from heaptransient.solvers.fed import FedHeapSolver
 from heaptransient.solvers.implicit import ImplicitHeapSolver
@@ -70,8 +71,32 @@ def test_the_controller_takes_the_compiled_form_only_on_its_own_linear_algebra()
 def test_a_stop_request_between_the_compiled_stages_drops_the_step(monkeypatch):
     eq = _fixed()
     solver, y0 = _solver("fixed", eq, "trbdf2")
+    monkeypatch.setattr(schemes, "SPLIT_ABOVE", 0)  # a large column: the stages are two calls
     monkeypatch.setattr(interrupt, "requested", True)
     assert solver.scheme.fused(y0, eq.rate(y0, 2.0), 2.0, 0.1, None) is STOPPED
+
+
+@pytest.mark.parametrize("kind", ["fixed", "fed"])
+@pytest.mark.parametrize("dt", [1e-3, 0.5, 40.0])
+def test_the_one_call_step_is_the_two_call_step(monkeypatch, kind, dt):
+    """Below SPLIT_ABOVE both TR-BDF2 stages run in one compiled call: the same step, bit for bit, the same counts."""
+    steps = {}
+    for split in (0, schemes.SPLIT_ABOVE):
+        eq = _fixed() if kind == "fixed" else _fed()
+        solver, y0 = _solver(kind, eq, "trbdf2")
+        t = 2.0
+        piece = eq.piece_of_step(t, t + dt)
+        monkeypatch.setattr(schemes, "SPLIT_ABOVE", split)
+        solver.info.update(newton_iterations=0, rhs_evaluations=0, jacobian_evaluations=0)
+        out = solver.scheme.fused(y0, eq.rate(y0, t, piece), t, dt, piece)
+        assert out is not None
+        counts = tuple(solver.info[k] for k in ("newton_iterations", "rhs_evaluations", "jacobian_evaluations"))
+        steps[split] = (out, counts)
+    (one, counts_one), (two, counts_two) = steps[schemes.SPLIT_ABOVE], steps[0]
+    assert counts_one == counts_two and counts_one[0] > 0
+    np.testing.assert_array_equal(one[0], two[0])
+    np.testing.assert_array_equal(one[1], two[1])
+    assert one[2] == two[2]
 
 
 def test_a_whole_run_is_the_same_by_either_form():

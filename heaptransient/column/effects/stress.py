@@ -131,8 +131,7 @@ class MuIStress(Effect):
     ) -> None:
         """F (rows of a (count, N) ``v`` at once when ``bands`` is None) and its derivatives."""
         gamma, tau, dtau = self.face_stress(v, geo)
-        rate += tau
-        rate[..., 1:] -= tau[..., :-1]
+        self.add_divergence(tau, rate)
         if bands is None:
             return
         tri = bands.tri
@@ -147,6 +146,16 @@ class MuIStress(Effect):
             dtau_s = dtau * (-2.0 * gamma * geo.dell / geo.ell) + dtau_p * dp_ds
             bands.col[:] += dtau_s
             bands.col[1:] -= dtau_s[:-1]
+
+    @staticmethod
+    def add_divergence(tau: np.ndarray, rate: np.ndarray) -> None:
+        """rate += F of the face stresses ``tau`` (rows too): :math:`F_i = \\tau_{i+1} - \\tau_i`, :math:`\\tau_0 = 0`.
+
+        :meth:`contribute` adds the force so; the diagnostics of a run's stored states too, with
+        the face stresses they need for the yield depth (one stress evaluation for both).
+        """
+        rate += tau
+        rate[..., 1:] -= tau[..., :-1]
 
     def dissipation(self, u: np.ndarray, t: float = 0.0) -> float:
         r"""Rate of work of the stress, :math:`\sum_j \tau_j\dot\gamma_j(\zeta_j - \zeta_{j-1}) \ge 0` (fixed column)."""
