@@ -32,7 +32,7 @@ from numba.extending import overload
 # the compiled twins register themselves with effects.base when their modules are imported
 from heaptransient.column.effects import advection, forcing, gravity, stress, walls  # noqa: F401
 from heaptransient.column.effects.base import add_terms, new_tag
-from heaptransient.column.surface import FIXED, surface_state
+from heaptransient.column.surface import FIXED, flux_of, surface_state
 from heaptransient.solvers import protocol
 from heaptransient.tools.compiled import cached_njit
 
@@ -57,7 +57,8 @@ def assemble_column(system: Any, y: np.ndarray, q_in: float, dest: Any, with_jac
     _, effects, sp = system
     moving = sp[0] != FIXED
     n = out.size - 2 if moving else out.size
-    geo = surface_state(sp, y, n, q_in)
+    q = flux_of(sp, y)  # once: the geometry's ṡ and the row of A (0 when fixed)
+    geo = surface_state(sp, y, n, q_in, q)
     for i in range(n):
         out[i] = 0.0
     if with_jac and moving:
@@ -67,9 +68,6 @@ def assemble_column(system: Any, y: np.ndarray, q_in: float, dest: Any, with_jac
     for effect in literal_unroll(effects):
         add_terms(effect, geo, moving, y, n, dest, with_jac)
     if moving:
-        q = 0.0
-        for i in range(n):
-            q += sp[5][i] * y[i]
         out[n] = geo[5]
         out[n + 1] = q
 

@@ -212,6 +212,7 @@ class ColumnPDE(PDEBase):
         self._body: np.ndarray | None = None
         self._u0 = None if u0 is None else np.asarray(u0, dtype=float).copy()
         self._exact_record: tuple[np.ndarray, float] | None = None
+        self._absolute_at: tuple[tuple[float, ...] | None, np.ndarray] = (None, np.empty(0))
 
     # ------------------------------------------------------------ py-pde API
     @property
@@ -345,6 +346,8 @@ class ColumnPDE(PDEBase):
 
     def error_scale(self, y0: np.ndarray, y1: np.ndarray | None, atol: float, rtol: float) -> np.ndarray:
         """atol·ℓ·v_ref + rtol·|v| on cells, atol·s_ref + rtol·|s| on s, inf on A (not error-controlled)."""
+        if self.moving and rtol == 0.0 and y1 is None:
+            return self._absolute_scale(y0, atol)
         mag = np.abs(y0) if y1 is None else np.maximum(np.abs(y0), np.abs(y1))
         if not self.moving:
             return atol * self.velocity_scale + rtol * mag
@@ -355,6 +358,23 @@ class ColumnPDE(PDEBase):
         sc[n] = atol * self.state_scale + rtol * mag[n]
         sc[n + 1] = math.inf  # the outflux follows q
         return sc
+
+    def _absolute_scale(self, y0: np.ndarray, atol: float) -> np.ndarray:
+        """:meth:`error_scale` with rtol = 0 of a moving surface, kept for the last ℓ and atol: the solver asks every step.
+
+        The same values (rtol·|y| adds exact zeros to finite scales); the caller only reads the array.
+        """
+        ell, _ = self.geometry.scale(float(y0[self.cells]))
+        key = (ell, atol, self.velocity_scale, self.state_scale)
+        cached, base = self._absolute_at
+        if key != cached:
+            n = self.cells
+            base = np.empty(n + 2)
+            base[:n] = atol * ell * self.velocity_scale
+            base[n] = atol * self.state_scale
+            base[n + 1] = math.inf  # the outflux follows q
+            self._absolute_at = (key, base)
+        return base
 
     def step_residual(self, y: np.ndarray, t: float, piece: int | None, rate: np.ndarray) -> float:
         """Residual of the accepted state y whose force is ``rate`` (exact mode: remembered for :meth:`residual`)."""
@@ -400,7 +420,7 @@ class ColumnPDE(PDEBase):
         if not self.moving:
             return self.force_residual(f)
         n = self.cells
-        geo = self.geometry_at(y, t, piece)
+        geo = self.geometry.state(float(y[n]))  # its ℓ and θ: the force's weight (ṡ is not needed)
         momentum = self.force_residual(f[:n], geo)
         q_in = self.schedule.value(t, piece)
         balance = abs(q_in - f[n + 1]) / max(q_in, 1e-300)

@@ -173,15 +173,25 @@ class InclineGeometry(_Moving):
 
 
 @cached_njit
-def surface_state(p: Any, y: np.ndarray, n: int, q_in: float) -> tuple[float, float, float, float, float, float]:
-    """(ℓ, dℓ/ds, sin θ, cos θ, dθ/ds, ṡ) of the state y (N cell values, then s and A when moving): the compiled geometry."""
+def flux_of(p: Any, y: np.ndarray) -> float:
+    """q = Σ w_i v_i of the state y (0 for a fixed surface, whose parameters carry no weights)."""
+    weights = p[5]
+    q = 0.0
+    for i in range(weights.size):
+        q += weights[i] * y[i]
+    return q
+
+
+@cached_njit
+def surface_state(
+    p: Any, y: np.ndarray, n: int, q_in: float, q: float
+) -> tuple[float, float, float, float, float, float]:
+    """(ℓ, dℓ/ds, sin θ, cos θ, dθ/ds, ṡ) of the state y (N cell values, then s and A when moving) whose flux is q
+    (:func:`flux_of`, summed once by the caller, which needs it too): the compiled geometry."""
     kind, theta_base, sin0, cos0, kappa, weights = p
     if kind == FIXED:
         return 1.0, 0.0, sin0, cos0, 0.0, 0.0
     s = y[n]
-    q = 0.0
-    for i in range(n):
-        q += weights[i] * y[i]
     s_dot = kappa * (q_in - q)
     if kind == HEAP:
         theta = theta_base + math.atan(s)

@@ -139,23 +139,24 @@ def solve_shifted(mass: np.ndarray, scale: float, jac: np.ndarray, a: np.ndarray
             return _gtsv(mass, scale, jac, rhs, x, rhs, x, False, work)
         return _thomas(mass, scale, jac, rhs, x, rhs, x, False, work)
     b_s, b_a = rhs[n], rhs[n + 1]
-    first, second, x2 = work[3 * n : 4 * n], work[4 * n : 5 * n], np.empty(n)
+    # x2 overwrites its right-hand side in place (both sweeps read row i before they write it): no allocation
+    first, x2 = work[3 * n : 4 * n], work[4 * n : 5 * n]
     for i in range(n):
         first[i] = rhs[i] - a[i] * b_s
-        second[i] = a[i] + scale * c[i]
+        x2[i] = a[i] + scale * c[i]
     x1 = x[:n]
     if pivot:
-        ok = _gtsv(mass, scale, jac, first, x1, second, x2, True, work)
+        ok = _gtsv(mass, scale, jac, first, x1, x2, x2, True, work)
     else:
-        ok = _thomas(mass, scale, jac, first, x1, second, x2, True, work)
+        ok = _thomas(mass, scale, jac, first, x1, x2, x2, True, work)
     if not ok:
         return False
-    r = -kappa * weights
     rx1 = 0.0
     rx2 = 0.0
     for i in range(n):
-        rx1 += r[i] * x1[i]
-        rx2 += r[i] * x2[i]
+        r = -kappa * weights[i]  # the row r = -κ w
+        rx1 += r * x1[i]
+        rx2 += r * x2[i]
     den = 1.0 - scale * rx2
     if den == 0.0 or not np.isfinite(den):
         return False

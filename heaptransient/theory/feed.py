@@ -20,6 +20,7 @@ before it.
 
 from __future__ import annotations
 
+import bisect
 import math
 from typing import TYPE_CHECKING
 
@@ -44,6 +45,9 @@ class FeedSchedule:
         if t[0] > 0:  # the schedule starts at t = 0 with its first value
             t, v = np.r_[0.0, t], np.r_[v[0], v]
         self.times, self.values = t, v
+        # the knots as Python floats too: the solver asks for a piece and a value every step, and
+        # bisect on a list answers in a fraction of np.searchsorted's call overhead (the same index)
+        self._t, self._v = t.tolist(), v.tolist()
         dt = np.diff(t)
         self._cumulative = np.r_[0.0, np.cumsum(0.5 * dt * (v[1:] + v[:-1]))]
 
@@ -83,7 +87,7 @@ class FeedSchedule:
 
         Index ``len(times) - 1`` is the constant tail after the last knot.
         """
-        return int(np.searchsorted(self.times, t, side="right") - 1)
+        return bisect.bisect_right(self._t, t) - 1  # np.searchsorted(times, t, side="right") - 1
 
     def piece_of_step(self, t0: float, t1: float) -> int:
         """The piece in force on a step from ``t0`` to ``t1`` that crosses no knot."""
@@ -91,20 +95,20 @@ class FeedSchedule:
 
     def next_breakpoint(self, t: float) -> float:
         """The first knot time after ``t`` (``inf`` if none)."""
-        later = self.times[self.times > t * (1 + 1e-14) + 1e-300]
-        return float(later[0]) if later.size else math.inf
+        later = bisect.bisect_right(self._t, t * (1 + 1e-14) + 1e-300)  # the first knot above
+        return self._t[later] if later < len(self._t) else math.inf
 
     def value(self, t: float, piece: int | None = None) -> float:
         """:math:`Q_{in}(t)`; with ``piece``, the linear piece ``piece`` extended to ``t``."""
         k = self.piece(t) if piece is None else piece
-        t_k, v_k = self.times, self.values
+        t_k, v_k = self._t, self._v
         if k < 0:
-            return float(v_k[0])
-        if k >= t_k.size - 1:
-            return float(v_k[-1])
+            return v_k[0]
+        if k >= len(t_k) - 1:
+            return v_k[-1]
         span = t_k[k + 1] - t_k[k]
         if span == 0:
-            return float(v_k[k + 1])
+            return v_k[k + 1]
         return float(v_k[k] + (v_k[k + 1] - v_k[k]) * (t - t_k[k]) / span)
 
     # ---------------------------------------------------------- integrals

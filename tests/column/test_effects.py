@@ -107,3 +107,46 @@ def test_drive_off_removes_gravity():
     eq = HeapFlowPDE(Scene(), drive=False)
     assert "gravity" not in [e.name for e in eq.effects]
     assert np.all(eq.rate(np.zeros(eq.grid.cells)) == 0)
+
+
+@pytest.mark.parametrize("kind", REGULARISATIONS)
+def test_the_pressure_derivative_from_the_stress_and_its_rate_part_is_the_separate_one(kind):
+    """P ∂τ/∂P = τ − (γ̇/2)·(rate part of ∂τ/∂γ̇) (stress.pressure_times_derivative, homogeneity of μ(I)P)
+    against the separate form (stress_pressure_derivative) and central differences, for every regularisation;
+    the whole ∂τ/∂γ̇ in place of its rate part would be wrong for the regularised laws."""
+    from heaptransient.column.effects.stress import (
+        KINDS,
+        face_law,
+        face_stress,
+        pressure_times_derivative,
+        stress_pressure_derivative,
+    )
+    from heaptransient.theory.rheology import stress
+
+    rng = np.random.default_rng(7)
+    eps = 1e-2
+    # shear rates well above, near and below γ̇ε (the cap, the creeping core), of both signs, and 0
+    gamma = np.concatenate([rng.uniform(-2.0, 2.0, 60), eps * rng.uniform(-3.0, 3.0, 60), [0.0, eps, -eps]])
+    pressure = rng.uniform(0.05, 30.0, gamma.size)
+    m = Scene().material
+    params = (m.mu_s, m.mu_2, m.i0, eps)
+    code = KINDS[kind]
+    laws = [face_law(g, p, *params, code, True) for g, p in zip(gamma, pressure)]
+    tau = np.array([law[0] for law in laws])
+    dtau = np.array([law[1] for law in laws])
+    shared = np.array([pressure_times_derivative(g, law[0], law[2]) for g, law in zip(gamma, laws)])
+
+    # τ and ∂τ/∂γ̇ are those of the numpy law
+    ref_tau, ref_dtau = stress(gamma, pressure, *params, kind)
+    np.testing.assert_allclose(tau, ref_tau, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(dtau, ref_dtau, rtol=1e-14, atol=1e-14)
+    separate = pressure * stress_pressure_derivative(gamma, pressure, *params, kind)
+    np.testing.assert_allclose(shared, separate, rtol=1e-13, atol=1e-13 * np.abs(separate).max())
+
+    h = 1e-6 * pressure
+    up = np.array([face_stress(g, p + d, *params, code, False)[0] for g, p, d in zip(gamma, pressure, h)])
+    dn = np.array([face_stress(g, p - d, *params, code, False)[0] for g, p, d in zip(gamma, pressure, h)])
+    np.testing.assert_allclose(shared, pressure * (up - dn) / (2 * h), rtol=1e-6, atol=1e-9)
+
+    # the brief form with the whole derivative holds for the exact law only
+    assert not np.allclose(tau - 0.5 * gamma * dtau, separate, rtol=1e-6, atol=1e-9)

@@ -77,14 +77,16 @@ def add_advection(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: A
     _, beta, phi = p
     up = s_dot >= 0.0
     cj = phi * s_dot / ell
+    inv_ell = 1.0 / ell  # products per cell instead of divisions (exact for ℓ = 1, a heap)
+    shrink = s_dot * (dell * inv_ell)  # ∂F_i/∂s = -F_i ℓ'/ℓ
     for i in range(n):
-        u = y[i] / ell
+        u = y[i] * inv_ell
         if up:
-            top = beta[0] * u if i == 0 else beta[i] * y[i - 1] / ell
+            top = beta[0] * u if i == 0 else beta[i] * (y[i - 1] * inv_ell)
             bottom = beta[i + 1] * u
         else:
             top = beta[i] * u
-            bottom = beta[i + 1] * y[i + 1] / ell if i + 1 < n else 0.0
+            bottom = beta[i + 1] * (y[i + 1] * inv_ell) if i + 1 < n else 0.0
         advect = -phi * (bottom - top)
         out[i] += s_dot * advect
         if with_jac:
@@ -99,7 +101,7 @@ def add_advection(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: A
                 if i > 0:
                     jac[0, i] -= cj * beta[i]
             a[i] += advect
-            c[i] -= s_dot * advect * dell / ell
+            c[i] -= shrink * advect
 
 
 TAG = compiled_form(add_advection)

@@ -19,7 +19,8 @@ Jacobian: with :math:`k_j = \partial_{\dot\gamma}\tau_j/(\ell^2\Delta_j)`,
 .. math::  \frac{\partial\tau_j}{\partial s} = \partial_{\dot\gamma}\tau_j\,\Big(-\frac{2\dot\gamma_j\ell'}{\ell}\Big)
            + \partial_P\tau_j\;\phi\zeta_j\,(-\sin\theta\,\theta'\ell + \cos\theta\,\ell'),
 
-with :math:`\partial_P\tau` of :func:`stress_pressure_derivative`.
+with :math:`\partial_P\tau` of :func:`stress_pressure_derivative` (the compiled twin has it from τ and
+∂τ/∂γ̇ at no extra cost: :func:`pressure_times_derivative`).
 """
 
 from __future__ import annotations
@@ -169,10 +170,22 @@ class MuIStress(Effect):
 
 
 @cached_njit
-def face_stress(
+def face_law(
     gamma: float, p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int, with_jac: bool
-) -> tuple[float, float]:
-    """τ(γ̇, P) and (with ``with_jac``, else 0) ∂τ/∂γ̇ on one face: :func:`heaptransient.theory.rheology.stress`, compiled."""
+) -> tuple[float, float, float]:
+    r"""τ(γ̇, P), and with ``with_jac`` (else 0) ∂τ/∂γ̇ and its rate part, on one face.
+
+    The compiled :func:`heaptransient.theory.rheology.stress`. Every kind writes
+    :math:`\tau = f(|\dot\gamma|, P)\,S(\dot\gamma)` with :math:`f = \mu(I)P` and a
+    regularised sign S that does not depend on P (``capped``: where the cap holds,
+    :math:`\tau = \mu_s P\dot\gamma/\varepsilon`). The *rate part* is the derivative
+    at a fixed S, :math:`\partial_{|\dot\gamma|}f\;|S|` (``sqrt``:
+    :math:`P\partial_{|\dot\gamma|}\mu\,|\dot\gamma|/\sqrt{\dot\gamma^2+\varepsilon^2}`;
+    ``capped``: :math:`P\partial_{|\dot\gamma|}\mu`, 0 where the cap holds;
+    ``papanastasiou``: :math:`P\partial_{|\dot\gamma|}\mu\,(1 - e^{-|\dot\gamma|/\varepsilon})`):
+    the term of ∂τ/∂γ̇ without S′. It gives the pressure derivative for free
+    (:func:`pressure_times_derivative`).
+    """
     g_abs = abs(gamma)
     sqrt_p = math.sqrt(p)
     den = i0 * sqrt_p + g_abs
@@ -183,55 +196,80 @@ def face_stress(
     if with_jac:
         p_dmu = (mu_2 - mu_s) * i0 * sqrt_p * p / (den * den) if den > 0 else 0.0
     dtau = 0.0
+    rate = 0.0
     if kind == 0:
         root = math.sqrt(gamma * gamma + eps * eps)
         tau = mu * p * (gamma / root)
         if with_jac:
-            dtau = p_dmu * g_abs / root + mu * p * eps * eps / (root * root * root)
+            rate = p_dmu * g_abs / root
+            dtau = rate + mu * p * eps * eps / (root * root * root)
     elif kind == 1:
         eta_max = mu_s * p / eps
         if mu * eps > mu_s * g_abs:
             tau, dtau = eta_max * gamma, eta_max
         else:
-            tau, dtau = mu * p * sign, p_dmu
+            tau, dtau, rate = mu * p * sign, p_dmu, p_dmu
     else:
         decay = math.exp(-g_abs / eps)
         tau = mu * p * sign * (1.0 - decay)
         if with_jac:
-            dtau = p_dmu * (1.0 - decay) + mu * p * decay / eps
+            rate = p_dmu * (1.0 - decay)
+            dtau = rate + mu * p * decay / eps
+    return tau, dtau, rate
+
+
+@cached_njit
+def face_stress(
+    gamma: float, p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int, with_jac: bool
+) -> tuple[float, float]:
+    """τ(γ̇, P) and (with ``with_jac``, else 0) ∂τ/∂γ̇ on one face: :func:`heaptransient.theory.rheology.stress`, compiled."""
+    tau, dtau, _ = face_law(gamma, p, mu_s, mu_2, i0, eps, kind, with_jac)
     return tau, dtau
 
 
 @cached_njit
-def pressure_derivative(gamma: float, p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int) -> float:
-    """∂τ/∂P at fixed γ̇ on one face: :func:`stress_pressure_derivative`, compiled."""
-    g = abs(gamma)
-    sqrt_p = math.sqrt(p)
-    den = i0 * sqrt_p + g
-    dmu = mu_2 - mu_s
-    mu = mu_s + dmu * g / den
-    d_mu_p = mu - dmu * i0 * g * sqrt_p / (2.0 * den * den)
-    sign = 1.0 if gamma > 0 else (-1.0 if gamma < 0 else 0.0)
-    if kind == 0:
-        return d_mu_p * gamma / math.sqrt(gamma * gamma + eps * eps)
-    if kind == 1:
-        return mu_s * gamma / eps if mu * eps > mu_s * g else d_mu_p * sign
-    return d_mu_p * sign * (1.0 - math.exp(-g / eps))
+def pressure_times_derivative(gamma: float, tau: float, rate: float) -> float:
+    r""":math:`P\,\partial\tau/\partial P` at fixed γ̇ from τ and the rate part of :func:`face_law`.
+
+    μ depends on γ̇ and P only through :math:`I = |\dot\gamma|/\sqrt P`, so
+    :math:`f = \mu(I)P` is homogeneous, :math:`f(\lambda g, \lambda^2P) = \lambda^2 f`, and
+    Euler's relation :math:`g\,\partial_g f + 2P\,\partial_P f = 2f` gives, with S
+    independent of P,
+
+    .. math::  P\,\frac{\partial\tau}{\partial P} = P\,\partial_P f\,S
+               = \tau - \frac{\dot\gamma}{2}\,\partial_{|\dot\gamma|}f\,|S|
+               = \tau - \frac{\dot\gamma}{2}\,(\text{rate part}).
+
+    (With the whole ∂τ/∂γ̇ in place of the rate part it would hold for the exact law
+    only: S′ ≠ 0 for ``sqrt`` and ``papanastasiou``, and where the cap holds τ is
+    linear in P, :math:`P\partial_P\tau = \tau`, which the zero rate part gives.)
+    The same as :func:`stress_pressure_derivative` times P (tests/column/test_effects.py),
+    without its second square root and divisions.
+    """
+    return tau - 0.5 * gamma * rate
 
 
 @cached_njit
 def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any, with_jac: bool) -> None:
-    """Compiled twin of :meth:`MuIStress.contribute`, face by face from the surface down.
+    r"""Compiled twin of :meth:`MuIStress.contribute`, face by face from the surface down.
 
     It *sets* the tridiagonal bands (the assembler does not clear them): every column
     has a stress, and it is the first effect that depends on v (the body forces add none).
+
+    For a moving surface, :math:`P_j = \phi\cos\theta\,\ell\,\zeta_j` makes
+    :math:`\partial_s P_j/P_j = -\tan\theta\,\theta' + \ell'/\ell` the same on every face,
+    so the pressure term of :math:`\partial\tau_j/\partial s` (module docstring) is
+    :math:`(P\partial_P\tau)_j` (:func:`pressure_times_derivative`) times that one ratio.
     """
     out, jac, a, c = dest
     ell, dell, sin, cos, dtheta, _ = geo
     _, grid_spacing, faces, phi, mu_s, mu_2, i0, eps, kind = p
     pc = phi * cos * ell
     ell2 = ell * ell
-    dp = phi * (-sin * dtheta * ell + cos * dell)
+    ratio, stretch = 0.0, 0.0
+    if moving:
+        ratio = phi * (-sin * dtheta * ell + cos * dell) / pc  # ∂_s P_j / P_j
+        stretch = -2.0 * dell / ell  # ∂_s γ̇_j / γ̇_j
     tau_above = 0.0
     k_above = 0.0
     ds_above = 0.0
@@ -240,7 +278,7 @@ def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any,
         spacing = ell2 * grid_spacing[i]
         pressure = pc * faces[i]
         gamma = (below - y[i]) / spacing
-        tau, dtau = face_stress(gamma, pressure, mu_s, mu_2, i0, eps, kind, with_jac)
+        tau, dtau, rate = face_law(gamma, pressure, mu_s, mu_2, i0, eps, kind, with_jac)
         out[i] = out[i] + tau - tau_above
         if with_jac:
             k = dtau / spacing  # dτ_j/dv_j = -k, dτ_j/dv_{j+1} = k (face below cell j)
@@ -250,8 +288,7 @@ def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any,
             jac[2, i] = k if i + 1 < n else 0.0  # ∂F_{i+1}/∂v_i, sub-diagonal (column i)
             k_above = k
             if moving:
-                dtau_p = pressure_derivative(gamma, pressure, mu_s, mu_2, i0, eps, kind)
-                ds = dtau * (-2.0 * gamma * dell / ell) + dtau_p * dp * faces[i]
+                ds = dtau * (gamma * stretch) + pressure_times_derivative(gamma, tau, rate) * ratio
                 c[i] += ds - ds_above
                 ds_above = ds
         tau_above = tau

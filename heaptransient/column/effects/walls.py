@@ -102,17 +102,22 @@ def add_walls(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any, 
     k = prefactor * cos * 0.5
     ell2 = ell * ell
     inv_ell = 1.0 / ell  # a product per cell instead of a division (exact for ℓ = 1)
+    # ∂F_i/∂s = -C_i [angle·s(u_i) - stretch·v_i s'(u_i)]; a heap does not stretch (ℓ' = 0: no s' needed)
+    angle = -sin * dtheta * ell2 + 2.0 * cos * ell * dell
+    stretch = cos * dell
+    half = prefactor * 0.5
     for i in range(n):
         v = y[i] * inv_ell
         root = math.sqrt(v * v + eps_u * eps_u)
         coef = k * squares[i] * ell2
         out[i] -= coef * (v / root)
         if with_jac:
-            dsign = eps_u * eps_u / (root * root * root)
             jac[1, i] -= coef * eps_u * eps_u / (root * root * root) * inv_ell
             if moving:
-                c0 = prefactor * 0.5 * squares[i]
-                c[i] -= c0 * ((-sin * dtheta * ell2 + 2.0 * cos * ell * dell) * (v / root) - cos * dell * y[i] * dsign)
+                d = angle * (v / root)
+                if stretch != 0.0:
+                    d -= stretch * y[i] * (eps_u * eps_u / (root * root * root))
+                c[i] -= half * squares[i] * d
 
 
 TAG = compiled_form(add_walls)
