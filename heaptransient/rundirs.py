@@ -273,9 +273,10 @@ def _write_netcdf(run_dir: Path, finished: tuple[Any, dict[str, Any], Any] | Non
 
 def _column(scene: Any) -> _FixedColumn | _FedColumn:
     """The column of ``scene``, built (and so checked): fed if it has a feed, non-local, a section, or else fixed."""
+    scene.check_runnable()
     if scene.feed is not None:
         return _FedColumn(scene)
-    if scene.rheology.nonlocal_law:  # the scene refuses a non-local law with a feed or a section
+    if scene.rheology.nonlocal_law:  # the scene refuses a non-local law with a feed, check_runnable in the section
         return _FluidityColumn(scene)
     return _SectionColumn(scene) if scene.numerics.model == "section" else _FixedColumn(scene)
 

@@ -49,6 +49,7 @@ UNITS = {
     "fluidity_variant": "linear (μs + bI) or saturating local limit (nonlocal)",
     "fluidity_surface": "fluidity at the surface: neumann or dirichlet (nonlocal)",
     "fluidity_bottom": "fluidity at a rigid bottom: neumann or dirichlet (nonlocal)",
+    "fluidity_wall": "fluidity at the side walls: neumann or dirichlet (nonlocal section)",
     "fluidity_seed": "fluidity added at rest to start a run, √(g/d) (nonlocal)",
     "fluidity_floor": "fluidity floor g_ε of the viscosity, √(g/d) (nonlocal)",
     "feed": "fed flux Q_in* at t = 0, d√(gd) (none: no feed)",

@@ -245,6 +245,9 @@ class Rheology:
     surface, bottom
         the fluidity's condition at the free surface and at a rigid bottom: ``"neumann"`` (∂g/∂z = 0)
         or ``"dirichlet"`` (g = 0). A pile's grid bottom, in the static bed, always has g = 0.
+    wall
+        the fluidity's condition at the side walls of the cross-channel section (``model=section``):
+        ``"neumann"`` (default: no flux of fluidity into the wall) or ``"dirichlet"`` (g = 0 on the wall).
     seed
         a run from rest starts with g = the local law's fluidity of the static stress ratio plus
         ``seed`` (in √(g/d)): g = 0 is a fixed point of the model, a layer never starts from it.
@@ -259,6 +262,7 @@ class Rheology:
     variant: str = "linear"
     surface: str = "neumann"
     bottom: str = "dirichlet"
+    wall: str = "neumann"
     seed: float = 1e-3
     floor: float = 1e-12
 
@@ -269,6 +273,7 @@ class Rheology:
         _choice("rheology.variant", self.variant, FLUIDITY_VARIANTS)
         _choice("rheology.surface", self.surface, FLUIDITY_BOUNDARIES)
         _choice("rheology.bottom", self.bottom, FLUIDITY_BOUNDARIES)
+        _choice("rheology.wall", self.wall, FLUIDITY_BOUNDARIES)
         _freeze(self, "seed", _number("rheology.seed", self.seed, lo=0))
         _freeze(self, "floor", _number("rheology.floor", self.floor, lo=0))
 
@@ -602,6 +607,7 @@ OVERRIDES = {
     "fluidity_variant": ("rheology", "variant"),
     "fluidity_surface": ("rheology", "surface"),
     "fluidity_bottom": ("rheology", "bottom"),
+    "fluidity_wall": ("rheology", "wall"),
     "fluidity_seed": ("rheology", "seed"),
     "fluidity_floor": ("rheology", "floor"),
 }
@@ -689,12 +695,6 @@ class Scene:
             _fail(
                 "feed", self.feed.flux, "the non-local fluidity column has a fixed surface: remove the feed (feed=none)"
             )
-        if self.numerics.model != "column":
-            _fail(
-                "numerics.model",
-                self.numerics.model,
-                "the non-local fluidity law runs in the column (model=column); the section has the local law only",
-            )
         if self.numerics.regularisation == "exact":
             _fail(
                 "numerics.regularisation",
@@ -705,6 +705,21 @@ class Scene:
             _fail("run.initial_angle", self.run.initial_angle, "the non-local column starts from rest: remove it")
         if self.run.initial != "rest":
             _fail("run.initial", self.run.initial, "the non-local column starts from rest (initial=rest)")
+
+    def check_runnable(self) -> None:
+        """Refuse what the run stack (``simulate``, the run directory, sweeps) cannot run yet, naming the field.
+
+        The scene holds a non-local law in the cross-channel section (``model=section`` with
+        ``rheology=nonlocal``), and :class:`heaptransient.fluidity.section_heap.HeapSectionFluidityPDE` is
+        built from it; its runs are not built yet, so the run's entries call this before anything is written.
+        """
+        if self.rheology.nonlocal_law and self.numerics.model != "column":
+            _fail(
+                "numerics.model",
+                self.numerics.model,
+                "a run has the non-local fluidity law in the column only (model=column); in the section "
+                "(heaptransient.fluidity.section_heap) it is not run yet",
+            )
 
     def _check_section(self) -> None:
         """What the cross-channel section (numerics.model = 'section') supports, each refusal naming its field."""

@@ -59,6 +59,39 @@ def fluidity_depth(scene: Any, law: FluidityLaw, tan_theta: float) -> float:
     return DEPTH_FACTOR * z0 + AIRY_LENGTHS * airy
 
 
+def start_fluidity(scene: Any, law: FluidityLaw, z: np.ndarray, tan_theta: float) -> tuple[np.ndarray, np.ndarray]:
+    """u = 0 and g = g_loc(μ_static(z), P) + ``rheology.seed`` at the depths ``z`` (module docstring: the start)."""
+    m = scene.material
+    mu = tan_theta - (m.mu_w * z / scene.width if scene.width is not None else 0.0)
+    p = m.phi * math.cos(math.atan(tan_theta)) * z
+    g0 = np.nan_to_num(law.local_fluidity(np.minimum(mu, m.mu_2), p), posinf=0.0, nan=0.0)
+    return np.zeros_like(z), g0 + scene.rheology.seed
+
+
+def flux_angle(eq: Any, flux: float, local_tan: float, sources: dict[str, str], what: str) -> float:
+    """The non-local θ(Q) of ``eq`` on its grid, or the local one if none is found (noted on ``eq.notes``).
+
+    A secant (:func:`~heaptransient.theory.flux_angle.secant_flux_angle`) on ``eq``'s steady solves
+    (``eq._build(tan)`` then ``eq.steady_state()``, ``eq.flux``) from the local θ(Q); sets
+    ``eq.steady_solves`` and ``eq.theta_source`` (from ``sources``, keyed as :data:`THETA_SOURCE`).
+    """
+    m = eq.scene.material
+
+    def steady_flux(tan: float) -> float:
+        eq._build(tan)
+        y, _ = eq.steady_state()
+        return float(eq.flux(y))
+
+    try:
+        tan, eq.steady_solves = secant_flux_angle(flux, local_tan, steady_flux, m.mu_s, m.mu_2, what=what)
+    except (SteadyFailure, FluxAngleFailure) as err:
+        eq.notes.append(f"the non-local θ(Q) was not found ({err}): the run is at the local column's θ(Q)")
+        eq.theta_source = sources["column"]
+        return local_tan
+    eq.theta_source = sources["flux"]
+    return float(tan)
+
+
 class HeapFluidityPDE(FluidityColumnPDE):
     """The fluidity column of ``scene`` (module docstring); ``steady`` is the local law's closed form beside it."""
 
@@ -90,17 +123,9 @@ class HeapFluidityPDE(FluidityColumnPDE):
         bottom = rh.bottom if scene.bottom.depth is not None else "dirichlet"  # a pile's grid bottom is static bed
         return FluidityOperator(grid, m.phi, tan_theta, self.law, rh.floor, effects, surface=rh.surface, bottom=bottom)
 
-    def _start(self, tan_theta: float) -> tuple[np.ndarray, np.ndarray]:
-        """u = 0 and g = g_loc(μ_static(z), P) + seed."""
-        m, z = self.scene.material, self.depth_grid.centres
-        mu = tan_theta - (m.mu_w * z / self.scene.width if self.scene.width is not None else 0.0)
-        p = m.phi * math.cos(math.atan(tan_theta)) * z
-        g0 = np.nan_to_num(self.law.local_fluidity(np.minimum(mu, m.mu_2), p), posinf=0.0, nan=0.0)
-        return np.zeros_like(z), g0 + self.scene.rheology.seed
-
     def _build(self, tan_theta: float) -> None:
         op = self._operator(tan_theta)
-        u0, g0 = self._start(tan_theta)
+        u0, g0 = start_fluidity(self.scene, self.law, self.depth_grid.centres, tan_theta)
         v = self.steady.v_surf
         v_ref = v if v is not None and math.isfinite(v) and v > 0 else 1.0
         g_ref = max(float(np.max(g0)), 1e-3)
@@ -110,22 +135,8 @@ class HeapFluidityPDE(FluidityColumnPDE):
         self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)
 
     def _flux_angle(self, flux: float, local_tan: float) -> float:
-        """The non-local θ(Q) on the run's grid, or the local one if none is found (noted)."""
-        m = self.scene.material
-
-        def steady_flux(tan: float) -> float:
-            self._build(tan)
-            y, _ = self.steady_state()
-            return self.flux(y)
-
-        try:
-            tan, self.steady_solves = secant_flux_angle(flux, local_tan, steady_flux, m.mu_s, m.mu_2)
-        except (SteadyFailure, FluxAngleFailure) as err:
-            self.notes.append(f"the non-local θ(Q) was not found ({err}): the run is at the local column's θ(Q)")
-            self.theta_source = THETA_SOURCE["column"]
-            return local_tan
-        self.theta_source = THETA_SOURCE["flux"]
-        return tan
+        """The non-local θ(Q) on the run's grid, or the local one if none is found (noted; :func:`flux_angle`)."""
+        return flux_angle(self, flux, local_tan, THETA_SOURCE, "state")
 
     @property
     def theta_deg(self) -> float:

@@ -253,14 +253,7 @@ class FluidityOperator:
         fu += tau
         fu[1:] -= tau[:-1]
         tbar = self.cell_stress(tau)
-        mu = np.abs(tbar) / self.p_cell
-        if self.law.variant == "saturating":
-            # α(μ) → ∞ at μ2: a Newton iterate beyond it is held just below (its ∂/∂μ is then 0)
-            capped = mu >= self.mu_cap
-            mu = np.where(capped, self.mu_cap, mu)
-        s, ds_dg, ds_dmu = self.law.friction_source_and_derivatives(g, mu, self.p_cell)
-        if self.law.variant == "saturating":
-            ds_dmu = np.where(capped, 0.0, ds_dmu)
+        s, ds_dg, ds_dmu = friction_source(self.law, g, np.abs(tbar) / self.p_cell, self.p_cell, self.mu_cap)
         widths = self.grid.widths
         fg += widths * s
         lap = self.laplacian
@@ -308,6 +301,45 @@ class FluidityOperator:
         blocks[_GG, 1] += ds_dg
 
 
+def friction_source(
+    law: FluidityLaw, g: np.ndarray, mu: np.ndarray, p: np.ndarray, mu_cap: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(S, ∂S/∂g, ∂S/∂μ) of the cells (numpy form of :func:`cell_source`): the law's, with the saturating α capped.
+
+    α(μ) → ∞ at μ2: a Newton iterate beyond ``mu_cap`` is held there (its ∂/∂μ is then 0).
+    """
+    capped = np.zeros(np.shape(mu), dtype=bool)
+    if law.variant == "saturating":
+        capped = mu >= mu_cap
+        mu = np.where(capped, mu_cap, mu)
+    s, ds_dg, ds_dmu = law.friction_source_and_derivatives(g, mu, p)
+    return s, ds_dg, np.where(capped, 0.0, ds_dmu)
+
+
+@cached_njit
+def cell_source(
+    g: float, mu: float, p: float, mu_s: float, mu_2: float, b: float, variant: int, mu_cap: float
+) -> tuple[float, float, float]:
+    r"""(S, ∂S/∂g, ∂S/∂μ) of one cell, :math:`S = \alpha(\mu)\,g - b\mu\,g_+^2/\sqrt P` (compiled form of
+    :meth:`~heaptransient.theory.fluidity.FluidityLaw.friction_source_and_derivatives`).
+
+    ``variant`` 0 is linear, 1 saturating; the saturating α is evaluated at μ ≤ ``mu_cap``
+    (:data:`MU_CAP`), its ∂/∂μ then 0. The fluidity column's and the section's kernels both call it.
+    """
+    capped = False
+    if variant == 1 and mu >= mu_cap:
+        mu, capped = mu_cap, True
+    if variant == 0:
+        alpha, dalpha = mu - mu_s, 1.0
+    else:
+        dmu = mu_2 - mu_s
+        alpha = dmu * (mu - mu_s) / (mu_2 - mu)
+        dalpha = dmu * dmu / ((mu_2 - mu) * (mu_2 - mu))
+    gp = max(g, 0.0)
+    quad = b * gp / math.sqrt(p)
+    return alpha * g - quad * mu * gp, alpha - 2.0 * quad * mu, 0.0 if capped else dalpha * g - quad * gp
+
+
 @cached_njit
 def fluidity_force(p: Any, y: np.ndarray, out: np.ndarray, values: np.ndarray, with_jac: bool) -> None:
     """Compiled twin of :meth:`FluidityOperator.force_numpy` (and with ``with_jac`` the CSR ``values`` of J).
@@ -344,7 +376,6 @@ def fluidity_force(p: Any, y: np.ndarray, out: np.ndarray, values: np.ndarray, w
     tbar = np.empty(n)
     ds_dg = np.empty(n)
     ds_dmu = np.empty(n)
-    dmu = mu_2 - mu_s
     for i in range(n):
         fu[i] += tau[i]
         above = 0.0
@@ -352,26 +383,16 @@ def fluidity_force(p: Any, y: np.ndarray, out: np.ndarray, values: np.ndarray, w
             fu[i] -= tau[i - 1]
             above = tau[i - 1]
         tbar[i] = top[i] * above + bot[i] * tau[i]
-        mu = abs(tbar[i]) / p_cell[i]
-        capped = False
-        if variant == 1 and mu >= mu_cap:
-            mu, capped = mu_cap, True
-        if variant == 0:
-            alpha, dalpha = mu - mu_s, 1.0
-        else:
-            alpha = dmu * (mu - mu_s) / (mu_2 - mu)
-            dalpha = dmu * dmu / ((mu_2 - mu) * (mu_2 - mu))
-        gp = max(g[i], 0.0)
-        quad = b * gp / math.sqrt(p_cell[i])
-        fg[i] = widths[i] * (alpha * g[i] - quad * mu * gp) + lap[1, i] * g[i]
+        s, dg, dm = cell_source(g[i], abs(tbar[i]) / p_cell[i], p_cell[i], mu_s, mu_2, b, variant, mu_cap)
+        fg[i] = widths[i] * s + lap[1, i] * g[i]
         if i < n - 1:
             fg[i] += lap[0, i + 1] * g[i + 1]
         if i > 0:
             fg[i] += lap[2, i - 1] * g[i - 1]
         if forcing_g.size:
             fg[i] += forcing_g[i]
-        ds_dg[i] = widths[i] * (alpha - 2.0 * quad * mu)
-        ds_dmu[i] = 0.0 if capped else widths[i] * (dalpha * g[i] - quad * gp)
+        ds_dg[i] = widths[i] * dg
+        ds_dmu[i] = widths[i] * dm
     if not with_jac:
         return
     for k in range(n):

@@ -9,10 +9,10 @@ its grid, W or W/2):
   h = 2 z(5 %) − z(20 %) of the local V_surf, :mod:`heaptransient.section.flowing_depth`; the
   definition that converges as ε → 0) on the centre line y = W/2: both are even about it, so
   :math:`a + b\,s^2` (s = y − W/2) through the two y-columns nearest it on one side gives the
-  value there to :math:`O(\Delta y^4)` relative to the curvature (:func:`centre_value`; a cell
-  centred on it gives its own value);
+  value there to :math:`O(\Delta y^4)` relative to the curvature
+  (:func:`heaptransient.section.across.centre_value`; a cell centred on it gives its own value);
 - ``v_wall``, ``h_wall``: the same at the wall y = 0, extrapolated linearly in y from the two
-  wall columns (:func:`wall_value`, the column's rule at the surface; a depth extrapolated
+  wall columns (:func:`heaptransient.section.across.wall_value`, the column's rule at the surface; a depth extrapolated
   across the step where flow sets in, 0 in one column and deep in the next, is kept within the
   layer [0, D]); ``v_wall`` is the
   wall's slip velocity at the surface, 0 on a no-slip wall (its condition, not an
@@ -42,6 +42,10 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from heaptransient.section.across import centre_value, wall_value
+
+__all__ = ["FIELDS", "centre_value", "diagnose", "diagnose_rows", "diagnose_state", "profiles_across", "wall_value"]
+
 FIELDS = (
     "v_surf",
     "q",
@@ -59,31 +63,6 @@ FIELDS = (
     "residual",
 )
 """The diagnostics of every stored state of a section run (the column's names first where they mean the same)."""
-
-
-def centre_value(grid: Any, values: npt.ArrayLike) -> float:
-    r"""The value on the centre line y = W/2 of a quantity even about it, one value per y-column (module docstring)."""
-    v = np.asarray(values, dtype=float)
-    s = np.abs(grid.y_centres - 0.5 * grid.width)
-    on_line = np.nonzero(s <= 1e-12 * grid.width)[0]
-    if on_line.size:
-        return float(v[on_line[0]])
-    half = np.nonzero(grid.y_centres < 0.5 * grid.width)[0]  # the wall half: the nearest two there
-    j1, j2 = half[-1], half[-2] if half.size > 1 else half[-1]
-    if j1 == j2:
-        return float(v[j1])
-    s1, s2 = s[j1], s[j2]
-    b = (v[j1] - v[j2]) / (s1 * s1 - s2 * s2)
-    return float(v[j1] - b * s1 * s1)
-
-
-def wall_value(grid: Any, values: npt.ArrayLike) -> float:
-    """The value at the wall y = 0, extrapolated linearly in y from the two wall columns."""
-    v = np.asarray(values, dtype=float)
-    if v.size < 2:
-        return float(v[0])
-    y0, y1 = grid.y_centres[0], grid.y_centres[1]
-    return float(v[0] + (v[0] - v[1]) * y0 / (y1 - y0))
 
 
 def profiles_across(eq: Any, u: npt.ArrayLike) -> dict[str, np.ndarray]:

@@ -166,6 +166,7 @@ def simulate(
 
 def _column_of(scene: Scene) -> HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE:
     """The fixed-surface column a scene runs: the local column, the section or the non-local fluidity column."""
+    scene.check_runnable()
     if scene.rheology.nonlocal_law:
         return HeapFluidityPDE(scene)
     if scene.numerics.model == "section":

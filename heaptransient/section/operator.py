@@ -189,8 +189,7 @@ class SectionOperator:
         out = np.zeros_like(v)
         for side, j in zip(self.sides, (0, -1), strict=True):
             if side == COULOMB:
-                sign, _ = wall_sign(v[j], self.wall_eps)
-                out[j] -= self.wall_coefficient * sign
+                out[j] += coulomb_wall_force(v[j], self.wall_coefficient, self.wall_eps)[0]
         return out
 
     def force_numpy(self, u: np.ndarray) -> np.ndarray:
@@ -234,7 +233,24 @@ class SectionOperator:
         return np.asarray(np.abs(tau) / p_z)
 
 
+def coulomb_wall_force(u: np.ndarray, coefficient: np.ndarray, eps_u: float) -> tuple[np.ndarray, np.ndarray]:
+    r"""(F^w, ∂F^w/∂u) of the cells of one Coulomb wall column: :math:`-C_i\,s(u_i)`, s the regularised sign.
+
+    ``coefficient`` is :math:`C_i = \mu_w\phi\cos\theta\,(z_{i+1}^2 - z_i^2)/2` (module docstring; numpy form
+    of the compiled :func:`coulomb_wall`).
+    """
+    sign, slope = wall_sign(u, eps_u)
+    return -(coefficient * sign), -(coefficient * slope)
+
+
 _NO_JACOBIAN = np.empty(0)
+
+
+@cached_njit
+def coulomb_wall(u: float, coefficient: float, eps_u: float) -> tuple[float, float]:
+    """(F^w, ∂F^w/∂u) of one Coulomb wall cell: −C s(u), s = u/√(u² + uε²) (module docstring; compiled)."""
+    root = math.sqrt(u * u + eps_u * eps_u)
+    return -(coefficient * (u / root)), -coefficient * eps_u * eps_u / (root * root * root)
 
 
 @cached_njit
@@ -340,10 +356,10 @@ def section_force(p: Any, u: np.ndarray, out: np.ndarray, data: np.ndarray, with
             if side == COULOMB:
                 j = 0 if f == 0 else ny - 1
                 k = j * nz + i
-                root = math.sqrt(u[k] * u[k] + eps_u * eps_u)
-                out[k] -= wallc[i] * (u[k] / root)
+                force, slope = coulomb_wall(u[k], wallc[i], eps_u)
+                out[k] += force
                 if with_jac:
-                    _put(data, pos, nz, j, i, j, i, -wallc[i] * eps_u * eps_u / (root * root * root))
+                    _put(data, pos, nz, j, i, j, i, slope)
                 continue
             if side >= 0 and side != NOSLIP:  # the symmetry plane
                 continue

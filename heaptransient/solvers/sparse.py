@@ -108,11 +108,12 @@ def pseudo_transient_steady(
     max_steps: int = 200,
     linear: str = "auto",
     what: str = "state",
+    first_step: float | None = None,
 ) -> tuple[np.ndarray, dict[str, int]]:
     """The steady y of :math:`M\\dot y = F(y)` (``operator.force``) from ``y0`` (module docstring).
 
     Converged when the RMS of the last Newton update relative to ``sc`` is ≤ ``tol``;
-    ``flow_time`` sets the first pseudo-time step (a tenth of it) and the switch to Newton.
+    ``flow_time`` sets the first pseudo-time step (a tenth of it, or ``first_step``) and the switch to Newton.
     Returns (y, counts: pseudo-time steps, Newton iterations, F evaluations); raises
     :class:`SteadyFailure` naming ``what``.
     """
@@ -120,7 +121,7 @@ def pseudo_transient_steady(
     y = np.array(y0, dtype=float)
     zero = np.zeros(n)
     counts = np.zeros(3, dtype=np.int64)
-    h, steps = 0.1 * flow_time, 0
+    h, steps = (0.1 * flow_time if first_step is None else first_step), 0
     stepping, steady = NewtonMatrix(operator, mass, linear), NewtonMatrix(operator, zero, linear)
     while steps < max_steps:
         if h >= SWITCH_TIMES * flow_time:

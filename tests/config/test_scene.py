@@ -212,7 +212,10 @@ def test_non_finite_cells_rejected(bad):
         Numerics(cells=bad)
 
 
-CHOICES = ("wall", "model", "cells_y", "half", "rheology", "fluidity_variant", "fluidity_surface", "fluidity_bottom")
+CHOICES = (
+    "wall", "model", "cells_y", "half", "rheology", "fluidity_variant", "fluidity_surface", "fluidity_bottom",
+    "fluidity_wall",
+)  # fmt: skip
 """Flat names that take no real number (a word, a whole number, a switch)."""
 
 NON_FINITE_TEXT = [
@@ -394,6 +397,7 @@ OVERRIDE_VALUES = {
     "fluidity_variant": "saturating",
     "fluidity_surface": "dirichlet",
     "fluidity_bottom": "neumann",
+    "fluidity_wall": "dirichlet",
     "fluidity_seed": 1e-2,
     "fluidity_floor": 1e-10,
 }
