@@ -20,6 +20,7 @@ from heaptransient.config.scene import Scene
 from heaptransient.output import read_checkpoint, read_diagnostics
 from heaptransient.rundirs import RunInterrupted, resume_run, run_to_directory
 from heaptransient.solvers import implicit as solver
+from heaptransient.solvers import schemes
 from heaptransient.solvers.fed import FedHeapSolver
 from heaptransient.tools import interrupt
 
@@ -176,6 +177,8 @@ def test_a_stop_between_stored_times_is_checkpointed_and_resumes_as_the_uninterr
     if where == "between steps":  # set before the 40th step: stopped at its start
         _stop_after(monkeypatch, solver.ImplicitHeapSolver, "_step", 40)
     else:  # set inside the first stage of the 40th step (TR-BDF2): the step is dropped
+        # the stages are two compiled calls only on large columns (schemes.SPLIT_ABOVE): make this one large
+        monkeypatch.setattr(schemes, "SPLIT_ABOVE", 0)
         _stop_after(monkeypatch, solver.ImplicitHeapSolver, "count_newton", 79)
     with pytest.raises(RunInterrupted) as err:
         run_to_directory(Scene().with_overrides(**SCENE), tmp_path, plots=False)
