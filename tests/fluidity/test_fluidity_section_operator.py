@@ -8,6 +8,7 @@ from heaptransient.fluidity.model import column_effects
 from heaptransient.fluidity.operator import FluidityOperator
 from heaptransient.section.grid import SectionGrid
 from heaptransient.section.operator import SectionOperator
+from tests.differences import central_jacobian
 from tests.fluidity.columns import MATERIAL
 from tests.fluidity.sections import CASES, operator, state
 
@@ -45,12 +46,7 @@ def test_jacobian_is_the_derivative_of_the_force(case, ny, nz, variant):
     y[op.cells + nz - 1] = -1e-3  # the negative part of g₊ (its derivative 0)
     _, data = op.force_and_jacobian(y)
     jac = op.jacobian_matrix(data).toarray()
-    fd = np.empty_like(jac)
-    for k in range(y.size):
-        h = 1e-6 * max(1.0, abs(y[k]))
-        e = np.zeros_like(y)
-        e[k] = h
-        fd[:, k] = (op.force(y + e) - op.force(y - e)) / (2 * h)
+    fd = central_jacobian(op.force, y)
     scale = np.abs(jac).max()
     assert np.abs(jac - fd).max() <= 1e-8 * scale, f"{np.abs(jac - fd).max() / scale:.2e}"
 

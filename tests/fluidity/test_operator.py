@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from heaptransient.column.grid import DepthGrid
+from tests.differences import central_jacobian
 from tests.fluidity.columns import MATERIAL, local_fluidity, operator
 
 
@@ -28,12 +29,7 @@ def test_jacobian_matches_finite_differences(variant, surface, bottom, mapping):
     y[-2] = -2e-3  # g₊ = max(g, 0): the Jacobian of the negative part too
     _, data = op.force_and_jacobian(y)
     jac = op.jacobian_matrix(data).toarray()
-    fd = np.empty_like(jac)
-    for k in range(y.size):
-        h = 1e-6 * max(1.0, abs(y[k]))
-        e = np.zeros_like(y)
-        e[k] = h
-        fd[:, k] = (op.force(y + e) - op.force(y - e)) / (2 * h)
+    fd = central_jacobian(op.force, y)
     assert np.max(np.abs(jac - fd)) <= 1e-8 * np.max(np.abs(jac))
 
 

@@ -5,6 +5,7 @@ import pytest
 from sections import CASES, section
 
 from heaptransient.section.stencil import pattern
+from tests.differences import central_jacobian
 
 
 def _profiles(eq, seed):
@@ -31,15 +32,10 @@ def test_compiled_force_is_the_numpy_form(case, kind):
 def test_jacobian_is_the_derivative_of_the_force(case, ny, nz):
     eq = section(case, ny=ny, nz=nz, kind="sqrt", eps=0.05, wall_eps=0.05)
     op = eq.operator
-    h = 1e-6
     for u in _profiles(eq, ny * nz)[1:]:  # not rest: μ(I) has a kink in |∇u| there that differences cannot resolve
         _, data = op.force_and_jacobian(u)
         jac = op.jacobian_matrix(data).toarray()
-        fd = np.empty_like(jac)
-        for k in range(eq.cells):
-            e = np.zeros(eq.cells)
-            e[k] = h
-            fd[:, k] = (op.force(u + e) - op.force(u - e)) / (2 * h)
+        fd = central_jacobian(op.force, u)
         scale = np.abs(jac).max()
         assert np.abs(jac - fd).max() <= 1e-7 * scale, f"{case} {ny}x{nz}: {np.abs(jac - fd).max() / scale:.2e}"
 
