@@ -20,7 +20,7 @@ apart) — and this writes ``summary.json`` with that status and the time reache
 raises :class:`RunInterrupted` (the CLI exits 130).
 
 What differs between the kinds of run lives in :class:`_FixedColumn` (and its
-:class:`_SectionColumn`, :class:`_FluidityColumn`) and :class:`_FedColumn`: how the
+:class:`_SectionColumn`, :class:`_FluidityColumn`, :class:`_SectionFluidityColumn`) and :class:`_FedColumn`: how the
 column is built, what ``states.h5`` records, the diagnostics columns, and how the run is called (trackers for :func:`simulate`,
 callbacks of a fed :func:`~heaptransient.run.simulation.simulate`) and resumed.
 Everything else — the directory, the order of the writes, a stop, the summary, the
@@ -272,12 +272,11 @@ def _write_netcdf(run_dir: Path, finished: tuple[Any, dict[str, Any], Any] | Non
 
 
 def _column(scene: Any) -> _FixedColumn | _FedColumn:
-    """The column of ``scene``, built (and so checked): fed if it has a feed, non-local, a section, or else fixed."""
-    scene.check_runnable()
+    """The column of ``scene``, built (and so checked): fed if it has a feed, non-local (column or section), a section, or else fixed."""
     if scene.feed is not None:
         return _FedColumn(scene)
-    if scene.rheology.nonlocal_law:  # the scene refuses a non-local law with a feed, check_runnable in the section
-        return _FluidityColumn(scene)
+    if scene.rheology.nonlocal_law:  # the scene refuses a non-local law with a feed
+        return _SectionFluidityColumn(scene) if scene.numerics.model == "section" else _FluidityColumn(scene)
     return _SectionColumn(scene) if scene.numerics.model == "section" else _FixedColumn(scene)
 
 
@@ -400,6 +399,38 @@ class _FluidityColumn(_FixedColumn):
                 f"holds {held} where the non-local scene in {SCENE} has the profiles u and g of "
                 f"{n} cells: the files are of different runs; {REMAKE}",
             )
+
+
+class _SectionFluidityColumn(_FluidityColumn):
+    """The non-local section (:class:`~heaptransient.fluidity.section_heap.HeapSectionFluidityPDE`), run as a fixed surface.
+
+    ``states.h5`` holds the pairs (u(y, z), g(y, z)) (``data`` of shape (count, 2, N_y, N_z)) with the
+    attributes of both: the section's (``y``, ``y_faces``, ``model = "section"``) and the fluidity's
+    (``fields = ["u", "g"]``, ``rheology = "nonlocal"``); ``states.nc`` u(t, y, z) and g(t, y, z);
+    ``diagnostics.csv`` :data:`heaptransient.run.section_fluidity_diagnostics.FIELDS`; the checkpoint
+    the fields u and g flat; the plots the section's, with the fluidity's heat map.
+    """
+
+    def __init__(self, scene: Any) -> None:
+        from heaptransient.fluidity.section_heap import HeapSectionFluidityPDE
+        from heaptransient.output.storage import PAIR_FIELDS
+        from heaptransient.run.section_fluidity_diagnostics import FIELDS, diagnose
+
+        eq = HeapSectionFluidityPDE(scene)
+        self.scene, self.eq = scene, eq  # type: ignore[assignment]  # the non-local section, run as a fixed surface
+        self.diagnose = diagnose
+        self.fields = FIELDS
+        self.cells = eq.cells  # u and g on every cell
+        grid, depth = eq.grid, eq.grid.depth
+        info = storage_info(scene, depth.centres, depth.faces, eq.steady)
+        self.info = {
+            **info,
+            "y": grid.y_centres.tolist(),
+            "y_faces": grid.y_faces.tolist(),
+            "model": "section",
+            "fields": list(PAIR_FIELDS),
+            "rheology": "nonlocal",
+        }
 
 
 class _FedColumn:

@@ -785,8 +785,6 @@ def sweep(
     base = base if base is not None else Scene(name="sweep")
     given = points(axes)
     scenes = expand(base, **axes)  # bad names and values fail here, before any run
-    for scene in scenes:
-        scene.check_runnable()
     labels = [s.name for s in scenes]
     twice = sorted({label for label in labels if labels.count(label) > 1})
     if twice:

@@ -187,9 +187,9 @@ CASES: list[Case] = [
         says=("numerics.regularisation = 'exact'", "regularisation=sqrt"),
     ),  # fmt: skip
     Case(
-        "non-local in the section",
-        ("run", "rheology=nonlocal", "model=section", "--out", "r"),
-        says=("numerics.model = 'section'", "model=column"),
+        "non-local section: unknown fluidity wall condition",
+        ("run", "rheology=nonlocal", "model=section", "fluidity_wall=robin", "--out", "r"),
+        says=("rheology.wall = 'robin'", "'neumann', 'dirichlet'"),
     ),  # fmt: skip
     Case(
         "non-local with a feed",

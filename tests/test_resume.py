@@ -294,6 +294,36 @@ def test_a_non_local_run_stops_keeps_u_and_g_and_resumes_as_the_uninterrupted_ru
     storage.close()
 
 
+def test_a_non_local_section_run_stops_keeps_u_and_g_and_resumes_as_the_uninterrupted_run(tmp_path):
+    """model=section rheology=nonlocal: a stop (as SIGTERM) after the 40th row, then --resume: the uninterrupted
+    run, bit for bit; the checkpoint holds the fields u(y, z) and g(y, z) flat."""
+    from heaptransient.output.checkpoint import read_checkpoint
+    from heaptransient.output.writer import DiagnosticsTable
+
+    scene = Scene().with_overrides(
+        model="section", rheology="nonlocal", width=19, angle=24, bottom=10, cells=16, cells_y=8
+    )
+    reference, ref_dir = run_to_directory(scene, tmp_path / "whole", plots=False)
+    assert reference.status == "steady"
+    with stop_after(DiagnosticsTable, "write", 40), pytest.raises(RunInterrupted):
+        run_to_directory(scene, tmp_path / "cut", plots=False)
+    cut = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert cut["status"] == "interrupted" and cut["states_stored"] >= 40
+    snapshot = read_checkpoint(tmp_path / "cut" / "checkpoint.npz", "fixed")
+    assert snapshot["u"].shape == snapshot["g"].shape == (4 * 16,) and 0 < snapshot["t"] < reference.t_steady
+    resumed, _ = resume_run(tmp_path / "cut", plots=False)
+    assert resumed.status == "steady" and resumed.t_steady == reference.t_steady
+    np.testing.assert_array_equal(resumed.times, reference.times)
+    np.testing.assert_array_equal(resumed.u, reference.u)
+    np.testing.assert_array_equal(resumed.g, reference.g)
+    rows, ref_rows = (read_diagnostics(d / "diagnostics.csv") for d in (tmp_path / "cut", ref_dir))
+    for key in ("t", "v_surf", "q", "h", "v_wall", "h_yield", "surface_shear_rate", "max_fluidity"):
+        np.testing.assert_array_equal(rows[key], ref_rows[key])
+    storage = pde.FileStorage(tmp_path / "cut" / "states.h5", write_mode="readonly")
+    assert np.asarray(storage.data).shape == (reference.times.size, 2, 4, 16)
+    storage.close()
+
+
 def test_a_local_checkpoint_is_not_resumed_as_a_non_local_run(tmp_path):
     """A scene.json made non-local beside a local run's files: refused in one line naming the checkpoint."""
     from heaptransient.errors import RunFileError

@@ -46,6 +46,7 @@ EXPECTED = {
     "nonlocal_heap": "steady",
     "nonlocal_incline": "steady",
     "nonlocal_threshold": "steady",
+    "nonlocal_section": "steady",
 }
 FAST = {"default_pile", "arrest_below_theta_s", "plane_vs_pile"}
 

@@ -261,7 +261,12 @@ def _print_summary(s: dict[str, Any]) -> None:
             f"h* {s['h_wall']:.6g}{in_si('h_wall_m', 'mm', 1e3)}; "
             f"{s['wall']} walls take {s['energy']['wall_share']:.3g} of the dissipation"
         )
-        print(f"yield surface h* {s['h_yield']:.6g} centre, {s['h_yield_wall']:.6g} wall (|τ| = μs P, drifts with eps)")
+        if nonlocal_law:  # the same criterion μ = μs: the depth below which the non-local layer creeps
+            print(f"static depth  h* {s['h_yield']:.6g} centre, {s['h_yield_wall']:.6g} wall (μ = |τ|/P = μs)")
+        else:
+            print(
+                f"yield surface h* {s['h_yield']:.6g} centre, {s['h_yield_wall']:.6g} wall (|τ| = μs P, drifts with eps)"
+            )
     if si:
         flow = si.get("mass_flow_kg_per_s")
         print(
@@ -304,8 +309,9 @@ def _print_nonlocal(s: dict[str, Any], in_si: Any) -> None:
             f"threshold     h_stop* = {th['h_stop']:.6g} (the model's), {th['h_stop_measured_fit']:.6g} (measured fit)"
         )
     elif th.get("h_c") is not None:
+        whose = " of the fluidity column at this width" if s.get("model") == "section" else ""
         print(
-            f"threshold     θ_c = {th['theta_c_deg']:.4f} deg, h_c* = {th['h_c']:.6g} "
+            f"threshold     θ_c = {th['theta_c_deg']:.4f} deg, h_c* = {th['h_c']:.6g}{whose} "
             f"(on the h_stop line: {th['theta_on_h_stop_line_deg']:.4f} deg, {th['h_on_h_stop_line']:.6g})"
         )
 

@@ -706,21 +706,6 @@ class Scene:
         if self.run.initial != "rest":
             _fail("run.initial", self.run.initial, "the non-local column starts from rest (initial=rest)")
 
-    def check_runnable(self) -> None:
-        """Refuse what the run stack (``simulate``, the run directory, sweeps) cannot run yet, naming the field.
-
-        The scene holds a non-local law in the cross-channel section (``model=section`` with
-        ``rheology=nonlocal``), and :class:`heaptransient.fluidity.section_heap.HeapSectionFluidityPDE` is
-        built from it; its runs are not built yet, so the run's entries call this before anything is written.
-        """
-        if self.rheology.nonlocal_law and self.numerics.model != "column":
-            _fail(
-                "numerics.model",
-                self.numerics.model,
-                "a run has the non-local fluidity law in the column only (model=column); in the section "
-                "(heaptransient.fluidity.section_heap) it is not run yet",
-            )
-
     def _check_section(self) -> None:
         """What the cross-channel section (numerics.model = 'section') supports, each refusal naming its field."""
         if self.feed is not None:

@@ -59,6 +59,12 @@ def fluidity_depth(scene: Any, law: FluidityLaw, tan_theta: float) -> float:
     return DEPTH_FACTOR * z0 + AIRY_LENGTHS * airy
 
 
+def creep_velocity(scene: Any, depth: float) -> float:
+    """Below it a run counts as arrested: 10 (g_ε μ2 D + uε), the creep of the floor and of the walls' sign (D = ``depth``)."""
+    num, m = scene.numerics, scene.material
+    return 10.0 * (scene.rheology.floor * m.mu_2 * depth + num.wall_velocity_scale)
+
+
 def start_fluidity(scene: Any, law: FluidityLaw, z: np.ndarray, tan_theta: float) -> tuple[np.ndarray, np.ndarray]:
     """u = 0 and g = g_loc(μ_static(z), P) + ``rheology.seed`` at the depths ``z`` (module docstring: the start)."""
     m = scene.material
@@ -145,9 +151,8 @@ class HeapFluidityPDE(FluidityColumnPDE):
 
     @property
     def creep_velocity(self) -> float:
-        """Below it the run counts as arrested: 10 (g_ε μ2 D + uε), the creep of the floor and of the walls' sign."""
-        num, m = self.scene.numerics, self.scene.material
-        return 10.0 * (self.scene.rheology.floor * m.mu_2 * self.grid.depth + num.wall_velocity_scale)
+        """Below it the run counts as arrested (:func:`creep_velocity` of the grid's depth)."""
+        return creep_velocity(self.scene, self.grid.depth)
 
     def closed_form(self, z: np.ndarray | None = None) -> np.ndarray:
         """The local law's closed-form steady profile (the paper's column) at depths ``z`` (default the cell centres)."""

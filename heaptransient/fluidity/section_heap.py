@@ -1,8 +1,7 @@
 r"""The non-local section of a scene: :class:`HeapSectionFluidityPDE`, the fluidity law across the channel.
 
-Built from a scene with ``model=section`` and ``rheology=nonlocal`` (the scene holds it;
-:meth:`heaptransient.config.scene.Scene.check_runnable` refuses its *runs* until the run stack
-has them: build this PDE directly). What it shares:
+Built from a scene with ``model=section`` and ``rheology=nonlocal``; :func:`heaptransient.run.simulation.simulate`
+runs it (:mod:`heaptransient.run.section_fluidity_simulation`). What it shares:
 
 * with the fluidity column (:mod:`heaptransient.fluidity.heap`): the law
   (:class:`~heaptransient.theory.fluidity.FluidityLaw` of the material, ``rheology.a``, the
@@ -38,7 +37,14 @@ import numpy as np
 from heaptransient.column.grid import DepthGrid
 from heaptransient.config.scene import WALL_GRADING
 from heaptransient.errors import InputError
-from heaptransient.fluidity.heap import AIRY_LENGTHS, DEPTH_FACTOR, fluidity_depth, flux_angle, start_fluidity
+from heaptransient.fluidity.heap import (
+    AIRY_LENGTHS,
+    DEPTH_FACTOR,
+    creep_velocity,
+    fluidity_depth,
+    flux_angle,
+    start_fluidity,
+)
 from heaptransient.fluidity.section_model import SectionFluidityPDE
 from heaptransient.fluidity.section_operator import SectionFluidityOperator
 from heaptransient.section.grid import SectionGrid
@@ -151,6 +157,13 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
         super().__init__(
             op, self.scene.rheology.t0, np.tile(u0, tile), np.tile(g0, tile), velocity_scale=v_ref, fluidity_scale=g_ref
         )
+        theta = math.atan(tan_theta)
+        self.sin_theta, self.cos_theta = math.sin(theta), math.cos(theta)  # the run's acceleration bound asks them
+
+    @property
+    def creep_velocity(self) -> float:
+        """Below it the run counts as arrested: the fluidity column's level (:func:`~heaptransient.fluidity.heap.creep_velocity`) of the grid's depth."""
+        return creep_velocity(self.scene, self.grid.depth.depth)
 
     @property
     def theta_deg(self) -> float:

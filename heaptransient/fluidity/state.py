@@ -106,6 +106,11 @@ class FluidityState(FixedDrive, PDEBase):
 
     # ------------------------------------------------------------ py-pde API
     @property
+    def layer_depth(self) -> float:
+        """The grid's depth D."""
+        return self._depth
+
+    @property
     def field_grid(self) -> Any:
         """The py-pde grid of both fields."""
         return self._field_grid

@@ -16,8 +16,8 @@ writes it with h5netcdf) and :meth:`RunData.to_xarray
 A section run (``model=section``) adds the dimension and coordinate ``y`` (distance from
 the side wall, in d; ``y_m`` in m, ``y_bounds``) and stores ``u(t, y, z)``; its
 ``closed_form_u(z)`` is the column's. A non-local run (``rheology=nonlocal``) adds its
-fluidity ``g(t, z)`` (in √(g/d), a shear rate: γ̇ = μ g); its ``closed_form_u(z)`` is the
-local law's.
+fluidity ``g(t, z)`` (in √(g/d), a shear rate: γ̇ = μ g; SI 1/s); its ``closed_form_u(z)`` is the
+local law's. A non-local section has both: ``u(t, y, z)`` and ``g(t, y, z)``.
 
 Dimensionless values carry CF's ``units = "1"`` (UDUNITS would read "d" as a day and
 "g" as a gram) with ``unit`` naming the paper's unit (``"sqrt(g d)"``), ``si_units``
@@ -135,7 +135,7 @@ def _number_attrs(prefix: str, values: dict[str, Any]) -> dict[str, Any]:
 
 def _fields_title(data: RunData) -> str:
     if data.y is not None:
-        return "u(y, z, t)"
+        return "u(y, z, t)" if data.g is None else "u(y, z, t) and the fluidity g(y, z, t)"
     return "u(z, t)" if data.g is None else "u(z, t) and the fluidity g(z, t)"
 
 
@@ -187,6 +187,8 @@ def layout(data: RunData) -> Layout:
             ("y",), y * scales.factor("length"), {"long_name": "distance from the wall", "units": "m"}
         )
         variables = {"u": _variable("u", ("t", "y", "z"), data.u, scales)}
+        if data.g is not None:  # a non-local section's fluidity g(t, y, z)
+            variables["g"] = _variable("g", ("t", "y", "z"), data.g, scales)
         if data.y_faces is not None:
             faces = np.asarray(data.y_faces, dtype=float)
             variables["y_bounds"] = Variable(("y", "nv"), np.column_stack([faces[:-1], faces[1:]]), {"units": "1"})

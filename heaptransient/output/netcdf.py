@@ -139,8 +139,8 @@ def read_states_nc(path: str | Path) -> NetcdfStates:
                     f"its u is not a variable u({', '.join(dims)}) on 1-D coordinates {' and '.join(dims)}: {foreign}",
                 )
             g = np.asarray(f.variables["g"][...]) if "g" in f.variables else None
-            if g is not None and (f.variables["g"].dimensions != ("t", "z") or g.shape != u.shape):
-                raise RunFileError(path, f"its g is not a variable g(t, z) of the shape of u: {foreign}")
+            if g is not None and (f.variables["g"].dimensions != dims or g.shape != u.shape):
+                raise RunFileError(path, f"its g is not a variable g({', '.join(dims)}) of the shape of u: {foreign}")
             diagnostics = {
                 name: np.asarray(var[...])
                 for name, var in f.variables.items()

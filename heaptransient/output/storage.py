@@ -233,11 +233,11 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
     times, data = f.get("times"), f.get("data")
     if not isinstance(times, h5py.Dataset) or not isinstance(data, h5py.Dataset):
         raise RunFileError(path, f"is an HDF5 file without the datasets 'times' and 'data' of stored states: {foreign}")
-    # profiles u(z), a section's fields u(y, z) (attribute model = "section") or a non-local run's
-    # pairs (u(z), g(z)) (attribute fields = ["u", "g"]), checked below
+    # profiles u(z), a section's fields u(y, z) (attribute model = "section"), a non-local run's
+    # pairs (u(z), g(z)) (attribute fields = ["u", "g"]) or both (u(y, z), g(y, z)), checked below
     if (
         times.ndim != 1
-        or data.ndim not in (2, 3)
+        or data.ndim not in (2, 3, 4)
         or times.dtype.kind != "f"
         or data.dtype.kind != "f"
         or 0 in data.shape[1:]
@@ -255,21 +255,26 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
             raise RunFileError(path, f"its attribute {key!r} is not JSON text: {foreign}") from None
     check_format_version(path, info.get("format_version"), "states.h5")
     cells = data.shape[-1]
-    if data.ndim == 3 and info.get("fields") is not None:  # a non-local run's pairs (u, g)
+    pairs = data.ndim >= 3 and info.get("fields") is not None
+    if pairs:  # a non-local run's pairs (u, g)
         if info["fields"] != list(PAIR_FIELDS) or data.shape[1] != len(PAIR_FIELDS):
             raise RunFileError(
                 path,
                 f"holds 'data' {data.shape} with the fields {info['fields']!r}, not the pairs "
                 f"{list(PAIR_FIELDS)} of a non-local run: {foreign}",
             )
-    elif data.ndim == 3:
-        across = info.get("y")
+    if data.ndim - pairs == 3:  # fields on the section's (y, z): N_y the second-last axis
+        across, count = info.get("y"), data.shape[-2]
         if info.get("model") != "section" or not (
-            isinstance(across, list) and len(across) == data.shape[1] and all(is_number(v) for v in across)
+            isinstance(across, list) and len(across) == count and all(is_number(v) for v in across)
         ):
             raise RunFileError(
-                path, f"holds 'data' {data.shape} without the {data.shape[1]} positions 'y' of a section: {foreign}"
+                path, f"holds 'data' {data.shape} without the {count} positions 'y' of a section: {foreign}"
             )
+    elif data.ndim - pairs != 2:
+        raise RunFileError(
+            path, f"holds 'data' {data.shape}: a 4-D 'data' holds a non-local section's pairs (u, g) only: {foreign}"
+        )
 
     def numbers(value: Any) -> bool:
         return isinstance(value, list) and len(value) == cells and all(is_number(v) for v in value)

@@ -73,14 +73,15 @@ class Plan(Protocol):
 
 
 def solver_options(eq: Any, numerics: Any) -> dict[str, Any]:
-    """The py-pde solver of the column ``eq`` and its settings: ``heap-fluidity`` (the non-local column),
+    """The py-pde solver of the column ``eq`` and its settings: ``heap-fluidity`` (the non-local column or section),
     ``heap-section`` (the cross-channel section),
     ``heap-fed`` (moving surface), ``heap-exact`` or ``heap-implicit``."""
     tolerances = {"rtol": numerics.rtol, "atol": numerics.atol}
-    from heaptransient.fluidity.model import FluidityColumnPDE
+    from heaptransient.fluidity import model  # noqa: F401  (registers "heap-fluidity")
+    from heaptransient.fluidity.state import FluidityState
     from heaptransient.section.model import SectionPDE
 
-    if isinstance(eq, FluidityColumnPDE):
+    if isinstance(eq, FluidityState):  # the fluidity column or section
         return {"solver": "heap-fluidity", "method": numerics.method, **tolerances}
     if isinstance(eq, SectionPDE):
         from heaptransient.section import solver  # noqa: F401  (registers "heap-section")

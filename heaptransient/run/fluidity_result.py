@@ -66,23 +66,27 @@ class FluidityResult(Result):
             "h_on_h_stop_line": th.depth_line,
         }
 
+    def rheology_summary(self) -> dict[str, Any]:
+        """The law the run used (the scene's ``rheology``)."""
+        rh = self.scene.rheology
+        return {
+            "law": rh.law,
+            "a": rh.a,
+            "t0": rh.t0,
+            "variant": rh.variant,
+            "surface": rh.surface,
+            "bottom": rh.bottom,
+            "seed": rh.seed,
+            "floor": rh.floor,
+        }  # fmt: skip
+
     def summary(self) -> dict[str, Any]:
         """A JSON-ready dict: the column's keys and the non-local ones (module docstring)."""
         cf, fin, s, eq = self.closed_form, self.final, self.scene, self.pde
-        rh = s.rheology
         return {
             **self.status_entries(),
             "model": "column",
-            "rheology": {
-                "law": rh.law,
-                "a": rh.a,
-                "t0": rh.t0,
-                "variant": rh.variant,
-                "surface": rh.surface,
-                "bottom": rh.bottom,
-                "seed": rh.seed,
-                "floor": rh.floor,
-            },  # fmt: skip
+            "rheology": self.rheology_summary(),
             "theta_deg": eq.theta_deg,
             "theta_source": eq.theta_source,
             "theta_search": {"local_theta_deg": cf.theta_deg, "steady_solves": eq.steady_solves},

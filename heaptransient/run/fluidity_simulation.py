@@ -53,16 +53,15 @@ class FluidityRunMonitor(FixedRunMonitor):
 
     def __init__(self, eq: Any, y_start: np.ndarray, t_start: float = 0.0) -> None:
         self._y = np.ravel(y_start)
-        n = eq.grid.cells
-        self._bound = eq.operator.law.mu_2 * eq.grid.depth
-        super().__init__(eq, self._y[:n], t_start, creep=eq.creep_velocity)
+        self._n = eq.cells // 2  # the velocities: the first half of y
+        self._bound = eq.operator.law.mu_2 * eq.layer_depth
+        super().__init__(eq, self._y[: self._n], t_start, creep=eq.creep_velocity)
 
     def _flow_speed(self, u: np.ndarray, g: np.ndarray) -> float:
         return min(float(np.max(np.abs(u))), self._bound * max(float(np.max(g)), 0.0))
 
     def speed(self, u: np.ndarray) -> float:
-        n = self.eq.grid.cells
-        return self._flow_speed(u, self._y[n : 2 * n])
+        return self._flow_speed(u, self._y[self._n :])
 
     def final_speed(self, result: Any) -> float:
         return self._flow_speed(result.u[-1], result.g[-1])
@@ -78,20 +77,23 @@ class FluidityRunMonitor(FixedRunMonitor):
         if "h_stop" in th:  # an incline without walls
             h_stop = th["h_stop"]
             limit = "none" if h_stop is None else f"{h_stop:.4g}"
-            return f"{flows}: the layer (h = {eq.grid.depth:.4g}) is not thicker than its h_stop = {limit}"
+            return f"{flows}: the layer (h = {eq.layer_depth:.4g}) is not thicker than its h_stop = {limit}"
         return (
             f"{flows}: θ = {eq.theta_deg:.4g}° is below its flow threshold θc = {th['theta_c_deg']:.4g}° "
             f"(h_c = {th['h_c']:.4g}; thresholds in the summary)"
         )
 
     def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None:
-        n = self.eq.grid.cells
+        n = self._n
         self._y = np.ravel(y1)
         return super().__call__(np.ravel(y0)[:n], t0, self._y[:n], t1)
 
     def surface_acceleration(self, u: np.ndarray, t: float) -> float:
-        """dV_surf/dt of the state last seen: the surface value of M⁻¹F's velocity rows."""
+        """dV_surf/dt of the state last seen: :meth:`surface_value` of M⁻¹F's velocity rows."""
         eq: Any = self.eq
-        n = eq.grid.cells
-        rate = eq.rate(self._y, t)[:n] / eq.mass[:n]
-        return float(eq.grid.surface_value(rate))
+        n = self._n
+        return self.surface_value(eq.rate(self._y, t)[:n] / eq.mass[:n])
+
+    def surface_value(self, values: np.ndarray) -> float:
+        """The surface value of cell values on the velocity's cells (the column's extrapolation to z = 0)."""
+        return float(self.eq.grid.surface_value(values))

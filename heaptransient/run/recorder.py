@@ -14,6 +14,9 @@ then sees each row. What a profile and a diagnostics row are depends on the colu
 * a section (:class:`heaptransient.run.section_simulation.SectionRecorder`): the profile is
   the field u(y, z) on its own py-pde grid, diagnosed state by state
   (:func:`heaptransient.run.section_diagnostics.diagnose_rows`).
+* a non-local column or section (:class:`heaptransient.run.fluidity_simulation.FluidityRecorder`,
+  :class:`heaptransient.run.section_fluidity_simulation.SectionFluidityRecorder`): the profile
+  is the pair (u, g) as a :class:`pde.FieldCollection`, diagnosed state by state.
 * a moving surface (:class:`heaptransient.run.fed_simulation.FedRecorder`): the
   profile is u on the run's fixed output depths (zero below the bottom of a thinner
   layer), each state diagnosed as it comes (``block = 1``: the CSV row and the

@@ -44,7 +44,16 @@ import numpy.typing as npt
 
 from heaptransient.section.across import centre_value, wall_value
 
-__all__ = ["FIELDS", "centre_value", "diagnose", "diagnose_rows", "diagnose_state", "profiles_across", "wall_value"]
+__all__ = [
+    "FIELDS",
+    "centre_value",
+    "diagnose",
+    "diagnose_rows",
+    "diagnose_state",
+    "profiles_across",
+    "section_scalars",
+    "wall_value",
+]
 
 FIELDS = (
     "v_surf",
@@ -78,10 +87,21 @@ def profiles_across(eq: Any, u: npt.ArrayLike) -> dict[str, np.ndarray]:
 
 def diagnose_state(eq: Any, u: npt.ArrayLike) -> dict[str, float]:
     """All scalar diagnostics (:data:`FIELDS`) of one state u of the section ``eq``."""
-    grid, phi = eq.grid, eq.phi
     v = np.asarray(u, dtype=float).ravel()
-    across = profiles_across(eq, v)
-    power = eq.operator.power(v)
+    return section_scalars(eq.grid, eq.phi, v, profiles_across(eq, v), eq.operator.power(v), eq.flux(v), eq.residual(v))
+
+
+def section_scalars(
+    grid: Any,
+    phi: float,
+    v: np.ndarray,
+    across: dict[str, np.ndarray],
+    power: dict[str, float],
+    flux: float,
+    residual: float,
+) -> dict[str, float]:
+    """:data:`FIELDS` from a state's field u (flat), its profiles across (:func:`profiles_across`'s keys),
+    its energy terms (``gravity``, ``bulk``, ``wall``), flux and residual: what either law's section reports."""
     span = grid.span
     gravity, bulk = power["gravity"] / span, power["bulk"] / span
     wall = power["wall"] / span + 0.0  # no Coulomb wall: −0.0 becomes 0
@@ -96,7 +116,7 @@ def diagnose_state(eq: Any, u: npt.ArrayLike) -> dict[str, float]:
 
     return {
         "v_surf": centre_value(grid, across["v_surf"]),
-        "q": eq.flux(v),
+        "q": flux,
         "h": layer(centre_value(grid, across["h"])),
         "v_wall": 0.0 if noslip else wall_value(grid, across["v_surf"]),
         "h_wall": layer(wall_value(grid, across["h"])),
@@ -108,7 +128,7 @@ def diagnose_state(eq: Any, u: npt.ArrayLike) -> dict[str, float]:
         "wall_dissipation": wall,
         "wall_share": wall / dissipation if dissipation > 0 else 0.0,
         "gravity_power": gravity,
-        "residual": eq.residual(v),
+        "residual": residual,
     }
 
 

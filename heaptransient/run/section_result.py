@@ -72,14 +72,17 @@ class SectionResult(Result):
 
     def summary(self) -> dict[str, Any]:
         """A JSON-ready dict: the column's keys (centre line, width-averaged q) and the section's (module docstring)."""
+        return self.section_summary(profiles_across(self.pde, self.u[-1]), self.pde.column.steady.theta_deg)
+
+    def section_summary(self, across: dict[str, np.ndarray], column_theta_deg: float) -> dict[str, Any]:
+        """:meth:`summary` from the final state's profiles across (``y``, ``v_surf``, ``h``, ``h_yield``) and the column's θ."""
         cf, fin, s, eq = self.closed_form, self.final, self.scene, self.pde
-        across = profiles_across(eq, self.u[-1])
         return {
             **self.status_entries(),
             "model": "section",
             "theta_deg": eq.theta_deg,
             "theta_source": eq.theta_source,
-            "theta_search": {"column_theta_deg": eq.column.steady.theta_deg, "steady_solves": eq.steady_solves},
+            "theta_search": {"column_theta_deg": column_theta_deg, "steady_solves": eq.steady_solves},
             "width": s.width,
             "wall": s.channel.wall,
             "bottom": s.bottom.depth,

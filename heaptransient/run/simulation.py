@@ -22,6 +22,7 @@ import numpy as np
 
 from heaptransient.column.model import HeapFlowPDE
 from heaptransient.fluidity.heap import HeapFluidityPDE
+from heaptransient.fluidity.section_heap import HeapSectionFluidityPDE
 from heaptransient.run import events, status
 from heaptransient.run.driver import Phase, drive, first_dt, solver_options
 from heaptransient.run.fluidity_result import FluidityResult
@@ -29,6 +30,8 @@ from heaptransient.run.fluidity_simulation import FluidityRecorder, FluidityRunM
 from heaptransient.run.landings import StoredTimes
 from heaptransient.run.recorder import FixedRecorder
 from heaptransient.run.result import FedResult, Result
+from heaptransient.run.section_fluidity_result import SectionFluidityResult
+from heaptransient.run.section_fluidity_simulation import SectionFluidityRecorder, SectionFluidityRunMonitor
 from heaptransient.run.section_result import SectionResult
 from heaptransient.run.section_simulation import SectionRecorder, SectionRunMonitor
 from heaptransient.run.steady_stop import SteadyStop
@@ -56,7 +59,7 @@ def simulate(
     checkpoint: Callable[[dict[str, Any]], None] | None = None,
     progress: bool = False,
     prepared: tuple[FeedSchedule, FedColumnPDE, DepthGrid] | None = None,
-    eq: HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE | None = None,
+    eq: HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE | HeapSectionFluidityPDE | None = None,
     state: Any = None,
     t_start: float = 0.0,
     solver_state: dict[str, Any] | None = None,
@@ -118,7 +121,7 @@ def simulate(
         eq = _column_of(scene)
     if resume is not None:
         snapshot, history = resume
-        if isinstance(eq, HeapFluidityPDE):  # its snapshot holds the pair (u, g)
+        if getattr(eq, "nonlocal_law", False):  # its snapshot holds the pair (u, g)
             state = eq.make_state(snapshot["u"], snapshot["g"])
         else:
             state = eq.make_state(snapshot["u"])
@@ -136,22 +139,23 @@ def simulate(
     (outcome,), wall = drive(plan)
     final, solver_info = outcome.final, outcome.info
     times, series = plan.recorder.arrays()
-    z = eq.grid.depth.centres if isinstance(eq, HeapSectionPDE) else eq.grid.centres
+    z = eq.grid.depth.centres if isinstance(eq, (HeapSectionPDE, HeapSectionFluidityPDE)) else eq.grid.centres
     if t_start <= 0 and not len(storage):
         u = final.data[None, ...]
     else:
-        values = final.data.size  # a section's states are (N_y, N_z) fields, a fluidity column's (u, g) pairs
+        values = final.data.size  # a section's states are (N_y, N_z) fields, a non-local run's (u, g) pairs
         u = _stored_profiles(storage, values, t_start, None if history is None else history[2], last_stored)
         u = u.reshape(-1, *final.data.shape)
     g = None
-    if isinstance(eq, HeapFluidityPDE):
+    if getattr(eq, "nonlocal_law", False):
         u, g = u[:, 0], u[:, 1]
     if history is not None:
         h_times, h_series, _ = history
         times = np.concatenate([h_times, times])
         series = {k: np.concatenate([np.asarray(h_series[k]), v]) for k, v in series.items()}
-    if isinstance(eq, HeapFluidityPDE):
-        result: Result = FluidityResult(
+    if getattr(eq, "nonlocal_law", False):
+        nonlocal_kind = SectionFluidityResult if isinstance(eq, HeapSectionFluidityPDE) else FluidityResult
+        result: Result = nonlocal_kind(
             scene, eq, times, z, u, series, "unfinished", storage, solver_info, wall_time=wall, g=g
         )
     else:
@@ -165,11 +169,10 @@ def simulate(
     return result
 
 
-def _column_of(scene: Scene) -> HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE:
-    """The fixed-surface column a scene runs: the local column, the section or the non-local fluidity column."""
-    scene.check_runnable()
+def _column_of(scene: Scene) -> HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE | HeapSectionFluidityPDE:
+    """The fixed-surface column a scene runs: the local column or section, or the non-local fluidity column or section."""
     if scene.rheology.nonlocal_law:
-        return HeapFluidityPDE(scene)
+        return HeapSectionFluidityPDE(scene) if scene.numerics.model == "section" else HeapFluidityPDE(scene)
     if scene.numerics.model == "section":
         return HeapSectionPDE(scene)
     return HeapFlowPDE(scene)
@@ -180,7 +183,7 @@ class _FixedPlan:
 
     def __init__(
         self,
-        eq: HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE,
+        eq: HeapFlowPDE | HeapSectionPDE | HeapFluidityPDE | HeapSectionFluidityPDE,
         state: Any,
         t_start: float,
         storage: StorageBase,
@@ -201,9 +204,12 @@ class _FixedPlan:
         def interrupts() -> FixedInterrupts:  # one stateful interrupt object per tracker
             return FixedInterrupts(at_start)
 
-        if isinstance(eq, HeapFluidityPDE):
-            self.recorder: FixedRecorder = FluidityRecorder(eq, interrupts(), storage)
-            self.monitor: events.FixedRunMonitor = FluidityRunMonitor(eq, state.data, t_start)
+        if isinstance(eq, HeapSectionFluidityPDE):
+            self.recorder: FixedRecorder = SectionFluidityRecorder(eq, interrupts(), storage)
+            self.monitor: events.FixedRunMonitor = SectionFluidityRunMonitor(eq, state.data, t_start)
+        elif isinstance(eq, HeapFluidityPDE):
+            self.recorder = FluidityRecorder(eq, interrupts(), storage)
+            self.monitor = FluidityRunMonitor(eq, state.data, t_start)
         elif isinstance(eq, HeapSectionPDE):
             self.recorder = SectionRecorder(eq, interrupts(), storage)
             self.monitor = SectionRunMonitor(eq, state.data, t_start)

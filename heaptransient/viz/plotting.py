@@ -484,9 +484,12 @@ def fluidity_profile_figure(data: RunData, n_snapshots: int = 8) -> Figure:
 
 
 # ------------------------------------------------------------ a section run
-def full_channel(data: RunData, index: int = -1) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(y faces, y centres, u of stored state ``index``) across the whole channel: a half-channel run mirrored about y = W/2."""
-    u = np.asarray(data.u[index], dtype=float)
+def full_channel(data: RunData, index: int = -1, field: Any = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(y faces, y centres, u of stored state ``index``) across the whole channel: a half-channel run mirrored about y = W/2.
+
+    ``field``: the stored fields to take instead of ``data.u`` (a non-local section's ``data.g``).
+    """
+    u = np.asarray((data.u if field is None else field)[index], dtype=float)
     y = np.asarray(data.y, dtype=float)
     faces = np.asarray(data.y_faces, dtype=float) if data.y_faces is not None else None
     width = data.scene.get("channel", {}).get("width")
@@ -515,7 +518,7 @@ def column_label(data: RunData) -> str:
     """What the 1-D column's closed form beside a section is: the same walls, or (no-slip walls) only for scale."""
     if data.scene.get("channel", {}).get("wall") == "noslip":
         return "1-D column, smooth Coulomb walls (for scale)"
-    return "1-D column (closed form)"
+    return "1-D column (closed form)" if data.g is None else "1-D column, local μ(I) law (closed form)"
 
 
 def draw_depth_lines(ax: Axes, data: RunData, across: dict[str, Any], y: np.ndarray, when: str = "") -> None:
@@ -523,7 +526,8 @@ def draw_depth_lines(ax: Axes, data: RunData, across: dict[str, Any], y: np.ndar
     if across.get("h"):
         ax.plot(y, _mirror(across["h"], data), color="w", lw=1.2, label=f"flowing depth h(y){when}")
     if across.get("h_yield"):
-        label = f"yield surface |τ| = μs P{when} (regularised)"
+        nonlocal_law = data.g is not None  # the same criterion: the static depth, below which the layer creeps
+        label = f"static depth μ = μs{when}" if nonlocal_law else f"yield surface |τ| = μs P{when} (regularised)"
         ax.plot(y, _mirror(across["h_yield"], data), color="w", lw=1.0, ls=":", label=label)
     if across.get("h") or across.get("h_yield"):
         ax.legend(fontsize=7, loc="lower right")
@@ -532,7 +536,9 @@ def draw_depth_lines(ax: Axes, data: RunData, across: dict[str, Any], y: np.ndar
 def section_figure(data: RunData) -> Figure:
     """The plot of a section run (module docstring): the cross-section, V_surf(y), the centre and wall profiles."""
     plt = _pyplot()
-    fig, (ax_map, ax_v, ax_u) = plt.subplots(3, 1, figsize=(6.0, 9.0), gridspec_kw={"hspace": 0.45})
+    rows = 3 if data.g is None else 4  # a non-local section: its fluidity's map too
+    fig, axes = plt.subplots(rows, 1, figsize=(6.0, 3.0 * rows), gridspec_kw={"hspace": 0.45})
+    ax_map, ax_v, ax_u = axes[0], axes[-2], axes[-1]
     y_faces, y, u = full_channel(data)
     z = np.asarray(data.z, dtype=float)
     z_faces = np.asarray(data.z_faces, dtype=float) if data.z_faces is not None else _faces_of(z)
@@ -544,6 +550,8 @@ def section_figure(data: RunData) -> Figure:
     ax_map.set_xlabel("y*  (across the channel, d)")
     ax_map.set_ylabel("z*  (depth, d)")
     _title(ax_map, data, "cross-section u(y, z), last state")
+    if data.g is not None:
+        draw_fluidity_map(fig, axes[1], data, y_faces, z_faces, across, y)
     v_column = data.closed_form.get("v_surf")
     if across.get("v_surf"):
         ax_v.plot(y, _mirror(across["v_surf"], data), color="C0", lw=1.5, marker=".", label="section V_surf(y)")
@@ -565,6 +573,31 @@ def section_figure(data: RunData) -> Figure:
     ax_u.set_ylabel("z*")
     ax_u.legend(fontsize=7, loc="lower right")
     return fig
+
+
+def draw_fluidity_map(
+    fig: Figure,
+    ax: Axes,
+    data: RunData,
+    y_faces: np.ndarray,
+    z_faces: np.ndarray,
+    across: dict[str, Any],
+    y: np.ndarray,
+) -> None:
+    """log10 of a non-local section's last fluidity g(y, z) (in √(g/d); γ̇ = μ g), with its depth lines.
+
+    The fluidity falls by decades below the flowing layer (the creep tail): a log scale shows it; values
+    at or below 1e-12 (the law's floor, or a collapsed g) are clipped there.
+    """
+    _, _, g = full_channel(data, field=data.g)
+    log_g = np.log10(np.maximum(g, 1e-12))
+    mesh = ax.pcolormesh(y_faces, z_faces, log_g.T, shading="flat", cmap="magma")
+    fig.colorbar(mesh, ax=ax, label="log10 g*  (g* = g / √(g/d))")
+    draw_depth_lines(ax, data, across, y)
+    ax.set_ylim(z_faces[-1], 0.0)
+    ax.set_xlabel("y*  (across the channel, d)")
+    ax.set_ylabel("z*  (depth, d)")
+    ax.set_title("fluidity log10 g(y, z), last state", fontsize=9)
 
 
 MAKERS = {

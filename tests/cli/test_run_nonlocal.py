@@ -111,7 +111,7 @@ def test_width_inf_runs_an_incline_without_side_walls(tmp_path):
 
 @pytest.mark.parametrize("case", [c for c in CASES if c.what.startswith("non-local")], ids=lambda c: c.what)
 def test_a_refused_non_local_scene_writes_nothing(case, tmp_path):
-    """Negative A, t0 ≤ 0, exact yield, the section, a feed: one line naming the field, exit 2, no file made."""
+    """Negative A, t0 ≤ 0, exact yield, the section's unknown wall condition, a feed: one line naming the field, exit 2, no file made."""
     work = tmp_path / "work"
     work.mkdir()
     status, out, err, _ = run_case(case, work, tmp_path / "templates")

@@ -84,18 +84,12 @@ def _scene(**kw):
     return Scene().with_overrides(model="section", rheology="nonlocal", width=19, cells=30, cells_y=8, **kw)
 
 
-def test_the_scene_holds_a_nonlocal_section_but_a_run_refuses_it():
-    """The PDE is built from the scene; :meth:`Scene.check_runnable` (called by simulate, rundirs, sweep) refuses the run."""
+def test_the_scene_holds_a_nonlocal_section_and_its_wall_condition():
+    """The PDE is built from the scene with its fluidity wall condition (its runs: tests/run/test_section_fluidity_simulation.py)."""
     scene = _scene(angle=24.0, fluidity_wall="dirichlet")
     assert scene.rheology.wall == "dirichlet"
     eq = HeapSectionFluidityPDE(scene)
     assert eq.operator.wall_g == "dirichlet" and eq.grid.shape == (4, 30) and eq.theta_deg == pytest.approx(24.0)
-    with pytest.raises(SceneError, match="numerics.model = 'section'.*model=column"):
-        scene.check_runnable()
-    from heaptransient.run.simulation import simulate
-
-    with pytest.raises(SceneError, match="numerics.model"):
-        simulate(scene)
     with pytest.raises(SceneError, match="rheology.wall = 'robin'"):
         _scene(fluidity_wall="robin")
 

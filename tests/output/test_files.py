@@ -482,3 +482,40 @@ def test_stored_pairs_that_are_not_a_non_local_run_s_u_and_g_are_refused(tmp_pat
         read_states(path)
     message = str(info.value)
     assert message.startswith(f"{path}: ") and "\n" not in message and "['u', 'g'] of a non-local run" in message
+
+
+@pytest.mark.parametrize(
+    ("attrs", "shape", "says"),
+    [
+        ({"fields": ["u", "g"]}, (3, 2, 2, 4), "positions 'y' of a section"),  # no y: not a section's pairs
+        ({"fields": ["u", "g"], "model": "section", "y": [1.0, 2.0, 3.0]}, (3, 2, 2, 4), "positions 'y'"),
+        ({"model": "section", "y": [1.0, 2.0]}, (3, 2, 2, 4), "non-local section's pairs (u, g) only"),
+    ],
+    ids=["pairs-without-y", "y-of-another-count", "4-D-without-fields"],
+)
+def test_4d_states_must_be_a_non_local_section_s_pairs(tmp_path, attrs, shape, says):
+    """A states.h5 of 4-D data holds (u, g) on a section's (y, z): the fields named, the y positions one per column."""
+    from heaptransient.output.storage import read_states
+
+    path = tmp_path / "states.h5"
+    with h5py.File(path, "w") as f:
+        f["times"], f["data"] = np.arange(3.0), np.zeros(shape)
+        f.attrs["z"] = json.dumps([0.5, 1.5, 2.5, 3.5])
+        for key, value in attrs.items():
+            f.attrs[key] = json.dumps(value)
+    with pytest.raises(RunFileError) as info:
+        read_states(path)
+    message = str(info.value)
+    assert message.startswith(f"{path}: ") and "\n" not in message and says in message
+
+
+def test_a_non_local_section_s_pairs_are_read(tmp_path):
+    from heaptransient.output.storage import read_states
+
+    path = tmp_path / "states.h5"
+    data = np.arange(48.0).reshape(3, 2, 2, 4)
+    with h5py.File(path, "w") as f:
+        f["times"], f["data"] = np.arange(3.0), data
+        f.attrs["z"], f.attrs["y"] = json.dumps([0.5, 1.5, 2.5, 3.5]), json.dumps([1.0, 3.0])
+        f.attrs["fields"], f.attrs["model"] = json.dumps(["u", "g"]), json.dumps("section")
+    np.testing.assert_array_equal(read_states(path).u, data)

@@ -56,3 +56,39 @@ def test_the_animation_of_a_section_shows_it_filling_from_rest(data, tmp_path):
         frames = [np.asarray(frame.convert("RGB"), dtype=float) for frame in ImageSequence.Iterator(gif)]
     assert len(frames) == 4
     assert np.abs(frames[-1] - frames[0]).mean() > 1.0  # the heat map and V_surf(y) change from rest to flow
+
+
+NONLOCAL = SCENE.with_overrides(rheology="nonlocal", eps=1e-7, t_end=200)
+
+
+@pytest.fixture(scope="module")
+def nonlocal_data():
+    return RunData.from_result(simulate(NONLOCAL))
+
+
+def test_the_non_local_section_s_figure_adds_its_fluidity_on_a_log_scale(nonlocal_data):
+    """u(y, z), log10 g(y, z), V_surf(y), the profiles: labelled with what they show and in which unit."""
+    import matplotlib.pyplot as plt
+
+    from heaptransient.viz.plotting import section_figure
+
+    fig = section_figure(nonlocal_data)
+    try:
+        labels = [ax.get_ylabel() for ax in fig.axes]
+        assert "log10 g*  (g* = g / √(g/d))" in labels and "u*  (√(gd))" in labels  # the two colour bars
+        titles = [ax.get_title() for ax in fig.axes]
+        assert any("fluidity log10 g(y, z)" in t for t in titles)
+        mesh = next(ax for ax in fig.axes if "fluidity" in ax.get_title()).collections[0]
+        _, _, g = full_channel(nonlocal_data, field=nonlocal_data.g)
+        np.testing.assert_allclose(np.asarray(mesh.get_array()).reshape(g.T.shape), np.log10(np.maximum(g, 1e-12)).T)
+        legends = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+        assert "static depth μ = μs" in legends and "1-D column, local μ(I) law (closed form)" in legends
+    finally:
+        plt.close(fig)
+
+
+def test_the_animation_of_a_non_local_section_runs(nonlocal_data, tmp_path):
+    from heaptransient.viz.animate import animate_run
+
+    out = animate_run(nonlocal_data, tmp_path / "nl.gif", fmt="gif", max_frames=3, dpi=40)
+    assert out.stat().st_size > 3_000
