@@ -59,10 +59,32 @@ def fluidity_depth(scene: Any, law: FluidityLaw, tan_theta: float) -> float:
     return DEPTH_FACTOR * z0 + AIRY_LENGTHS * airy
 
 
+SECTION_WALL_EPS = 1e-5
+r"""uε of a non-local section's Coulomb walls when ``numerics.wall_eps`` is unset (:func:`wall_sign_scale`)."""
+
+
+def wall_sign_scale(scene: Any) -> float:
+    r"""uε of the walls' regularised sign s(u) = u/√(u² + uε²) in a non-local run: ``numerics.wall_eps`` if given.
+
+    Unset, the column takes the local law's (``numerics.wall_velocity_scale``: γ̇ε, 1e-7), and the
+    section :data:`SECTION_WALL_EPS`. Why the section differs: there the wall's stress μw P s(u)
+    enters the stress ratio μ of the wall cells, so the fluidity's source switches with s(u) as each
+    wall cell starts to slide — with uε = 1e-7 a run from rest (W* = 57, 24.52°, 200 × 12 cells)
+    took 887 steps to t* = 20, 302 rejected, 152 s; 583/154 at 1e-6, 338/16 at 1e-5, 307/5 at 1e-4
+    (the column: 311/6). The steady state moves by what the sign's width allows: from 1e-7 to 1e-5,
+    V_surf by 1e-6 (relative, centre and wall), q by 3.7e-6, the creep length by 5e-4 — below the
+    run's rtol = 1e-4. (Where the section's g-source does not see the wall stress, in the column, μ
+    is the depth's only.)
+    """
+    num = scene.numerics
+    if num.wall_eps is not None or num.model != "section":
+        return float(num.wall_velocity_scale)
+    return SECTION_WALL_EPS
+
+
 def creep_velocity(scene: Any, depth: float) -> float:
     """Below it a run counts as arrested: 10 (g_ε μ2 D + uε), the creep of the floor and of the walls' sign (D = ``depth``)."""
-    num, m = scene.numerics, scene.material
-    return 10.0 * (scene.rheology.floor * m.mu_2 * depth + num.wall_velocity_scale)
+    return 10.0 * (scene.rheology.floor * scene.material.mu_2 * depth + wall_sign_scale(scene))
 
 
 def start_fluidity(scene: Any, law: FluidityLaw, z: np.ndarray, tan_theta: float) -> tuple[np.ndarray, np.ndarray]:

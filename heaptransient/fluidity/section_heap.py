@@ -16,7 +16,8 @@ runs it (:mod:`heaptransient.run.section_fluidity_simulation`). What it shares:
 * with the local section (:mod:`heaptransient.section.heap`): the (y, z) grid
   (``numerics.section_cells_y`` cells graded towards the walls,
   :data:`~heaptransient.config.scene.WALL_GRADING`; the half channel when ``numerics.half``), the
-  walls (``channel.wall``: Coulomb, μw and uε = ``numerics.wall_velocity_scale``, or no slip).
+  walls (``channel.wall``: Coulomb with μw and uε = :func:`~heaptransient.fluidity.heap.wall_sign_scale`, 1e-5
+  unless ``numerics.wall_eps`` is given; or no slip).
 
 New here: the fluidity's condition at the walls, ``rheology.wall`` (``fluidity_wall=neumann|dirichlet``).
 
@@ -44,6 +45,7 @@ from heaptransient.fluidity.heap import (
     fluidity_depth,
     flux_angle,
     start_fluidity,
+    wall_sign_scale,
 )
 from heaptransient.fluidity.section_model import SectionFluidityPDE
 from heaptransient.fluidity.section_operator import SectionFluidityOperator
@@ -141,7 +143,7 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
         scene, m, rh = self.scene, self.scene.material, self.scene.rheology
         bottom = rh.bottom if scene.bottom.depth is not None else "dirichlet"  # a pile's grid bottom is static bed
         return SectionFluidityOperator(
-            self.section_grid, m.phi, tan_theta, self.law, rh.floor, m.mu_w, scene.numerics.wall_velocity_scale,
+            self.section_grid, m.phi, tan_theta, self.law, rh.floor, m.mu_w, wall_sign_scale(scene),
             surface=rh.surface, bottom=bottom, wall_g=rh.wall,
         )  # fmt: skip
 

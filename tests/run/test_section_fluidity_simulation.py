@@ -130,8 +130,10 @@ def test_the_arrest_is_judged_by_the_flow_the_fluidity_allows_on_the_centre_line
 def test_a_pile_below_the_threshold_arrests_with_the_fluidity_s_note():
     """W* = 19 at 21.8° from rest (the local law flows there; the fluidity column's θc = 22.3°): the seed's fluidity
     decays, the run ends arrested, and the note says why in the non-local law's terms (not the regularisation's)."""
+    # uε = 1e-7: a stopped pile's walls creep at a few uε, and the fluidity that creep needs stays (1e-3 of the seed's
+    # at the section's default uε = 1e-5); the collapse by 1e5 below is the law's, seen when the walls' sign is sharp
     scene = Scene(name="below").with_overrides(
-        model="section", rheology="nonlocal", width=19, angle=21.8, cells=16, cells_y=12, grid_depth=15
+        model="section", rheology="nonlocal", width=19, angle=21.8, cells=16, cells_y=12, grid_depth=15, wall_eps=1e-7
     )
     result = simulate(scene)
     assert result.status == "arrested" and result.t_arrest > 0 and result.t_steady is None
