@@ -184,8 +184,8 @@ def w57():
     """W* = 57 at the fluidity column's θ(Q* = 31.5): the column and the half section (100 × 6 cells), both steady."""
     column = HeapFluidityPDE(Scene().with_overrides(rheology="nonlocal", width=57, flux=31.5, cells=100))
     yc, _ = column.steady_state()
-    scene = Scene().with_overrides(
-        model="section", rheology="nonlocal", width=57, angle=column.theta_deg, cells=100, cells_y=12
+    scene = Scene().with_overrides(  # the column's walls' sign scale (the section's default is wider): like for like
+        model="section", rheology="nonlocal", width=57, angle=column.theta_deg, cells=100, cells_y=12, wall_eps=1e-7
     )
     section = HeapSectionFluidityPDE(scene)
     ys, _ = section.steady_state()
@@ -202,7 +202,7 @@ def test_w57_width_averaged_stress_is_the_columns_statics(w57):
     sigma = op.face_fluxes(u, g)["sigma"][on_z].reshape(eq.grid.shape)
     faces = eq.grid.depth.faces[1:]
     ratio = -np.sum(eq.grid.y_widths[:, None] * sigma, axis=0) / eq.grid.span / (op.phi * op.cos * faces)
-    sliding = eq.velocity(y)[0] > 1e3 * eq.scene.numerics.wall_velocity_scale
+    sliding = eq.velocity(y)[0] > 1e3 * op.wall_eps
     assert sliding[: np.searchsorted(faces, 35.0)].all()  # the walls slide below the column's z0 ≈ 26.7
     expected = op.tan_theta - m.mu_w * faces / 57.0
     np.testing.assert_allclose(ratio[sliding], expected[sliding], rtol=0, atol=1e-8)
