@@ -40,6 +40,17 @@ SECTION_EPS_HAT = 2e-3
 """The section scenarios' γ̇ε relative to the column's mean shear rate V_col/h_col at their (W*, Q*)."""
 
 
+def surface_across(result: Any) -> tuple[Any, Any]:
+    """(y/W, V*_surf) over the whole channel of a section Result (the half channel mirrored)."""
+    import numpy as np
+
+    row = result.summary()["across"]
+    y, v = np.asarray(row["y"]) / result.scene.width, np.asarray(row["v_surf"])
+    if result.pde.grid.symmetric:
+        y, v = np.concatenate([y, 1.0 - y[::-1]]), np.concatenate([v, v[::-1]])
+    return y, v
+
+
 def section_scene(name: str, width: float, flux: float, cells_y: int = 24) -> Any:
     """The section scene of the scenario scripts at (W*, Q*): a coarse grid (48 cells in depth, ``cells_y``
     across, the grid 2.5 closed-form depths deep) and γ̇ε = :data:`SECTION_EPS_HAT` · V_col/h_col, the

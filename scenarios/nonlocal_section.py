@@ -29,7 +29,7 @@ then the run), on the shared 2-core machine.
 import sys
 
 from heaptransient import simulate
-from heaptransient.scenarios import plot_result, script, section_scene
+from heaptransient.scenarios import plot_result, script, section_scene, surface_across
 
 WIDTH, FLUX = 57.0, 31.5
 GRID = {"cells": 48, "cells_y": 16}
@@ -50,17 +50,6 @@ def main(**overrides):
 def main_all(**overrides):
     """Run both SCENES; returns their Results (local first)."""
     return [simulate(s.with_overrides(**overrides)) for s in SCENES]
-
-
-def across(result):
-    """(y/W, V*_surf) over the whole channel of a section Result (the half channel mirrored)."""
-    import numpy as np
-
-    row = result.summary()["across"]
-    y, v = np.asarray(row["y"]) / result.scene.width, np.asarray(row["v_surf"])
-    if result.pde.grid.symmetric:
-        y, v = np.concatenate([y, 1.0 - y[::-1]]), np.concatenate([v, v[::-1]])
-    return y, v
 
 
 def centre_line(result):
@@ -88,7 +77,7 @@ def plot(results, out_dir):
 
     with scenario_figure(out_dir, "nonlocal_section_surface.png", 1, figsize=(5.5, 4)) as (fig, ax, path):
         for k, r in enumerate(results):
-            y, v = across(r)
+            y, v = surface_across(r)
             ax.plot(y, v, marker=".", color=f"C{k}", label=label(r))
         ax.axhline(results[0].closed_form.v_surf, color="k", ls=":", lw=1, label="1-D column, local law (closed form)")
         ax.set_xlabel("y/W  (across the channel)")

@@ -31,7 +31,7 @@ import sys
 
 from heaptransient import simulate
 from heaptransient.figures import PAPER_WIDTHS
-from heaptransient.scenarios import plot_result, script, section_scene
+from heaptransient.scenarios import plot_result, script, section_scene, surface_across
 
 FLUX = 89.0
 
@@ -51,17 +51,6 @@ def main_all(**overrides):
     return [simulate(s.with_overrides(**overrides)) for s in SCENES]
 
 
-def across(result):
-    """(y/W, V*_surf) over the whole channel of a section Result (the half channel mirrored)."""
-    import numpy as np
-
-    row = result.summary()["across"]
-    y, v = np.asarray(row["y"]) / result.scene.width, np.asarray(row["v_surf"])
-    if result.pde.grid.symmetric:
-        y, v = np.concatenate([y, 1.0 - y[::-1]]), np.concatenate([v, v[::-1]])
-    return y, v
-
-
 def plot(results, out_dir):
     """Fig. vel (a) V*_surf(y) of every width and (c) V_surf/V_max for the narrowest and widest."""
     if not isinstance(results, (list, tuple)):
@@ -70,7 +59,7 @@ def plot(results, out_dir):
 
     with scenario_figure(out_dir, "fig_vel_surface_velocity.png", 2, figsize=(10, 4)) as (fig, (ax_a, ax_c), path):
         for k, r in enumerate(results):
-            y, v = across(r)
+            y, v = surface_across(r)
             label = f"W* = {r.scene.width:g}"
             ax_a.plot(y, v, marker=".", color=f"C{k}", label=label)
             ax_a.axhline(r.closed_form.v_surf, color=f"C{k}", ls=":", lw=1)
