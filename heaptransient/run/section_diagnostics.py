@@ -74,14 +74,18 @@ FIELDS = (
 """The diagnostics of every stored state of a section run (the column's names first where they mean the same)."""
 
 
-def profiles_across(eq: Any, u: npt.ArrayLike) -> dict[str, np.ndarray]:
-    """V_surf(y), the flowing depth h(y) and the yield surface h_yield(y) at the cell centres y_j of state u."""
+def profiles_across(eq: Any, u: npt.ArrayLike, yield_depths: Any = None) -> dict[str, np.ndarray]:
+    """V_surf(y), the flowing depth h(y) and the yield surface h_yield(y) at the cell centres y_j of state u.
+
+    ``yield_depths`` (default ``eq.yield_depths``) gives h_yield(y): the non-local section's is its static depth.
+    """
     v = np.asarray(u, dtype=float).ravel()
+    depths = eq.yield_depths if yield_depths is None else yield_depths
     return {
         "y": np.array(eq.grid.y_centres),
         "v_surf": eq.surface_velocity(v),
         "h": eq.flowing_depths(v),
-        "h_yield": eq.yield_depths(v),
+        "h_yield": depths(v),
     }
 
 

@@ -36,14 +36,8 @@ FIELDS = (*section_diagnostics.FIELDS, "surface_shear_rate", "creep_length", "ma
 
 
 def profiles_across(eq: Any, y: npt.ArrayLike) -> dict[str, np.ndarray]:
-    """V_surf(y), the flowing depth h(y) and the static depth h_yield(y) at the cell centres y_j of state y."""
-    state = np.asarray(y, dtype=float).ravel()
-    return {
-        "y": np.array(eq.grid.y_centres),
-        "v_surf": eq.surface_velocity(state),
-        "h": eq.flowing_depths(state),
-        "h_yield": eq.static_depths(state),
-    }
+    """V_surf(y), the flowing depth h(y) and the static depth as h_yield(y) at the cell centres y_j of state y."""
+    return section_diagnostics.profiles_across(eq, y, eq.static_depths)
 
 
 def diagnose_state(eq: Any, y: npt.ArrayLike) -> dict[str, float]:
