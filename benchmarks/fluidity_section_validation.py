@@ -51,12 +51,8 @@ from heaptransient.section.across import centre_value, wall_value  # noqa: E402
 from heaptransient.solvers.sparse import SteadyFailure  # noqa: E402
 
 BASE = Scene(name="fluidity_section_validation").with_overrides(model="section", rheology="nonlocal")
-CASE_NAMES = (
-    *(f"fig:vel W*={w:g} Q*=89" for w in (19, 57, 142, 283, 570)),
-    "W*=142 Q*=16.5",
-    "W*=57 Q*=31.5",
-)
-"""The cases of :func:`section_validation.cases` run here (the paper's quoted ones)."""
+CASE_NAMES = tuple(case["name"] for case in sv.cases())
+"""The cases run here: all of :func:`section_validation.cases` (the paper's quoted ones, h* = 75 at W* = 570, the floors in X)."""
 COMPARED = ("v_centre", "v_wall", "q", "h_centre", "h_wall", "static_centre", "surface_shear_rate", "creep_length")
 """The values whose coarse-grid difference is reported."""
 PROGRESS = ("theta_deg", "v_centre", "v_wall", "q", "h_centre", "h_wall", "static_centre", "static_wall", "profile",
@@ -124,6 +120,25 @@ def measure(cells: int, cells_y: int, only: list[str] | None = None) -> dict[str
     if a and b:
         out["vmax_ratio_19_570"] = a["v_centre"] / b["v_centre"]
         out["vmax_ratio_19_570_column"] = a["column"]["v_surf"] / b["column"]["v_surf"]
+    out.update(exponents(rows))
+    return out
+
+
+def exponents(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The slopes of ln(V*/W*^(3/2)) and ln(h*/W*) against ln X over the rows with X ≤ 1e-2 at their own θ(Q*)
+    (:func:`section_validation.summary`, the local section's fit): h on the centre line from the velocity and
+    the static depth, each beside the column's."""
+    out: dict[str, Any] = {}
+    for depth in ("h_centre", "static_centre"):
+        pts = [
+            {"name": r["name"], "width": r["width"], "x": r["q"] / r["width"] ** 2.5, "column": r["column"],
+             "section": {"v_centre": r["v_centre"], "h_centre": r[depth]}}
+            for r in rows if r["own_theta"]
+        ]  # fmt: skip
+        fit = sv.summary(pts, x_max=1e-2 * (1.0 + 1e-9))  # X = 1e-2 itself is a fit case (round-off in Q*/W*^(5/2))
+        if "exponent_v_centre" in fit:
+            out["exponent_v"] = fit["exponent_v_centre"]
+            out[f"exponent_{depth}"] = fit["exponent_h_centre"]
     return out
 
 
@@ -148,6 +163,13 @@ def table(data: dict[str, Any]) -> str:
         out.append(f"{f['name']}: failed — {f['error']}")
     out.append("‡: the section's θ(Q*) was not found; the local column's θ (the row does not carry Q*).")
     out.append(f"Grid: {data['cells']} × {data['cells_y']} cells (the half channel: {data['cells_y'] // 2} across).")
+    if "exponent_v" in data:
+        v, hu, hs = data["exponent_v"], data["exponent_h_centre"], data["exponent_static_centre"]
+        out.append(
+            f"Exponents over the {v['points']} cases with {v['x_range'][0]:.3g} ≤ X ≤ {v['x_range'][1]:.3g}: "
+            f"V_surf centre {v['section']:.3f} (column {v['column']:.3f}); centre h from u {hu['section']:.3f}, "
+            f"static depth {hs['section']:.3f} (column {hu['column']:.3f})."
+        )
     if "vmax_ratio_19_570" in data:
         out.append(
             f"V_max(19)/V_max(570) at Q* = 89: non-local section {data['vmax_ratio_19_570']:.3f}, "

@@ -96,11 +96,13 @@ def start_fluidity(scene: Any, law: FluidityLaw, z: np.ndarray, tan_theta: float
     return np.zeros_like(z), g0 + scene.rheology.seed
 
 
-def flux_angle(eq: Any, flux: float, local_tan: float, sources: dict[str, str], what: str) -> float:
+def flux_angle(
+    eq: Any, flux: float, local_tan: float, sources: dict[str, str], what: str, start: float | None = None
+) -> float:
     """The non-local θ(Q) of ``eq`` on its grid, or the local one if none is found (noted on ``eq.notes``).
 
     A secant (:func:`~heaptransient.theory.flux_angle.secant_flux_angle`) on ``eq``'s steady solves
-    (``eq._build(tan)`` then ``eq.steady_state()``, ``eq.flux``) from the local θ(Q); sets
+    (``eq._build(tan)`` then ``eq.steady_state()``, ``eq.flux``) from ``start`` (default the local θ(Q)); sets
     ``eq.steady_solves`` and ``eq.theta_source`` (from ``sources``, keyed as :data:`THETA_SOURCE`).
     """
     m = eq.scene.material
@@ -111,7 +113,8 @@ def flux_angle(eq: Any, flux: float, local_tan: float, sources: dict[str, str], 
         return float(eq.flux(y))
 
     try:
-        tan, eq.steady_solves = secant_flux_angle(flux, local_tan, steady_flux, m.mu_s, m.mu_2, what=what)
+        first = local_tan if start is None else start
+        tan, eq.steady_solves = secant_flux_angle(flux, first, steady_flux, m.mu_s, m.mu_2, what=what)
     except (SteadyFailure, FluxAngleFailure) as err:
         eq.notes.append(f"the non-local θ(Q) was not found ({err}): the run is at the local column's θ(Q)")
         eq.theta_source = sources["column"]

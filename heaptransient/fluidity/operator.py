@@ -175,6 +175,11 @@ class FluidityOperator:
         )  # fmt: skip
 
     # ------------------------------------------------------------- the state
+    @property
+    def positive(self) -> slice:
+        """The unknowns that are positive in every solution, g (the Newton keeps them so: :func:`~heaptransient.solvers.sparse_newton.positive_step`)."""
+        return slice(self.cells, 2 * self.cells)
+
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, g) views of y (flat, or the (2, N) data of the state's field collection)."""
         y = np.ravel(y)

@@ -97,11 +97,11 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
             z, float(scene.width), num.section_cells_y, scene.channel.wall, num.half, WALL_GRADING
         )
 
-    def _slope(self, local_tan: float) -> float:
-        """The drive's angle, or the non-local section's θ(Q) on the current grid."""
+    def _slope(self, local_tan: float, start: float | None = None) -> float:
+        """The drive's angle, or the non-local section's θ(Q) on the current grid (its secant from ``start``, default ``local_tan``)."""
         scene = self.scene
         if scene.drive.flux is not None and self.steady.regime in ("pile", "plane"):
-            return flux_angle(self, scene.drive.flux, local_tan, THETA_SOURCE, "non-local section")
+            return flux_angle(self, scene.drive.flux, local_tan, THETA_SOURCE, "non-local section", start)
         return local_tan
 
     def _deepen(self, tan_theta: float, local_tan: float) -> float:
@@ -111,7 +111,8 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
         section at the slope is solved and, where its centre line's flowing depth h plus
         :data:`~heaptransient.fluidity.heap.AIRY_LENGTHS` Airy lengths passes the grid's bottom, the grid
         becomes :data:`~heaptransient.fluidity.heap.DEPTH_FACTOR` h + that many Airy lengths deep (the
-        column's rule with h for the local yield depth), the θ(Q) search redone on it; a note says so.
+        column's rule with h for the local yield depth), the θ(Q) search redone on it from the
+        shallower grid's θ(Q); a note says so.
         """
         self._build(tan_theta)
         try:
@@ -129,7 +130,7 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
             f"the depth grid was deepened to D = {need:.4g}"
         )
         solves = self.steady_solves
-        tan = self._slope(local_tan)
+        tan = self._slope(local_tan, tan_theta)  # the secant from the shallower grid's θ(Q): a few solves, not a search
         self.steady_solves += solves
         return tan
 

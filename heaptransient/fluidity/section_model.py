@@ -33,6 +33,12 @@ from heaptransient.section.grid import SectionGrid
 from heaptransient.section.heap import continuation_eps
 from heaptransient.tools.crossings import deepest_crossing
 
+WALL_EPS_FACTOR = 10.0
+"""The steady section's uε ladder steps down by this factor (1e-3, 1e-4, 1e-5 to the default uε).
+
+By 100 (the local section's γ̇ε ladder) the step from 1e-3 to 1e-5 stalled on a thick fast layer
+(W* = 57, 30.90°, a 152 d grid: the pseudo-time step cycled between h = 25.6, accepted without
+change, and 102, failed, for 300 steps); by 10 the same solve takes 29 steps, 3.4 s."""
 CREEP_BELOW = 5.0
 """The creep length is read this many d below the centre line's flowing depth (the column's: 5 d below h)."""
 
@@ -100,15 +106,15 @@ class SectionFluidityPDE(FluidityState):
 
         The walls' regularised sign is as sharp as uε (1e-7 by default): from the initial state the
         pseudo-time continuation did not converge in 300 steps at W* = 57 (200 × 6 cells at 25.08°),
-        but does in a few from the steady state at a 100 times coarser uε — as the local section
-        continues in γ̇ε (:func:`heaptransient.section.heap.continuation_eps`, the same ladder from
-        1e-3 down by factors of 100). Counts are summed over the ladder. With ``y0`` no continuation.
+        but does in a few from the steady state at a coarser uε — as the local section continues in
+        γ̇ε (:func:`heaptransient.section.heap.continuation_eps`, its ladder from 1e-3 down, here by
+        factors of :data:`WALL_EPS_FACTOR`). Counts are summed over the ladder. With ``y0`` no continuation.
         """
         if y0 is not None or self.grid.wall != "coulomb" or self.operator.mu_w == 0.0:
             return super().steady_state(y0, tol, max_steps)
         y = np.concatenate([self._u0, self._g0])
         total: dict[str, int] = {}
-        for eps in continuation_eps(self.operator.wall_eps):
+        for eps in continuation_eps(self.operator.wall_eps, WALL_EPS_FACTOR):
             op = self.operator if eps == self.operator.wall_eps else self.operator.with_wall_eps(eps)
             y, info = self._steady(op, y, tol, max_steps)
             total = {key: total.get(key, 0) + info[key] for key in info}

@@ -331,6 +331,11 @@ class SectionFluidityOperator:
         )  # fmt: skip
 
     # ------------------------------------------------------------- the state
+    @property
+    def positive(self) -> slice:
+        """The unknowns that are positive in every solution, g (the Newton keeps them so: :func:`~heaptransient.solvers.sparse_newton.positive_step`)."""
+        return slice(self.cells, 2 * self.cells)
+
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, g) views of y (flat, or the (2, N_y, N_z) data of the state's field collection)."""
         y = np.ravel(y)

@@ -53,8 +53,8 @@ CONTINUATION_EPS = 1e-3
 """The sharpest γ̇ε the steady section is solved at from rest; sharper ones start from the last (:func:`continuation_eps`)."""
 
 
-def continuation_eps(eps: float) -> list[float]:
-    """The γ̇ε of the steady solves that reach ``eps``: from :data:`CONTINUATION_EPS` down by factors of 100.
+def continuation_eps(eps: float, factor: float = 100.0) -> list[float]:
+    """The γ̇ε of the steady solves that reach ``eps``: from :data:`CONTINUATION_EPS` down by ``factor`` each.
 
     From rest the pseudo-time continuation of :func:`~heaptransient.section.steady.steady_section`
     does not converge at the column's default γ̇ε = 1e-7 in its 200 steps (viscosities 10⁷ apart);
@@ -63,7 +63,7 @@ def continuation_eps(eps: float) -> list[float]:
     """
     out = [max(eps, CONTINUATION_EPS)]
     while out[-1] != eps:
-        step = out[-1] / 100.0
+        step = out[-1] / factor
         out.append(eps if step <= eps * (1.0 + 1e-9) else step)  # ends on eps itself (1e-5/100 is a hair above 1e-7)
     return out
 

@@ -9,9 +9,24 @@ It solves :math:`R(y) = My - hF(y) - c = 0` exactly as the compiled column Newto
 (:func:`heaptransient.solvers.newton.newton`) does — the same full step unless it
 overshoots the minimum along δ (:math:`g(1) > |g(0)|/2`, :math:`g(\lambda) = \delta\cdot R(y + \lambda\delta)`),
 then the Illinois regula falsi of :func:`~heaptransient.solvers.newton.falsi_point` and
-:func:`~heaptransient.solvers.newton.falsi_update`; the same convergence test (RMS of
-λδ/sc ≤ tol) — with F and its Jacobian from the operator's compiled kernel and the direction from a sparse
-solve of :math:`(M - hJ)\delta = -R` (:class:`NewtonMatrix`).
+:func:`~heaptransient.solvers.newton.falsi_update` — with F and its Jacobian from the operator's
+compiled kernel and the direction from a sparse solve of :math:`(M - hJ)\delta = -R` (:class:`NewtonMatrix`).
+Two differences from the column's Newton, both for the fluidity law's static bed, where u and g are
+both tiny and μ = γ̇/g is a ratio of two round-off-sized numbers:
+
+* **Converged when the RMS of the full update δ/sc is ≤ tol**, not of the damped λδ: a step the line
+  search cut to almost nothing is no sign of a root. (On the column's tridiagonal systems the two
+  tests pass the same solves; on the non-local section (W* = 142, 22.75°, 200 × 32 cells) the damped test
+  accepted pseudo-time steps of h = 10¹¹ in one iteration at a state with a steady residual of 10⁴.)
+* **Positive unknowns stay positive**: an operator may name them (``positive``, a slice: the fluidity
+  g, positive in every solution); the step is then shortened to keep each of them ≥
+  :data:`BOUNDARY_FRACTION` of its value (:func:`positive_step`, the interior-point methods'
+  fraction to the boundary). Without it Newton's steps drove g below 0 in the static bed, where
+  g̃ = √(g₊² + g_ε²) switches the viscosity P/g̃ to P/g_ε (10¹² larger) and Newton cycles; the steady
+  section at W* = 142, Q* = 16.5 then did not converge in 300 pseudo-time steps. With both: 18
+  steps, 1 s.
+
+Floating-point overflow inside a solve is a failed solve (the caller retries smaller), not an exception.
 
 The Newton matrix is a non-singular M-matrix-like operator (M positive, −hJ with a
 negative semi-definite symmetric part) but not symmetric (the tangential gradients):
@@ -46,6 +61,8 @@ from heaptransient.tools.compiled import cached_njit
 AMG_FROM = math.inf
 """Cells from which ``"auto"`` uses the AMG-preconditioned GMRES instead of SuperLU: never (measured, module docstring)."""
 LINEAR_SOLVERS = ("auto", "lu", "amg", "banded")
+BOUNDARY_FRACTION = 0.01
+"""An update may take a positive unknown (``operator.positive``) down to this fraction of its value, no further."""
 CHORD_CONTRACTION = 0.3
 """With a kept factorisation (``reuse``): an update larger than this fraction of the previous one refreshes it."""
 
@@ -198,6 +215,24 @@ def sparse_newton(
     Returns (:data:`~heaptransient.solvers.newton.OK` or ``FAILED``, F(y), the Jacobian's
     values at y); ``counts`` += (Newton iterations, F evaluations, J evaluations).
     """
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflowing update is a failed solve (checked below)
+        return _newton(operator, matrix, y, const, scale, mass, sc, tol, max_iter, counts)
+
+
+def _newton(
+    operator: Any,
+    matrix: NewtonMatrix,
+    y: np.ndarray,
+    const: np.ndarray,
+    scale: float,
+    mass: np.ndarray,
+    sc: np.ndarray,
+    tol: float,
+    max_iter: int,
+    counts: np.ndarray,
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """:func:`sparse_newton`'s iteration (under its floating-point state)."""
+    positive = getattr(operator, "positive", None)
     rate, jac = operator.force_and_jacobian(y)
     res = mass * y - scale * rate - const
     counts[1] += 1
@@ -207,11 +242,11 @@ def sparse_newton(
     for _ in range(max_iter):
         delta = matrix.solve(scale, jac, -res)
         counts[0] += 1
-        if delta is None or not math.isfinite(float(np.dot(delta, delta))):
+        if delta is None or not np.all(np.isfinite(delta)):
             return FAILED, rate, jac
         g0 = float(np.dot(delta, res))  # < 0: descent
-        lam = 1.0
-        trial = y + delta
+        lam = 1.0 if positive is None else positive_step(y[positive], delta[positive])
+        trial = y + lam * delta
         rate, jac = operator.force_and_jacobian(trial)
         res_new = mass * trial - scale * rate - const
         counts[1] += 1
@@ -219,7 +254,7 @@ def sparse_newton(
         g1 = float(np.dot(delta, res_new))
         if g0 < 0 and g1 > 0.5 * abs(g0):
             # regula falsi on the increasing g(λ) = δ·R(y + λδ)
-            lo, g_lo, hi, g_hi, side = 0.0, g0, 1.0, g1, 0
+            lo, g_lo, hi, g_hi, side = 0.0, g0, lam, g1, 0
             for _ in range(30):
                 lam = falsi_point(lo, g_lo, hi, g_hi)
                 trial = y + lam * delta
@@ -236,7 +271,7 @@ def sparse_newton(
             counts[2] += 1
         if not np.all(np.isfinite(res_new)):
             return FAILED, rate, jac
-        norm = math.sqrt(float(np.mean((lam * delta / sc) ** 2)))
+        norm = math.sqrt(float(np.mean((delta / sc) ** 2)))  # the undamped update: a cut step is no convergence
         y[:] = trial
         res = res_new
         if norm <= tol:
@@ -246,6 +281,19 @@ def sparse_newton(
         last_norm = norm
     matrix.refresh()
     return FAILED, rate, jac
+
+
+def positive_step(y: np.ndarray, delta: np.ndarray) -> float:
+    """The largest λ ≤ 1 that keeps every positive entry of ``y`` at least :data:`BOUNDARY_FRACTION` of itself.
+
+    The fraction-to-the-boundary rule of interior-point methods, for unknowns that are positive in
+    every solution (the fluidity g): λ = min(1, min over y > 0, δ < 0 of −(1 − f) y/δ). Entries that
+    are already ≤ 0 do not restrict λ.
+    """
+    shrink = (delta < 0.0) & (y > 0.0)
+    if not np.any(shrink):
+        return 1.0
+    return min(1.0, float(np.min(-(1.0 - BOUNDARY_FRACTION) * y[shrink] / delta[shrink])))
 
 
 @cached_njit

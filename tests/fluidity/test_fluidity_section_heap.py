@@ -30,3 +30,19 @@ def test_the_wider_sign_moves_the_steady_section_below_the_runs_tolerance():
     for fine, wide in zip(states[1e-7], states[SECTION_WALL_EPS]):
         assert wide == pytest.approx(fine, rel=1e-5)
         assert wide != fine  # the scale reaches the walls
+
+
+def test_a_deep_static_bed_reaches_its_steady_state():
+    """W* = 142 at 22.75° on a 98 d grid: below the flowing layer 45 d of static bed where u and g are both
+    round-off small. Before the sparse Newton judged convergence on its full update and kept g positive
+    (:mod:`heaptransient.solvers.sparse_newton`) this did not converge in 100 pseudo-time steps (20 s);
+    now it takes about 20, and the state is steady with g ≥ 0 everywhere."""
+    scene = Scene().with_overrides(
+        model="section", rheology="nonlocal", width=142, angle=22.75191, grid_depth=98.43, cells=100, cells_y=16
+    )
+    eq = HeapSectionFluidityPDE(scene)
+    y, info = eq.steady_state()
+    assert info["steps"] <= 40
+    assert eq.residual(y) < 1e-10
+    assert eq.fluidity(y).min() >= 0.0
+    assert eq.centre_surface_velocity(y) > eq.wall_surface_velocity(y) > 0.0
