@@ -24,7 +24,7 @@ from heaptransient.fluidity.operator import FluidityOperator
 from heaptransient.fluidity.profiles import decay_length, surface_shear
 from heaptransient.fluidity.state import CREEP_RESOLUTION, FluidityState
 from heaptransient.solvers.sparse import SparseSolver
-from heaptransient.tools.crossings import deepest_crossing
+from heaptransient.tools.crossings import first_fall
 
 if TYPE_CHECKING:
     from heaptransient.column.effects import Effect
@@ -103,12 +103,13 @@ class FluidityColumnPDE(FluidityState):
         return float(surface_shear(self.operator.faces(u, g)["gamma"], self.grid.faces))
 
     def static_depth(self, y: np.ndarray) -> float:
-        """The deepest depth where μ = |τ|/P reaches μs (linear between cell centres): the local law's yield depth.
+        """The depth where μ = |τ|/P first falls to μs below the surface (linear between cell centres): the local law's yield depth.
 
         In a steady heap it is W (tan θ − μs)/μw whatever A (statics sets μ(z)); below it the layer creeps.
+        (:func:`~heaptransient.tools.crossings.first_fall`, as the section's static depth.)
         """
         mu = self.operator.friction(np.asarray(y).ravel())
-        return float(deepest_crossing(self.grid.centres, mu, self.operator.law.mu_s)[0])
+        return float(first_fall(self.grid.centres, mu, self.operator.law.mu_s)[0])
 
     def decay_length(self, y: np.ndarray, depth: float) -> float:
         """−1/(d ln u/dz) at ``depth`` (:func:`heaptransient.fluidity.profiles.decay_length`; inf where u ≤ 0)."""

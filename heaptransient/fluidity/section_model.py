@@ -31,7 +31,7 @@ from heaptransient.section.across import centre_value, wall_value
 from heaptransient.section.flowing_depth import flowing_depths
 from heaptransient.section.grid import SectionGrid
 from heaptransient.section.heap import continuation_eps
-from heaptransient.tools.crossings import deepest_crossing
+from heaptransient.tools.crossings import first_fall
 
 WALL_EPS_FACTOR = 10.0
 """The steady section's uε ladder steps down by this factor (1e-3, 1e-4, 1e-5 to the default uε).
@@ -171,9 +171,10 @@ class SectionFluidityPDE(FluidityState):
         return min(max(float(wall_value(self.grid, self.flowing_depths(y))), 0.0), self.grid.depth.depth)
 
     def static_depths(self, y: np.ndarray) -> np.ndarray:
-        """Per y-column the deepest depth where μ = |τ̄|/P reaches μs (linear between centres; 0 where nowhere)."""
+        """Per y-column the depth where μ = |τ̄|/P first falls to μs below the surface (linear between centres;
+        :func:`~heaptransient.tools.crossings.first_fall`: the top of the static bed, whatever the bed below does)."""
         mu = self.operator.friction(y).reshape(self.grid.shape)
-        return deepest_crossing(self.grid.depth.centres, mu, self.operator.law.mu_s)
+        return first_fall(self.grid.depth.centres, mu, self.operator.law.mu_s)
 
     def surface_shear_rates(self, y: np.ndarray) -> np.ndarray:
         """|∂u/∂z| at z = 0 per y-column: the shear rates of the two shallowest z-faces, extrapolated (the column's rule)."""

@@ -1,8 +1,11 @@
-r"""The deepest crossing of a level, row by row: where a profile last reaches it, linear in between.
+r"""Crossings of a level, row by row, linear in between: the deepest (:func:`deepest_crossing`) and the first from the top (:func:`first_fall`).
 
 Every flowing or yield depth of the package is one: the deepest face where |τ|/P reaches μs (the
 column's yield depth), the deepest centre where u reaches a fraction of V_surf (the section's
-flowing depth), the deepest centre where μ reaches μs (the fluidity column's static depth).
+flowing depth); the fluidity law's static depth is where μ first falls to μs below the surface
+(:func:`first_fall`: in a deep regularised bed μ can climb back above μs — the bed creeping on the
+walls' regularised sign hands its weight to the grid's bottom — and the deepest crossing then
+follows the grid's bottom).
 """
 
 from __future__ import annotations
@@ -32,4 +35,25 @@ def deepest_crossing(positions: npt.ArrayLike, values: npt.ArrayLike, levels: np
     i = last[inner]
     v0, v1, t = v[inner, i], v[inner, i + 1], level[inner]
     out[inner] = x[i] + (v0 - t) / (v0 - v1) * (x[i + 1] - x[i])
+    return out
+
+
+def first_fall(positions: npt.ArrayLike, values: npt.ArrayLike, level: float) -> np.ndarray:
+    r"""For each row of ``values`` (n, N) at ``positions`` (N,): the first position where it falls below ``level``.
+
+    With i the first index where :math:`v_i < \ell`: :math:`x_{i-1} + (v_{i-1} - \ell)/(v_{i-1} - v_i)\,(x_i - x_{i-1})`;
+    0 when i = 0 (below the level from the first position on, as :func:`deepest_crossing`'s rows that
+    never reach it); the last position for a row that never falls below.
+    """
+    x = np.asarray(positions, dtype=float)
+    v = np.atleast_2d(np.asarray(values, dtype=float))
+    below = v < level
+    first = np.argmax(below, axis=1)
+    out = np.full(v.shape[0], x[-1])
+    rows = np.nonzero(below.any(axis=1))[0]
+    out[rows[first[rows] == 0]] = 0.0
+    inner = rows[first[rows] > 0]
+    i = first[inner]
+    v0, v1 = v[inner, i - 1], v[inner, i]
+    out[inner] = x[i - 1] + (v0 - level) / (v0 - v1) * (x[i] - x[i - 1])
     return out
