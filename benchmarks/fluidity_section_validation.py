@@ -1,12 +1,11 @@
 r"""The steady non-local section against the paper's measurements (docs/validation.md), at equal Q*.
 
-    PYTHONPATH=. python3 benchmarks/fluidity_section_validation.py --only 'W*=19 ' 'W*=57 ' 'W*=142 Q*=89'  # ≈ 3 min
-    PYTHONPATH=. python3 benchmarks/fluidity_section_validation.py [--json out.json]   # all: W* = 283, 570 and
-                                                                                      # Q* = 16.5 > 20 min each
+    PYTHONPATH=. python3 benchmarks/fluidity_section_validation.py --only 'W*=19 ' 'Q*=16.5'   # two cases, ≈ 1 min
+    PYTHONPATH=. python3 benchmarks/fluidity_section_validation.py [--json out.json]         # all 15, ≈ 6 min
 
-(23 Dec 2026: the four cases of the first line 40–55 s each; W* = 283 at Q* = 89 had not finished
-its θ(Q*) search after 20 min, every steady solve of the secant starting from rest; at W* = 142,
-Q* = 16.5 the steady solve raised SteadyFailure after ≈ 30 min, 300 pseudo-time steps.)
+(23 Dec 2026: 13–34 s a case. Before the sparse Newton's fix of that day, W* = 283 at Q* = 89 had
+not finished its θ(Q*) search after 20 min and W* = 142, Q* = 16.5 raised SteadyFailure after
+≈ 30 min, 300 pseudo-time steps: docs/nonlocal.md, "The section that solves it".)
 
 The cross-channel section with the non-local fluidity law (``model=section``, ``rheology=nonlocal``:
 A = 0.48, the linear variant, ∂g/∂n = 0 at the surface and the walls, Coulomb glass walls; nothing
@@ -14,8 +13,9 @@ tuned), the half channel, steady states only
 (:meth:`heaptransient.fluidity.section_model.SectionFluidityPDE.steady_state`): each case's θ(Q*) is
 the section's own (``flux=``: the secant of :class:`~heaptransient.fluidity.section_heap.HeapSectionFluidityPDE`
 on steady solves), on the depth grid its rule sizes (deepened where the centre line flows deeper
-than the column). The cases are those of benchmarks/section_validation.py that the paper quotes
-(fig:vel Q* = 89 at W* = 19 … 570, W* = 142 Q* = 16.5, W* = 57 Q* = 31.5).
+than the column). The cases are those of benchmarks/section_validation.py (the paper's quoted ones: fig:vel Q* = 89
+at W* = 19 … 570, W* = 142 Q* = 16.5, W* = 57 Q* = 31.5; h* = 75 at W* = 570; the floors in X =
+Q*/W*^(5/2) at W* = 57, whose 12 cases with X ≤ 1e-2 give the exponents of V_surf and h against Q).
 
 Reported: θ(Q*), V_surf on the centre line and at the wall, V_surf(y)/V_max at y/W = 0.05 … 0.4, h
 on the centre line and at the wall from the velocity (:mod:`heaptransient.section.flowing_depth`,
