@@ -38,6 +38,14 @@ peak resident memory (``VmHWM`` of ``/proc/self/status``) of whole
   per iteration): :data:`FED_PER_CELL` = 700 B. The recorder keeps every profile
   while it runs and makes an array of them at the end: 18–20 B per stored value
   (N = 5000, S = 2, 101, 201), :data:`FED_PER_STORED` = 20 B.
+- non-local runs (``rheology=nonlocal``) store two fields, u and g: every per-stored
+  rate counts twice. The fluidity column (uniform grid, S = 2): 387 MB at N = 10^5,
+  1010 MB at 4·10^5, 2.08 kB per cell (the sparse Jacobian of (u, g) on its CSR
+  pattern, the banded LU's storage, the numpy operator's face arrays):
+  :data:`NONLOCAL_PER_CELL` = 2.2 kB. The non-local section (the half channel; N
+  counted as N_z × cells_y): 282 MB at 400 × 64, 510 MB at 800 × 128, 2.98 kB per cell
+  and growing with N (SuperLU's fill-in): :data:`NONLOCAL_SECTION_PER_CELL` = 3.5 kB.
+  The local section keeps the column's rates (a lower bound, not measured).
 - ``states.h5``: py-pde stores the states gzip-compressed (a state at rest takes
   almost nothing), so 8 B per value, uncompressed, is the bound; the depths and
   the closed form are HDF5 attributes as JSON text, ≈ 58 B per cell, written
@@ -75,6 +83,10 @@ PER_CELL = 560.0
 """Bytes per cell of a fixed-drive run (setup, solver, diagnostics)."""
 FED_PER_CELL = 700.0
 """Bytes per cell of a fed run."""
+NONLOCAL_PER_CELL = 2200.0
+"""Bytes per cell of a non-local (fluidity) column run: u and g, the block-tridiagonal Jacobian and its banded LU."""
+NONLOCAL_SECTION_PER_CELL = 3500.0
+"""Bytes per cell (N_z × cells_y) of a non-local section run: the 5-point Jacobian of u and g and SuperLU's factors."""
 PER_STORED = 10.0
 """Bytes per stored value (state × cell) of a run that writes its states to a file."""
 PER_STORED_IN_MEMORY = 16.0
@@ -149,6 +161,9 @@ def _rates(scene: Scene, plots: bool, states_in_memory: bool, animate: bool = Fa
     else:
         per_cell, per_stored = PER_CELL, (PER_STORED_IN_MEMORY if states_in_memory else PER_STORED)
     per_stored += (PLOTS_PER_STORED if plots else 0.0) + (ANIMATE_PER_STORED if animate else 0.0)
+    if scene.rheology.nonlocal_law:  # u and g: two values per cell and state (module docstring)
+        section = scene.numerics.model == "section"
+        per_cell, per_stored = (NONLOCAL_SECTION_PER_CELL if section else NONLOCAL_PER_CELL), 2.0 * per_stored
     return per_cell, per_stored
 
 
@@ -167,7 +182,8 @@ def estimate(scene: Scene, *, plots: bool = False, animate: bool = False, states
     values = float(cells) * states
     per_cell, per_stored = _rates(scene, plots, states_in_memory, animate)
     memory = BASE + cells * per_cell + values * per_stored
-    states_file = values * FILE_PER_STORED + cells * FILE_PER_CELL
+    fields = 2.0 if scene.rheology.nonlocal_law else 1.0
+    states_file = fields * values * FILE_PER_STORED + cells * FILE_PER_CELL
     disk = states_file + cells * OTHER_FILES_PER_CELL + states * OTHER_FILES_PER_STATE + OTHER_FILES
     return Estimate(cells=cells, states=states, memory=memory, states_file=states_file, disk=disk)
 

@@ -125,7 +125,7 @@ import json, sys
 from heaptransient.rundirs import run_to_directory
 from heaptransient.run.resources import estimate
 from heaptransient.config.scene import Scene
-scene = Scene().with_overrides(cells=200000, t_end=1e-6, t_store=1e-6)
+scene = Scene().with_overrides(**json.loads(sys.argv[2]))
 run_to_directory(scene, sys.argv[1], plots=False)
 peak = [int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM")][0]
 print(json.dumps({"peak": peak, "estimate": estimate(scene).memory}))
@@ -133,11 +133,29 @@ print(json.dumps({"peak": peak, "estimate": estimate(scene).memory}))
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads VmHWM of /proc/self/status")
-def test_the_estimate_bounds_the_measured_peak(tmp_path):
-    """A run of 2·10^5 cells in a fresh process: its peak memory is below the estimate, and not far."""
+@pytest.mark.parametrize(
+    "fields",
+    [
+        {"cells": 200000, "t_end": 1e-6, "t_store": 1e-6},
+        # u and g, their Jacobian and its banded LU: 2.2 kB a cell, not the local column's 560 B
+        {
+            "rheology": "nonlocal",
+            "width": 57,
+            "angle": 25,
+            "grid": "uniform",
+            "cells": 40000,
+            "t_end": 0.002,
+            "t_store": 0.002,
+        },
+    ],
+    ids=["local", "nonlocal"],
+)
+def test_the_estimate_bounds_the_measured_peak(tmp_path, fields):
+    """A run in a fresh process: its peak memory is below the estimate, and not far."""
     done = subprocess.run(
-        [sys.executable, "-c", _PEAK, str(tmp_path / "run")], capture_output=True, text=True, timeout=120
-    )
+        [sys.executable, "-c", _PEAK, str(tmp_path / "run"), json.dumps(fields)], capture_output=True, text=True,
+        timeout=300,
+    )  # fmt: skip
     assert done.returncode == 0, done.stderr
     out = json.loads(done.stdout.strip().splitlines()[-1])
     assert 0.6 * out["estimate"] < out["peak"] <= out["estimate"]
