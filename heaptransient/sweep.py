@@ -144,6 +144,12 @@ SECTION_COLUMNS = ("model", "wall", "v_wall", "h_wall", "h_yield", "h_yield_wall
 SECTION_SI_COLUMNS = ("v_wall_m_per_s", "h_wall_m")
 """Their SI twins, after :data:`SI_COLUMNS`."""
 
+NONLOCAL_COLUMNS = ("surface_shear_rate", "creep_length", "max_fluidity")
+"""A non-local sweep's columns (``rheology=nonlocal``, column or section), after the section's: what only that law has."""
+
+NONLOCAL_SI_COLUMNS = ("surface_shear_rate_per_s", "creep_length_m", "max_fluidity_per_s")
+"""Their SI twins, last."""
+
 _CF_SI = {"v_surf_cf_m_per_s": "v_surf_m_per_s", "q_cf_m2_per_s": "q_m2_per_s"}  # closed_form's SI keys
 
 
@@ -190,14 +196,16 @@ def axis_value(scene: Scene, key: str, given: Any) -> Any:
     return value
 
 
-def table_columns(keys: Sequence[str] = (), section: bool = False) -> list[str]:
+def table_columns(keys: Sequence[str] = (), section: bool = False, nonlocal_law: bool = False) -> list[str]:
     """The columns of a sweep's table over ``keys``: ``scene``, the swept keys, the summary, its SI twins.
 
-    ``section``: a sweep with a ``model=section`` scene has :data:`SECTION_COLUMNS` and :data:`SECTION_SI_COLUMNS` too.
+    ``section``: a sweep with a ``model=section`` scene has :data:`SECTION_COLUMNS` and :data:`SECTION_SI_COLUMNS` too;
+    ``nonlocal_law``: one with a ``rheology=nonlocal`` scene :data:`NONLOCAL_COLUMNS` and :data:`NONLOCAL_SI_COLUMNS`.
     """
     axes = [axis_column(k) for k in keys if axis_column(k) not in SUMMARY_COLUMNS]
     more = [c for c in SECTION_COLUMNS if c not in axes] if section else []  # a swept model or wall: its axis column
-    more_si = SECTION_SI_COLUMNS if section else ()
+    more += list(NONLOCAL_COLUMNS) if nonlocal_law else []
+    more_si = (*(SECTION_SI_COLUMNS if section else ()), *(NONLOCAL_SI_COLUMNS if nonlocal_law else ()))
     return ["scene", *axes, *SUMMARY_COLUMNS[1:], *EXTRA_COLUMNS, *more, *SI_COLUMNS, *more_si]
 
 
@@ -241,7 +249,8 @@ def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
 
     A section's (``s["model"] == "section"``) also :data:`SECTION_COLUMNS` and :data:`SECTION_SI_COLUMNS`;
     its ``h_cf`` is the closed form's depth by the section's velocity criterion (``closed_form.h_velocity``,
-    what its ``h`` and ``err_h`` compare with) and it has no ``err_profile``.
+    what its ``h`` and ``err_h`` compare with) and it has no ``err_profile``. A non-local run's
+    (``s["rheology"]["law"] == "nonlocal"``) also :data:`NONLOCAL_COLUMNS` and :data:`NONLOCAL_SI_COLUMNS`.
     """
     cf, err = s["closed_form"], s["errors"]
     pile = s["regime"] == "pile"
@@ -277,7 +286,10 @@ def flat_summary(s: Mapping[str, Any], scene: Scene) -> dict[str, Any]:
     si_cf = si.get("closed_form", {})
     if section:
         row |= {key: s["energy"][key] if key == "wall_share" else s.get(key) for key in SECTION_COLUMNS}
-    for key in SI_COLUMNS + (SECTION_SI_COLUMNS if section else ()):
+    nonlocal_law = (s.get("rheology") or {}).get("law") == "nonlocal"
+    if nonlocal_law:
+        row |= {key: s.get(key) for key in NONLOCAL_COLUMNS}
+    for key in SI_COLUMNS + (SECTION_SI_COLUMNS if section else ()) + (NONLOCAL_SI_COLUMNS if nonlocal_law else ()):
         if key == "h_cf_m":
             row[key] = si_cf.get("h_velocity_m" if section else "yield_depth_m" if pile else "h_m")
         elif key in _CF_SI:
@@ -795,7 +807,7 @@ def sweep(
             "--profiles keeps each run's final profile u(z); a section run's final state is the field u(y, z): "
             "drop --profiles (the table has the section's values; its fields: heaptransient run model=section … --out DIR)"
         )
-    columns = table_columns(list(axes), section)
+    columns = table_columns(list(axes), section, any(s.rheology.nonlocal_law for s in scenes))
     func = profile_row if profiles is not False else summary_row
     store = None if profiles is False or profiles is True else _ProfileStore(Path(profiles), labels, overwrite, resume)
     kept: dict[str, dict] = {} if store is None else dict(store.records)

@@ -267,3 +267,22 @@ def test_a_section_sweep_refuses_profiles_before_any_run(tmp_path):
     with pytest.raises(InputError, match=r"--profiles .* u\(y, z\): drop --profiles"):
         sweep(Scene().with_overrides(**SECTION), {"width": [19, 27]}, out=out, profiles=nc, workers=1)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_nonlocal_sweep_has_the_laws_own_columns(tmp_path):
+    """angle over a non-local column: γ̇(0), the creep length and max g in each row, equal to its run's summary, with SI twins."""
+    base = Scene(name="nl").with_overrides(rheology="nonlocal", width=57, cells=60, t_end=20.0)
+    out = tmp_path / "nl.csv"
+    table = sweep(base, {"angle": [24.0, 25.0]}, out=out, workers=1).table
+    assert list(pd.read_csv(out).columns) == list(table.columns)
+    for _, row in table.iterrows():
+        s = simulate(base.with_overrides(angle=row["angle"])).summary()
+        for key in ("surface_shear_rate", "creep_length", "max_fluidity"):
+            assert row[key] == pytest.approx(s[key], rel=1e-12), key
+            assert row[key] > 0.0
+        assert row["creep_length_m"] == pytest.approx(row["creep_length"] * D, rel=1e-12)
+        assert row["surface_shear_rate_per_s"] == pytest.approx(
+            row["surface_shear_rate"] * math.sqrt(9.81 / D), rel=1e-9
+        )
+    local = sweep(Scene(name="loc").with_overrides(t_end=2.0), {"angle": [25.0]}, workers=1).table
+    assert "creep_length" not in local.columns  # a local sweep's table is unchanged
