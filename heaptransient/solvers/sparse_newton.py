@@ -216,71 +216,55 @@ def sparse_newton(
     values at y); ``counts`` += (Newton iterations, F evaluations, J evaluations).
     """
     with np.errstate(over="ignore", invalid="ignore"):  # an overflowing update is a failed solve (checked below)
-        return _newton(operator, matrix, y, const, scale, mass, sc, tol, max_iter, counts)
-
-
-def _newton(
-    operator: Any,
-    matrix: NewtonMatrix,
-    y: np.ndarray,
-    const: np.ndarray,
-    scale: float,
-    mass: np.ndarray,
-    sc: np.ndarray,
-    tol: float,
-    max_iter: int,
-    counts: np.ndarray,
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """:func:`sparse_newton`'s iteration (under its floating-point state)."""
-    positive = getattr(operator, "positive", None)
-    rate, jac = operator.force_and_jacobian(y)
-    res = mass * y - scale * rate - const
-    counts[1] += 1
-    counts[2] += 1
-    matrix.new_solve()
-    last_norm = math.inf
-    for _ in range(max_iter):
-        delta = matrix.solve(scale, jac, -res)
-        counts[0] += 1
-        if delta is None or not np.all(np.isfinite(delta)):
-            return FAILED, rate, jac
-        g0 = float(np.dot(delta, res))  # < 0: descent
-        lam = 1.0 if positive is None else positive_step(y[positive], delta[positive])
-        trial = y + lam * delta
-        rate, jac = operator.force_and_jacobian(trial)
-        res_new = mass * trial - scale * rate - const
+        positive = getattr(operator, "positive", None)
+        rate, jac = operator.force_and_jacobian(y)
+        res = mass * y - scale * rate - const
         counts[1] += 1
         counts[2] += 1
-        g1 = float(np.dot(delta, res_new))
-        if g0 < 0 and g1 > 0.5 * abs(g0):
-            # regula falsi on the increasing g(λ) = δ·R(y + λδ)
-            lo, g_lo, hi, g_hi, side = 0.0, g0, lam, g1, 0
-            for _ in range(30):
-                lam = falsi_point(lo, g_lo, hi, g_hi)
-                trial = y + lam * delta
-                res_new = mass * trial - scale * operator.force(trial) - const
-                counts[1] += 1
-                value = float(np.dot(delta, res_new))
-                if abs(value) <= 0.5 * abs(g0):
-                    break
-                lo, g_lo, hi, g_hi, side = falsi_update(lo, g_lo, hi, g_hi, side, lam, value)
+        matrix.new_solve()
+        last_norm = math.inf
+        for _ in range(max_iter):
+            delta = matrix.solve(scale, jac, -res)
+            counts[0] += 1
+            if delta is None or not np.all(np.isfinite(delta)):
+                return FAILED, rate, jac
+            g0 = float(np.dot(delta, res))  # < 0: descent
+            lam = 1.0 if positive is None else positive_step(y[positive], delta[positive])
             trial = y + lam * delta
             rate, jac = operator.force_and_jacobian(trial)
             res_new = mass * trial - scale * rate - const
             counts[1] += 1
             counts[2] += 1
-        if not np.all(np.isfinite(res_new)):
-            return FAILED, rate, jac
-        norm = math.sqrt(float(np.mean((delta / sc) ** 2)))  # the undamped update: a cut step is no convergence
-        y[:] = trial
-        res = res_new
-        if norm <= tol:
-            return OK, rate, jac
-        if matrix.reuse and norm > CHORD_CONTRACTION * last_norm:
-            matrix.refresh()  # a kept factorisation that no longer contracts: the next solve takes the current J
-        last_norm = norm
-    matrix.refresh()
-    return FAILED, rate, jac
+            g1 = float(np.dot(delta, res_new))
+            if g0 < 0 and g1 > 0.5 * abs(g0):
+                # regula falsi on the increasing g(λ) = δ·R(y + λδ)
+                lo, g_lo, hi, g_hi, side = 0.0, g0, lam, g1, 0
+                for _ in range(30):
+                    lam = falsi_point(lo, g_lo, hi, g_hi)
+                    trial = y + lam * delta
+                    res_new = mass * trial - scale * operator.force(trial) - const
+                    counts[1] += 1
+                    value = float(np.dot(delta, res_new))
+                    if abs(value) <= 0.5 * abs(g0):
+                        break
+                    lo, g_lo, hi, g_hi, side = falsi_update(lo, g_lo, hi, g_hi, side, lam, value)
+                trial = y + lam * delta
+                rate, jac = operator.force_and_jacobian(trial)
+                res_new = mass * trial - scale * rate - const
+                counts[1] += 1
+                counts[2] += 1
+            if not np.all(np.isfinite(res_new)):
+                return FAILED, rate, jac
+            norm = math.sqrt(float(np.mean((delta / sc) ** 2)))  # the undamped update: a cut step is no convergence
+            y[:] = trial
+            res = res_new
+            if norm <= tol:
+                return OK, rate, jac
+            if matrix.reuse and norm > CHORD_CONTRACTION * last_norm:
+                matrix.refresh()  # a kept factorisation that no longer contracts: the next solve takes the current J
+            last_norm = norm
+        matrix.refresh()
+        return FAILED, rate, jac
 
 
 def positive_step(y: np.ndarray, delta: np.ndarray) -> float:
