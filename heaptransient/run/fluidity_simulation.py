@@ -67,7 +67,12 @@ class FluidityRunMonitor(FixedRunMonitor):
         return self._flow_speed(result.u[-1], result.g[-1])
 
     def arrest_note(self, result: Any) -> str | None:
-        """Where the local law's closed form flows, the non-local law's own reason to stop: its threshold."""
+        """Where the local law's closed form flows, the non-local law's own reason to stop: its threshold.
+
+        Without walls the incline's stopping thickness; between walls the heap's threshold θc when the
+        slope is below it, else (a layer on a rigid bottom above θc) the layer's thickness: it is
+        too thin to flow, as on an incline, and a deep pile at the same slope would flow.
+        """
         eq: Any = self.eq  # a HeapFluidityPDE
         cf = eq.steady
         if cf.regime not in ("pile", "plane"):
@@ -78,9 +83,15 @@ class FluidityRunMonitor(FixedRunMonitor):
             h_stop = th["h_stop"]
             limit = "none" if h_stop is None else f"{h_stop:.4g}"
             return f"{flows}: the layer (h = {eq.layer_depth:.4g}) is not thicker than its h_stop = {limit}"
+        if eq.theta_deg < th["theta_c_deg"] or self.eq.scene.bottom.depth is None:
+            return (
+                f"{flows}: θ = {eq.theta_deg:.4g}° is below its flow threshold θc = {th['theta_c_deg']:.4g}° "
+                f"(h_c = {th['h_c']:.4g}; thresholds in the summary)"
+            )
         return (
-            f"{flows}: θ = {eq.theta_deg:.4g}° is below its flow threshold θc = {th['theta_c_deg']:.4g}° "
-            f"(h_c = {th['h_c']:.4g}; thresholds in the summary)"
+            f"{flows}: the layer on the rigid bottom (h = {eq.layer_depth:.4g}) is too thin to flow at θ = "
+            f"{eq.theta_deg:.4g}°, though above the deep pile's threshold θc = {th['theta_c_deg']:.4g}° "
+            "(an incline's stopping thickness, which the walls' friction raises)"
         )
 
     def __call__(self, y0: np.ndarray, t0: float, y1: np.ndarray, t1: float) -> str | None:

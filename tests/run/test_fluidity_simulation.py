@@ -97,3 +97,15 @@ def test_the_arrest_is_judged_by_the_flow_the_fluidity_allows():
     flowing = np.concatenate([np.linspace(2.0, 0.0, n), np.full(n, 0.1)])
     monitor = FluidityRunMonitor(eq, flowing)
     assert monitor.speed(flowing[:n]) == pytest.approx(2.0)
+
+
+def test_a_thin_walled_layer_on_a_rigid_bottom_arrests_above_the_heaps_threshold_for_its_thickness():
+    """W* = 57, a 3 d layer on a rigid bottom at 23° (above the deep pile's θc = 21.58°, below what an
+    incline without walls needs: h_stop = ½πA/√(tan θ − μs) = 3.65 d for these ends): arrested, and the
+    note gives the thickness as the reason — not a "θ below θc" that the numbers contradict."""
+    result = simulate(Scene(name="thin").with_overrides(rheology="nonlocal", width=57, bottom=3, angle=23, cells=40))
+    assert result.status == "arrested"
+    assert result.summary()["thresholds"]["theta_c_deg"] < 23.0
+    note = result.notes[-1]
+    assert "too thin to flow at θ = 23°" in note and "above the deep pile's threshold θc = 21.58°" in note
+    assert "below its flow threshold" not in note
