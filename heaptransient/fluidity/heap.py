@@ -14,7 +14,8 @@ From the scene (:class:`heaptransient.config.scene.Rheology` holds the law's fie
   as the column's (``numerics.grid``);
 * **the walls** — the column's Coulomb effect, with the column's uε (``numerics.wall_eps``);
 * **the start** — at rest, with the local law's fluidity of the static stress ratio
-  μ(z) = tan θ − μw z/W plus ``rheology.seed`` (g = 0 is a fixed point: a layer never starts from it).
+  μ(z) = tan θ − μw z/W (at the pressure no shallower than A d: :func:`start_fluidity`) plus
+  ``rheology.seed`` (g = 0 is a fixed point: a layer never starts from it).
 """
 
 from __future__ import annotations
@@ -88,10 +89,17 @@ def creep_velocity(scene: Any, depth: float) -> float:
 
 
 def start_fluidity(scene: Any, law: FluidityLaw, z: np.ndarray, tan_theta: float) -> tuple[np.ndarray, np.ndarray]:
-    """u = 0 and g = g_loc(μ_static(z), P) + ``rheology.seed`` at the depths ``z`` (module docstring: the start)."""
+    """u = 0 and g = g_loc(μ_static(z), P(max(z, A d))) + ``rheology.seed`` at the depths ``z`` (module docstring: the start).
+
+    The pressure is taken no shallower than one cooperativity length A d: g_loc ∝ √P has an infinite
+    gradient at the surface, which a Neumann surface cannot hold, and on graded grids whose first
+    cells are thinner than ≈ 1e-6 d the start's error could not be controlled (W* = 57, 25°, 30 000
+    cells, first cell 7e-8 d: "step size fell below dt_min" at t = 0; the error of the surface cell's g
+    fell only as dt^0.25). The fluidity is non-local over A d anyway.
+    """
     m = scene.material
     mu = tan_theta - (m.mu_w * z / scene.width if scene.width is not None else 0.0)
-    p = m.phi * math.cos(math.atan(tan_theta)) * z
+    p = m.phi * math.cos(math.atan(tan_theta)) * np.maximum(z, law.a)
     g0 = np.nan_to_num(law.local_fluidity(np.minimum(mu, m.mu_2), p), posinf=0.0, nan=0.0)
     return np.zeros_like(z), g0 + scene.rheology.seed
 
