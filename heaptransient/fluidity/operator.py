@@ -175,10 +175,10 @@ class FluidityOperator:
         )  # fmt: skip
 
     # ------------------------------------------------------------- the state
-    @property
-    def positive(self) -> slice:
-        """The unknowns that are positive in every solution, g (the Newton keeps them so: :func:`~heaptransient.solvers.sparse_newton.positive_step`)."""
-        return slice(self.cells, 2 * self.cells)
+    positive = None
+    """No unknowns the Newton must keep positive (:func:`~heaptransient.solvers.sparse_newton.positive_step`): unlike
+    the section's, the column's solves never needed it, and it cut 30 of 62 Newton steps of the steady heap at
+    W* = 57 (62 iterations against 40, 1.8× the time); a negative g there is no fluidity (g₊)."""
 
     def split(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(u, g) views of y (flat, or the (2, N) data of the state's field collection)."""

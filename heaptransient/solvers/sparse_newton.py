@@ -18,8 +18,9 @@ both tiny and μ = γ̇/g is a ratio of two round-off-sized numbers:
   search cut to almost nothing is no sign of a root. (On the column's tridiagonal systems the two
   tests pass the same solves; on the non-local section (W* = 142, 22.75°, 200 × 32 cells) the damped test
   accepted pseudo-time steps of h = 10¹¹ in one iteration at a state with a steady residual of 10⁴.)
-* **Positive unknowns stay positive**: an operator may name them (``positive``, a slice: the fluidity
-  g, positive in every solution); the step is then shortened to keep each of them ≥
+* **Positive unknowns stay positive**: an operator may name them (``positive``, a slice: the
+  non-local section's names its fluidity g, positive in every solution; the fluidity column's does
+  not, where it only cost iterations); the step is then shortened to keep each of them ≥
   :data:`BOUNDARY_FRACTION` of its value (:func:`positive_step`, the interior-point methods'
   fraction to the boundary). Without it Newton's steps drove g below 0 in the static bed, where
   g̃ = √(g₊² + g_ε²) switches the viscosity P/g̃ to P/g_ε (10¹² larger) and Newton cycles; the steady
