@@ -83,7 +83,7 @@ class FluidityRunMonitor(FixedRunMonitor):
             h_stop = th["h_stop"]
             limit = "none" if h_stop is None else f"{h_stop:.4g}"
             return f"{flows}: the layer (h = {eq.layer_depth:.4g}) is not thicker than its h_stop = {limit}"
-        if eq.theta_deg < th["theta_c_deg"] or self.eq.scene.bottom.depth is None:
+        if eq.theta_deg < th["theta_c_deg"] or eq.scene.bottom.depth is None:
             return (
                 f"{flows}: θ = {eq.theta_deg:.4g}° is below its flow threshold θc = {th['theta_c_deg']:.4g}° "
                 f"(h_c = {th['h_c']:.4g}; thresholds in the summary)"
