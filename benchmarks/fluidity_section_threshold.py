@@ -26,9 +26,7 @@ threshold). The column's Airy values and the paper's h_stop line are beside them
 from __future__ import annotations
 
 import argparse
-import json
 import math
-import re
 import sys
 import time
 from pathlib import Path
@@ -40,9 +38,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import fluidity_threshold as ft  # noqa: E402  (the column's Airy threshold and the exponent fit)
 
 from heaptransient import Scene  # noqa: E402
-from heaptransient.config.scene import SceneError  # noqa: E402
+from heaptransient.config.scene import wall_layer_cells_y  # noqa: E402
 from heaptransient.fluidity.section_heap import HeapSectionFluidityPDE  # noqa: E402
 from heaptransient.section.across import centre_value, wall_value  # noqa: E402
+from heaptransient.tools.jsonio import write_json  # noqa: E402
 
 WIDTHS = ft.WIDTHS
 STATIC_BELOW = 1.0
@@ -62,15 +61,9 @@ def section(width: float, factor: float, cells: int, cells_y: int) -> HeapSectio
     th = ft.airy(width)
     mu_s = BASE.material.mu_s
     angle = math.degrees(math.atan(mu_s + factor * (th.tan_theta_c - mu_s)))
-    while True:
-        try:
-            scene = BASE.with_overrides(width=width, angle=angle, cells=cells, cells_y=cells_y)
-            return HeapSectionFluidityPDE(scene)
-        except SceneError as err:  # the wall layer near the threshold is thin: the check names the cells it needs
-            need = re.search(r"cells_y ≥ (\d+)", str(err))
-            if need is None or int(need.group(1)) <= cells_y:
-                raise
-            cells_y = int(need.group(1)) + int(need.group(1)) % 2
+    h = Scene().with_overrides(width=width, angle=angle).steady().h  # the wall layer's scale (the check's)
+    cells_y = max(cells_y, wall_layer_cells_y(width, h))  # near the threshold the closed form's layer is thin
+    return HeapSectionFluidityPDE(BASE.with_overrides(width=width, angle=angle, cells=cells, cells_y=cells_y))
 
 
 def state(width: float, factor: float, cells: int, cells_y: int) -> dict[str, Any]:
@@ -110,7 +103,10 @@ def threshold(width: float, cells: int, cells_y: int) -> dict[str, Any]:
     static = scan[-1]
     if len(scan) < 2:
         raise RuntimeError(f"W* = {width:g}: already static at f = 1")
-    f0 = min(s["f"] for s in scan if s["v_centre"] >= FLOWS_ABOVE * s["creep_velocity"])  # far enough from f_c
+    far = [s["f"] for s in scan if s["v_centre"] >= FLOWS_ABOVE * s["creep_velocity"]]  # far enough from f_c
+    if not far:
+        raise RuntimeError(f"W* = {width:g}: no slope of the scan flows at {FLOWS_ABOVE:g} creep velocities")
+    f0 = min(far)
     known = {round(s["f"], 6): s for s in scan}
     branch = [known.get(round(f0 + df, 6)) or state(width, f0 + df, cells, cells_y) for df in BRANCH]
     f = np.array([b["f"] for b in branch])
@@ -177,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
     data = measure(tuple(args.widths), args.cells, args.cells_y)
     print(table(data))
     if args.json:
-        Path(args.json).write_text(json.dumps(data, indent=1))
+        write_json(args.json, data, indent=1)
     return 0
 
 

@@ -49,6 +49,7 @@ from heaptransient import Scene  # noqa: E402
 from heaptransient.fluidity.section_heap import THETA_SOURCE, HeapSectionFluidityPDE  # noqa: E402
 from heaptransient.section.across import centre_value, wall_value  # noqa: E402
 from heaptransient.solvers.sparse import SteadyFailure  # noqa: E402
+from heaptransient.tools.jsonio import write_json  # noqa: E402
 
 BASE = Scene(name="fluidity_section_validation").with_overrides(model="section", rheology="nonlocal")
 CASE_NAMES = tuple(case["name"] for case in sv.cases())
@@ -188,8 +189,7 @@ def main(argv: list[str] | None = None) -> int:
     data = measure(args.cells, args.cells_y, args.only)
     print(table(data))
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(data, fh, indent=1, default=lambda o: None if isinstance(o, float) and math.isnan(o) else o)
+        write_json(args.json, data, indent=1)  # the package's one encoder: NaN as null, ±inf as "inf"
     return 0
 
 

@@ -23,7 +23,6 @@ residual of 1e-11; the final V_surf, q against the steady solve.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -37,6 +36,7 @@ import section_validation as sv  # noqa: E402  (the same cases and the same velo
 from heaptransient import Scene, simulate  # noqa: E402
 from heaptransient.fluidity.heap import THETA_SOURCE, HeapFluidityPDE  # noqa: E402
 from heaptransient.theory.flux_angle import secant_flux_angle  # noqa: E402
+from heaptransient.tools.jsonio import write_json  # noqa: E402
 
 BASE = Scene(name="fluidity_validation").with_overrides(rheology="nonlocal")
 T0S = (0.1, 1.0, 10.0)
@@ -214,8 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         print()
         print(table(data["cases"]))
     if args.json:
-        with open(args.json, "w") as fh:
-            json.dump(data, fh, indent=1, default=lambda o: None if isinstance(o, float) and math.isnan(o) else o)
+        write_json(args.json, data, indent=1)  # the package's one encoder: NaN as null, ±inf as "inf"
     return 0
 
 

@@ -295,6 +295,13 @@ WALL_LAYER_CELLS = 2.0
 """A wall layer must hold this many wall cells: the wall cell at most h/2 wide (h the closed-form flowing depth)."""
 
 
+def wall_layer_cells_y(width: float, h: float) -> int:
+    """Cells across the whole channel whose graded wall cell is at most h/:data:`WALL_LAYER_CELLS` wide: the
+    smallest even count, at least :data:`MIN_CELLS_Y` (the rule of the section's scene check)."""
+    need = math.ceil(width * (1.0 - WALL_GRADING) * WALL_LAYER_CELLS / h)
+    return max(need + need % 2, MIN_CELLS_Y)
+
+
 @dataclass(frozen=True)
 class Numerics:
     """How to discretise and integrate.
@@ -723,13 +730,11 @@ class Scene:
         span = self.channel.width * (0.5 if self.numerics.half else 1.0)
         wall_cell = span * (1.0 - WALL_GRADING) / self.numerics.section_cells_y
         if h is not None and wall_cell > h / WALL_LAYER_CELLS:
-            need = math.ceil(self.channel.width * (1.0 - WALL_GRADING) * WALL_LAYER_CELLS / h)
-            need += need % 2
             _fail(
                 "numerics.cells_y",
                 self.numerics.cells_y or DEFAULT_CELLS_Y,
                 f"the grid is too coarse to hold the wall layer: wall cells {wall_cell:.3g} d wide where the "
-                f"flowing layer is h = {h:.3g} d deep; give cells_y ≥ {max(need, MIN_CELLS_Y)}",
+                f"flowing layer is h = {h:.3g} d deep; give cells_y ≥ {wall_layer_cells_y(self.channel.width, h)}",
             )
 
     def _closed_form_depth(self) -> float | None:

@@ -110,7 +110,8 @@ def flux_angle(
     """The non-local θ(Q) of ``eq`` on its grid, or the local one if none is found (noted on ``eq.notes``).
 
     A secant (:func:`~heaptransient.theory.flux_angle.secant_flux_angle`) on ``eq``'s steady solves
-    (``eq._build(tan)`` then ``eq.steady_state()``, ``eq.flux``) from ``start`` (default the local θ(Q)); sets
+    (``eq._build(tan)`` then ``eq.steady_state()``, ``eq.flux``) from ``start`` (default the local θ(Q)); keeps
+    the last solve as ``eq.last_steady`` = (tan θ, y) (the secant's last solve is at the angle it returns); sets
     ``eq.steady_solves`` and ``eq.theta_source`` (from ``sources``, keyed as :data:`THETA_SOURCE`).
     """
     m = eq.scene.material
@@ -118,6 +119,7 @@ def flux_angle(
     def steady_flux(tan: float) -> float:
         eq._build(tan)
         y, _ = eq.steady_state()
+        eq.last_steady = (tan, y)
         return float(eq.flux(y))
 
     try:
@@ -144,6 +146,8 @@ class HeapFluidityPDE(FluidityColumnPDE):
         self.law = FluidityLaw.from_material(m, rh.a, rh.variant)
         self.notes: list[str] = []
         self.theta_source, self.steady_solves = THETA_SOURCE["angle"], 0
+        self.last_steady: tuple[float, np.ndarray] | None = None
+        """The θ(Q) search's last steady solve, (tan θ, y) (:func:`flux_angle`)."""
         local_tan = self.steady.tan_theta
         depth = fluidity_depth(scene, self.law, local_tan)
         rigid = scene.bottom.depth is not None

@@ -80,6 +80,8 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
         self.notes: list[str] = []
         """What the user should know of how the section was set up (the θ(Q) search)."""
         self.theta_source, self.steady_solves = THETA_SOURCE["angle"], 0
+        self.last_steady: tuple[float, np.ndarray] | None = None
+        """The θ(Q) search's last steady solve, (tan θ, y) (:func:`~heaptransient.fluidity.heap.flux_angle`)."""
         local_tan = self.steady.tan_theta
         self._grid(fluidity_depth(scene, self.law, local_tan))
         if tan_theta is None:
@@ -115,11 +117,14 @@ class HeapSectionFluidityPDE(SectionFluidityPDE):
         shallower grid's θ(Q); a note says so.
         """
         self._build(tan_theta)
-        try:
-            y, _ = self.steady_state()
-        except SteadyFailure:
-            return tan_theta
-        self.steady_solves += 1
+        if self.last_steady is not None and self.last_steady[0] == tan_theta:
+            y = self.last_steady[1]  # the θ(Q) secant has just solved this slope on this grid
+        else:
+            try:
+                y, _ = self.steady_state()
+            except SteadyFailure:
+                return tan_theta
+            self.steady_solves += 1
         depth = self.section_grid.depth.depth
         need = DEPTH_FACTOR * self.centre_flowing_depth(y) + AIRY_LENGTHS * self.airy_length
         if need <= depth:

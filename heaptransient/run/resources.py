@@ -161,10 +161,15 @@ def _rates(scene: Scene, plots: bool, states_in_memory: bool, animate: bool = Fa
     else:
         per_cell, per_stored = PER_CELL, (PER_STORED_IN_MEMORY if states_in_memory else PER_STORED)
     per_stored += (PLOTS_PER_STORED if plots else 0.0) + (ANIMATE_PER_STORED if animate else 0.0)
-    if scene.rheology.nonlocal_law:  # u and g: two values per cell and state (module docstring)
+    if scene.rheology.nonlocal_law:
         section = scene.numerics.model == "section"
-        per_cell, per_stored = (NONLOCAL_SECTION_PER_CELL if section else NONLOCAL_PER_CELL), 2.0 * per_stored
-    return per_cell, per_stored
+        per_cell = NONLOCAL_SECTION_PER_CELL if section else NONLOCAL_PER_CELL
+    return per_cell, fields(scene) * per_stored
+
+
+def fields(scene: Scene) -> int:
+    """The fields a run stores per cell and state: u, and g with the non-local law (module docstring)."""
+    return 2 if scene.rheology.nonlocal_law else 1
 
 
 def estimate(scene: Scene, *, plots: bool = False, animate: bool = False, states_in_memory: bool = False) -> Estimate:
@@ -182,8 +187,7 @@ def estimate(scene: Scene, *, plots: bool = False, animate: bool = False, states
     values = float(cells) * states
     per_cell, per_stored = _rates(scene, plots, states_in_memory, animate)
     memory = BASE + cells * per_cell + values * per_stored
-    fields = 2.0 if scene.rheology.nonlocal_law else 1.0
-    states_file = fields * values * FILE_PER_STORED + cells * FILE_PER_CELL
+    states_file = fields(scene) * values * FILE_PER_STORED + cells * FILE_PER_CELL
     disk = states_file + cells * OTHER_FILES_PER_CELL + states * OTHER_FILES_PER_STATE + OTHER_FILES
     return Estimate(cells=cells, states=states, memory=memory, states_file=states_file, disk=disk)
 

@@ -84,7 +84,9 @@ def test_positive_unknowns_stay_positive_and_still_converge_quadratically():
     status, y = solve(Scalar(f, df, positive=slice(0, 1)), 1.0)
     assert status == OK and y == pytest.approx(a, rel=1e-12)
     status, y = solve(Scalar(f, df), 1.0)
-    assert status == FAILED or y <= 0.0  # unguarded, the first full step leaves y > 0 (y = 1 − 999 < 0)
+    assert (
+        status == FAILED or y <= 0.0
+    )  # unguarded, the first full step lands at y = 1 − 999 < 0 and never returns to a
 
 
 def test_the_positive_step_keeps_the_boundary_fraction():
