@@ -113,7 +113,7 @@ def row_from_result(result: Result, samples: int = 14) -> dict[str, Any]:
 
 def _mu_samples(eq: HeapFlowPDE, u: np.ndarray, h: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
     """(I, |τ_balance|/P) on faces of the flowing layer, ``samples`` of them spread evenly in log I."""
-    gamma, _, _ = eq.stress.face_stress(u)
+    gamma, _, _ = eq.stress.face_stress(u, derivative=False)
     pressure = eq.stress.pressure
     other = np.zeros_like(u)
     for effect in eq.effects:

@@ -33,10 +33,13 @@ def column_sources() -> list[ModuleType]:
     from heaptransient.column import assembler, surface
     from heaptransient.column.effects import advection, base, forcing, gravity, stress, walls
     from heaptransient.solvers import linear, newton, schemes, sparse_newton
+    from heaptransient.tools import compiled
 
     # sparse_newton's band filler inlines nothing of these; it is listed so that every cached kernel of
-    # the solvers is refreshed by one rule (tests/column/test_freshness.py walks them)
+    # the solvers is refreshed by one rule (tests/column/test_freshness.py walks them). tools.compiled holds
+    # no kernel: its options (error model, inlining) are compiled into all of them
     return [
+        compiled,
         base,
         gravity,
         stress,

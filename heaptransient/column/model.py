@@ -41,6 +41,7 @@ from heaptransient.column.surface import FixedSurface, HeapGeometry, InclineGeom
 from heaptransient.errors import InputError
 from heaptransient.solvers.linear import BorderedJacobian
 from heaptransient.solvers.protocol import Border, YieldProblem
+from heaptransient.tools.reductions import weighted_squares
 
 if TYPE_CHECKING:
     from heaptransient.config.scene import Scene
@@ -440,7 +441,7 @@ class ColumnPDE(PDEBase):
         ell = geo.ell
         if self._inverse_widths[0] != ell:  # a fixed surface computes them once (every step asks)
             self._inverse_widths = (ell, 1.0 / (ell * self.grid.widths))
-        density = float(np.dot(rate * rate, self._inverse_widths[1])) / (ell * self.grid.depth)
+        density = weighted_squares(rate, self._inverse_widths[1]) / (ell * self.grid.depth)
         return math.sqrt(density) / (self.phi * geo.sin)
 
     def _exact_residual(self, u: np.ndarray, t: float) -> float:
@@ -473,7 +474,7 @@ class ColumnPDE(PDEBase):
     def face_ratio(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """|τ|/P on faces 1..N and the face depths z."""
         geo = self.geometry_at(y) if not self.moving else self.geometry.state(float(y[self.cells]))
-        _, tau, _ = self.stress.face_stress(y[: self.cells], geo)
+        _, tau, _ = self.stress.face_stress(y[: self.cells], geo, derivative=False)
         return np.abs(tau) / self.stress.face_pressure(geo), geo.ell * self.grid.faces[1:]
 
     def bottom_ratio(self, y: np.ndarray) -> float:

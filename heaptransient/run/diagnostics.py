@@ -86,7 +86,7 @@ def yield_depth(eq: ColumnPDE, u: np.ndarray) -> float:
             return float(faces[k])
         mu_s = eq.scene.material.mu_s
         return float(faces[k] + (r1 - mu_s) / (r0 - r1) * (faces[k] - faces[k - 1]))
-    _, tau, _ = eq.stress.face_stress(u)
+    _, tau, _ = eq.stress.face_stress(u, derivative=False)
     return float(_yield_depth_rows(eq, tau[None, :])[0])
 
 
@@ -117,7 +117,7 @@ def _row_forces(
     for effect in eq.effects:
         before = force.copy() if effect.dissipative else None
         if effect is eq.stress and not eq.exact:
-            tau = effect.face_stress(profiles, effect.reference)[1]
+            tau = effect.face_stress(profiles, effect.reference, derivative=False)[1]
             effect.add_divergence(tau, force)
         elif effect.explicit_time:
             for i, t in enumerate(times):

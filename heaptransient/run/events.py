@@ -43,7 +43,7 @@ import numpy as np
 import numpy.typing as npt
 
 from heaptransient.run import diagnostics as diag
-from heaptransient.tools.compiled import cached_njit
+from heaptransient.tools.reductions import peak
 
 if TYPE_CHECKING:
     from heaptransient.column.model import HeapFlowPDE
@@ -60,12 +60,7 @@ def short_enough(t0: float, t1: float) -> bool:
 def peak_speed(u: np.ndarray) -> float:
     """:math:`\\max_i |u_i|` of an array of any shape, compiled (the solver asks it at every step; numpy's
     ``max(np.max(u), -np.min(u))``, the same value, costs ≈ 5 µs of Python per call, and ``np.abs(u)`` a copy)."""
-    return float(_peak(u))
-
-
-@cached_njit
-def _peak(u: np.ndarray) -> float:
-    return max(np.max(u), -np.min(u))
+    return float(peak(u))
 
 
 def log_interpolate(t0: float, v0: float, t1: float, v1: float, level: float) -> float:

@@ -70,8 +70,8 @@ class Recorder(TrackerBase):
 
     # ------------------------------------------------------------ hooks
     def profile(self, eq: Any, u: np.ndarray) -> np.ndarray:
-        """The stored profile of the field values u (here: u itself, on the column's grid)."""
-        return np.array(u)
+        """The stored profile of the field values u, the recorder's copy (here: u itself, on the column's grid)."""
+        return u
 
     def measure(self, eq: Any, u: np.ndarray, t: float) -> Any:
         """What must be measured of the state when it is stored (here: nothing)."""
@@ -102,12 +102,13 @@ class Recorder(TrackerBase):
         """Store the state u of ``eq`` at time t (once per time); ``flags`` go to ``on_record``."""
         if self.times and t <= self.times[-1]:
             return
-        profile = self.profile(eq, u)
+        state = np.array(u)  # the recorder's own copy (the solver's field moves on)
+        profile = self.profile(eq, state)
         self.times.append(float(t))
-        self.last_u = np.array(u)
+        self.last_u = state
         if self.keep_profiles:
             self.profiles.append(profile)
-        self._pending.append((float(t), profile, self.measure(eq, u, t), flags))
+        self._pending.append((float(t), profile, self.measure(eq, state, t), flags))
         rows = self._flush(eq) if len(self._pending) >= self.block else []
         self._store(eq, profile, t)  # the state first, then its diagnostics row
         self._report(rows)

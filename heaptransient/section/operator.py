@@ -179,7 +179,7 @@ class SectionOperator:
     def face_fluxes(self, n: np.ndarray, t: np.ndarray, p: np.ndarray) -> np.ndarray:
         r""":math:`\sigma = \tau(g, P)\,n/g`, :math:`g = \sqrt{n^2 + t^2}` (numpy form; :math:`\mu_sP/\varepsilon\cdot n` at g = 0)."""
         g = np.hypot(n, t)
-        tau, _ = stress(g, p, self.mu_s, self.mu_2, self.i0, self.eps, self.kind)
+        tau, _ = stress(g, p, self.mu_s, self.mu_2, self.i0, self.eps, self.kind, derivative=False)
         safe = np.where(g > 0, g, 1.0)
         return np.where(g > 0, tau / safe * n, 0.0)
 
@@ -229,7 +229,7 @@ class SectionOperator:
     def face_ratio(self, u: np.ndarray) -> np.ndarray:
         """|τ|/P = τ(g, P)/P on the z-faces 1..N_z of every column, shape (N_y, N_z) (the yield test |τ| = μs P)."""
         n_z, t_z, p_z, _ = self.faces(u)["z"]
-        tau, _ = stress(np.hypot(n_z, t_z), p_z, self.mu_s, self.mu_2, self.i0, self.eps, self.kind)
+        tau, _ = stress(np.hypot(n_z, t_z), p_z, self.mu_s, self.mu_2, self.i0, self.eps, self.kind, derivative=False)
         return np.asarray(np.abs(tau) / p_z)
 
 

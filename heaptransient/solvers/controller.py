@@ -119,6 +119,8 @@ class ColumnSolver(SolverBase):
         self._kappa: float = 0.0 if self._border is None else self._border.kappa
         self._weights: np.ndarray = _EMPTY if self._border is None else self._border.weights
         self._work = np.empty(5 * n)
+        # the compiled column and the state whose F and J the compiled Newton's buffers hold (jacobian_holds)
+        self._evaluated_at: tuple[Any, np.ndarray] | None = None
         self._absolute: np.ndarray | None = None
         # the compiled steps run on this class's linear systems, not on those a subclass brings
         self._fused = (
@@ -147,6 +149,7 @@ class ColumnSolver(SolverBase):
         """
         pde, counts, border = self.pde, self._counts, self._border
         rate, jac, parts = np.empty_like(y), self._jac, self._parts
+        self._evaluated_at = None  # the Python form overwrites the buffers the compiled steps reuse
         counts[:] = 0
         q_in = 0.0 if border is None else pde.feed(t if t_feed is None else t_feed, piece)
         status = newton(
@@ -175,6 +178,21 @@ class ColumnSolver(SolverBase):
         x = np.empty(raw.size)
         ok = solve_shifted(self.pde.mass, scale, jac, a, c, kappa, weights, raw, x, self._work, True)
         return x if ok else None
+
+    def jacobian_holds(self, system: Any, y: np.ndarray) -> bool:
+        """Whether the Newton matrix buffer holds J(y) of the compiled column ``system`` (and the rate F(y) was handed on).
+
+        An accepted step of a compiled scheme ends with its last evaluation at y1 (:meth:`jacobian_is`);
+        the next step starts from that very array on the same column (a fixed surface without explicit
+        time dependence), so its first Newton evaluation is skipped: the same numbers, one assembly
+        fewer a step. A rejected or failed step, or any other array, evaluates anew.
+        """
+        held = self._evaluated_at
+        return held is not None and held[0] is system and held[1] is y and self._border is None
+
+    def jacobian_is(self, system: Any, y: np.ndarray) -> None:
+        """The compiled Newton's buffers now hold F and J at ``y`` of ``system`` (None: nothing known)."""
+        self._evaluated_at = None if system is None else (system, y)
 
     def count_newton(self, counts: np.ndarray) -> None:
         """Add a compiled Newton's (iterations, F evaluations, J evaluations) to ``info``."""

@@ -145,9 +145,15 @@ def newton(
             res_new[i] = -res[i]
         ok = solve_shifted(mass, scale, jac, a, c, kappa, weights, res_new, delta, work, False)
         counts[0] += 1
-        if not ok or not math.isfinite(_dot(delta, delta, m)):
+        if not ok:
             return FAILED
-        g0 = _dot(delta, res, n)  # < 0: descent
+        size, g0 = 0.0, 0.0  # |δ|² (finite?) and g(0) = δ_v·R_v < 0 (descent), summed in one pass
+        for i in range(m):
+            size += delta[i] * delta[i]
+            if i < n:
+                g0 += delta[i] * res[i]
+        if not math.isfinite(size):
+            return FAILED
         lam = 1.0
         _line(y, delta, lam, trial)
         _residual(system, trial, const, scale, mass, q_in, kappa, weights, dest, True, res_new)
@@ -170,19 +176,15 @@ def newton(
             _residual(system, trial, const, scale, mass, q_in, kappa, weights, dest, True, res_new)
             counts[1] += 1
             counts[2] += 1
+        norm = 0.0  # one pass: the new residual finite, the update's norm, y takes the trial (a failure drops y)
         for i in range(m):
             if not math.isfinite(res_new[i]):
                 return FAILED
-        norm = 0.0
-        for i in range(n):
-            step = lam * delta[i] / sc[i]
-            norm += step * step
-        if moving:
-            step = lam * delta[n] / sc[n]
-            norm += step * step
-        for i in range(m):
+            if i < n or (moving and i == n):
+                step = lam * delta[i] / sc[i]
+                norm += step * step
             y[i] = trial[i]
-            res[i] = res_new[i]
+        res, res_new = res_new, res
         if math.sqrt(norm / (n + 1 if moving else n)) <= tol:
             return OK
     return FAILED

@@ -147,20 +147,23 @@ class TRBDF2(Scheme):
         yg, fg, y1, f1 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
         counts[:] = 0
         first = pde.compiled(t + GAMMA * dt)
+        evaluated = s.jacobian_holds(first, y0)
         if m <= SPLIT_ABOVE:
             second = pde.compiled(t + dt)
             status, err = trbdf2_step(
-                first, second, second is first, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol,
+                first, second, second is first, evaluated, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol,
                 s.newton_max_iter, q_g, q_1, s._kappa, s._weights, yg, fg, y1, f1, s._jac, s._parts, counts, s._work,
             )  # fmt: skip
             s.count_newton(counts)
+            s.jacobian_is(second if status == OK else None, y1)
             return (y1, f1, err) if status == OK else None
         status = trbdf2_first(
             first, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
-            q_g, s._kappa, s._weights, yg, fg, s._jac, s._parts, counts,
+            q_g, s._kappa, s._weights, yg, fg, s._jac, s._parts, counts, evaluated,
         )  # fmt: skip
         s.count_newton(counts)
         counts[:] = 0
+        s.jacobian_is(None, y1)
         if status == OK and interrupt.requested:  # a stage takes seconds on 10^6 cells: stop at the step's start
             return STOPPED
         if status == OK:
@@ -169,6 +172,7 @@ class TRBDF2(Scheme):
                 system, y0, f0, yg, fg, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
                 q_1, s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, system is first,
             )  # fmt: skip
+            s.jacobian_is(system if status == OK else None, y1)
         s.count_newton(counts)
         return (y1, f1, err) if status == OK else None
 
@@ -195,11 +199,13 @@ class BackwardEuler(Scheme):
         q_in = 0.0 if s._border is None else pde.feed(t + 0.5 * dt, piece)
         y1, f1 = np.empty(y0.size), np.empty(y0.size)
         counts[:] = 0
+        system = pde.compiled(t + dt)
         status, err = euler_step(
-            pde.compiled(t + dt), y0, f0, dt, pde.mass, s.absolute_scale(y0), s.rtol, s.newton_tol,
-            s.newton_max_iter, q_in, s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work,
+            system, y0, f0, dt, pde.mass, s.absolute_scale(y0), s.rtol, s.newton_tol, s.newton_max_iter, q_in,
+            s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, s.jacobian_holds(system, y0),
         )  # fmt: skip
         s.count_newton(counts)
+        s.jacobian_is(system if status == OK else None, y1)
         return (y1, f1, err) if status == OK else None
 
 
@@ -240,9 +246,14 @@ def _filtered_norm(
 def trbdf2_first(
     system: Any, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray, base: np.ndarray, rtol: float,
     tol: float, max_iter: int, q_in: float, kappa: float, weights: np.ndarray, yg: np.ndarray, fg: np.ndarray,
-    jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray,
+    jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray, evaluated: bool = False,
 ) -> int:  # fmt: skip
-    """The trapezoidal stage of :meth:`TRBDF2.step`: yg, F(yg) from y0, F0 (Newton from y0)."""
+    """The trapezoidal stage of :meth:`TRBDF2.step`: yg, F(yg) from y0, F0 (Newton from y0).
+
+    ``evaluated``: ``jac`` holds J(y0) of this compiled column and F0 is its F(y0) (the step before
+    ended at y0 on it, :meth:`~heaptransient.solvers.controller.ColumnSolver.jacobian_holds`): the
+    Newton's first evaluation is skipped, bit for bit the same numbers.
+    """
     m = y0.size
     sc, const = np.empty(m), np.empty(m)
     _scale_into(base, rtol, y0, y0, sc)
@@ -250,7 +261,10 @@ def trbdf2_first(
     for i in range(m):
         const[i] = mass[i] * y0[i] + hd * f0[i]
         yg[i] = y0[i]
-    return newton(system, yg, const, hd, mass, sc, tol, max_iter, q_in, kappa, weights, fg, jac, parts, counts)
+        fg[i] = f0[i]
+    return newton(
+        system, yg, const, hd, mass, sc, tol, max_iter, q_in, kappa, weights, fg, jac, parts, counts, evaluated
+    )
 
 
 @cached_njit
@@ -285,7 +299,7 @@ def trbdf2_second(
 
 @cached_njit
 def trbdf2_step(
-    first: Any, second: Any, same_column: bool, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray,
+    first: Any, second: Any, same_column: bool, evaluated: bool, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray,
     base: np.ndarray, rtol: float, tol: float, max_iter: int, q_g: float, q_1: float, kappa: float,
     weights: np.ndarray, yg: np.ndarray, fg: np.ndarray, y1: np.ndarray, f1: np.ndarray, jac: np.ndarray,
     parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray, work: np.ndarray,
@@ -293,10 +307,10 @@ def trbdf2_step(
     """Both stages of :meth:`TRBDF2.step` in one call (:func:`trbdf2_first`, then :func:`trbdf2_second`): (status, err).
 
     ``first`` and ``second`` are the compiled columns at the two stages' times;
-    ``same_column`` that they are one (no explicit time dependence). ``counts`` adds up
-    the Newton counts of both stages.
+    ``same_column`` that they are one (no explicit time dependence); ``evaluated`` that ``jac``
+    holds J(y0) of ``first`` (:func:`trbdf2_first`). ``counts`` adds up the Newton counts of both stages.
     """
-    status = trbdf2_first(first, y0, f0, dt, mass, base, rtol, tol, max_iter, q_g, kappa, weights, yg, fg, jac, parts, counts)  # fmt: skip
+    status = trbdf2_first(first, y0, f0, dt, mass, base, rtol, tol, max_iter, q_g, kappa, weights, yg, fg, jac, parts, counts, evaluated)  # fmt: skip
     if status != OK:
         return status, 0.0
     return trbdf2_second(
@@ -310,15 +324,17 @@ def euler_step(
     system: Any, y0: np.ndarray, f0: np.ndarray, dt: float, mass: np.ndarray, base: np.ndarray, rtol: float,
     tol: float, max_iter: int, q_in: float, kappa: float, weights: np.ndarray, y1: np.ndarray, f1: np.ndarray,
     jac: np.ndarray, parts: tuple[np.ndarray, np.ndarray], counts: np.ndarray, work: np.ndarray,
+    evaluated: bool = False,
 ) -> tuple[int, float]:  # fmt: skip
-    """:meth:`BackwardEuler.step` compiled: (status, err); y1, F(y1) in place."""
+    """:meth:`BackwardEuler.step` compiled: (status, err); y1, F(y1) in place (``evaluated``: as :func:`trbdf2_first`)."""
     m = y0.size
     sc, const, raw = np.empty(m), np.empty(m), np.empty(m)
     _scale_into(base, rtol, y0, y0, sc)
     for i in range(m):
         const[i] = mass[i] * y0[i]
         y1[i] = y0[i]
-    if newton(system, y1, const, dt, mass, sc, tol, max_iter, q_in, kappa, weights, f1, jac, parts, counts) != OK:
+        f1[i] = f0[i]
+    if newton(system, y1, const, dt, mass, sc, tol, max_iter, q_in, kappa, weights, f1, jac, parts, counts, evaluated) != OK:  # fmt: skip
         return FAILED, 0.0
     half = 0.5 * dt
     for i in range(m):

@@ -21,7 +21,7 @@ Every function here is a vectorised pure function of numpy arrays.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Literal, overload
 
 import numpy as np
 
@@ -67,9 +67,14 @@ def inertial_number(mu: npt.ArrayLike, mu_s: float, mu_2: float, i0: float) -> n
 
 
 def _mu_and_dmu_dgamma(
-    gamma_abs: npt.NDArray[np.float64], pressure: npt.NDArray[np.float64], mu_s: float, mu_2: float, i0: float
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    r""":math:`\mu(|\dot\gamma|/\sqrt P)` and :math:`\sqrt P\,d\mu/dI`.
+    gamma_abs: npt.NDArray[np.float64],
+    pressure: npt.NDArray[np.float64],
+    mu_s: float,
+    mu_2: float,
+    i0: float,
+    derivative: bool = True,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]:
+    r""":math:`\mu(|\dot\gamma|/\sqrt P)` and :math:`\sqrt P\,d\mu/dI` (None unless ``derivative``).
 
     The second factor is :math:`P\,\partial\mu/\partial|\dot\gamma|`, the piece of
     :math:`\partial\tau/\partial\dot\gamma` that comes from the rate dependence.
@@ -78,15 +83,60 @@ def _mu_and_dmu_dgamma(
     """
     sqrt_p = np.sqrt(pressure)
     den = i0 * sqrt_p + gamma_abs
+    p_dmu = None
     with np.errstate(invalid="ignore", divide="ignore"):
         frac = np.where(den > 0, gamma_abs / den, 1.0)
-        p_dmu = np.where(den > 0, (mu_2 - mu_s) * i0 * sqrt_p * pressure / den**2, 0.0)
+        if derivative:
+            p_dmu = np.where(den > 0, (mu_2 - mu_s) * i0 * sqrt_p * pressure / den**2, 0.0)
     return mu_s + (mu_2 - mu_s) * frac, p_dmu
 
 
+@overload
 def stress(
-    gamma: npt.ArrayLike, pressure: npt.ArrayLike, mu_s: float, mu_2: float, i0: float, eps: float, kind: str = "sqrt"
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    gamma: npt.ArrayLike,
+    pressure: npt.ArrayLike,
+    mu_s: float,
+    mu_2: float,
+    i0: float,
+    eps: float,
+    kind: str = ...,
+    derivative: Literal[True] = ...,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+@overload
+def stress(
+    gamma: npt.ArrayLike,
+    pressure: npt.ArrayLike,
+    mu_s: float,
+    mu_2: float,
+    i0: float,
+    eps: float,
+    kind: str = ...,
+    *,
+    derivative: Literal[False],
+) -> tuple[npt.NDArray[np.float64], None]: ...
+@overload
+def stress(
+    gamma: npt.ArrayLike,
+    pressure: npt.ArrayLike,
+    mu_s: float,
+    mu_2: float,
+    i0: float,
+    eps: float,
+    kind: str = ...,
+    derivative: bool = ...,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]: ...
+
+
+def stress(
+    gamma: npt.ArrayLike,
+    pressure: npt.ArrayLike,
+    mu_s: float,
+    mu_2: float,
+    i0: float,
+    eps: float,
+    kind: str = "sqrt",
+    derivative: bool = True,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]:
     r"""Regularised shear stress :math:`\tau(\dot\gamma, P)` and :math:`\partial\tau/\partial\dot\gamma`.
 
     With :math:`\mu = \mu(|\dot\gamma|/\sqrt P)` and :math:`\varepsilon = \dot\gamma_\varepsilon`:
@@ -106,37 +156,56 @@ def stress(
 
     Returns
     -------
-    tau, dtau : arrays broadcast from ``gamma`` and ``pressure``.
+    tau, dtau : arrays broadcast from ``gamma`` and ``pressure`` (dtau None unless ``derivative``:
+        a run's diagnostics need τ alone, and ∂τ/∂γ̇ cost half the evaluation).
     """
     gamma = np.asarray(gamma, dtype=float)
     pressure = np.asarray(pressure, dtype=float)
     g_abs = np.abs(gamma)
-    mu, p_dmu = _mu_and_dmu_dgamma(g_abs, pressure, mu_s, mu_2, i0)
+    mu, p_dmu = _mu_and_dmu_dgamma(g_abs, pressure, mu_s, mu_2, i0, derivative)
+    dtau = None
     if kind == "sqrt":
         root = np.sqrt(gamma * gamma + eps * eps)
         sign = gamma / root
         tau = mu * pressure * sign
-        dtau = p_dmu * g_abs / root + mu * pressure * eps * eps / root**3
+        if p_dmu is not None:
+            dtau = p_dmu * g_abs / root + mu * pressure * eps * eps / root**3
     elif kind == "capped":
         eta_max = mu_s * pressure / eps
         # mu(I) P / |g| > eta_max  <=>  mu(I) |g|^{-1} > mu_s / eps
         capped = mu * eps > mu_s * g_abs
         tau = np.where(capped, eta_max * gamma, mu * pressure * np.sign(gamma))
-        dtau = np.where(capped, eta_max, p_dmu)
+        if p_dmu is not None:
+            dtau = np.where(capped, eta_max, p_dmu)
     elif kind == "papanastasiou":
         decay = np.exp(-g_abs / eps)
         tau = mu * pressure * np.sign(gamma) * (1.0 - decay)
-        dtau = p_dmu * (1.0 - decay) + mu * pressure * decay / eps
+        if p_dmu is not None:
+            dtau = p_dmu * (1.0 - decay) + mu * pressure * decay / eps
     else:
         raise ValueError(f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}")
     return tau, dtau
 
 
-def wall_sign(u: npt.ArrayLike, eps_u: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    r"""Regularised sign of the velocity for Coulomb wall friction and its derivative.
+@overload
+def wall_sign(
+    u: npt.ArrayLike, eps_u: float, derivative: Literal[True] = ...
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
+@overload
+def wall_sign(u: npt.ArrayLike, eps_u: float, derivative: Literal[False]) -> tuple[npt.NDArray[np.float64], None]: ...
+@overload
+def wall_sign(
+    u: npt.ArrayLike, eps_u: float, derivative: bool = ...
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]: ...
+
+
+def wall_sign(
+    u: npt.ArrayLike, eps_u: float, derivative: bool = True
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]:
+    r"""Regularised sign of the velocity for Coulomb wall friction and its derivative (None unless ``derivative``).
 
     :math:`s(u) = u/\sqrt{u^2 + u_\varepsilon^2}`, :math:`s'(u) = u_\varepsilon^2/(u^2+u_\varepsilon^2)^{3/2}`.
     """
     u = np.asarray(u, dtype=float)
     root = np.sqrt(u * u + eps_u * eps_u)
-    return u / root, eps_u * eps_u / root**3
+    return u / root, (eps_u * eps_u / root**3 if derivative else None)

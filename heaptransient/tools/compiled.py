@@ -107,7 +107,7 @@ CACHE_DIR: Path | None = _choose_cache_dir()
 """Where the compiled kernels are cached (module docstring); None: not cached on disk."""
 
 
-def cached_njit(func: Callable) -> Callable:
+def cached_njit(func: Callable | None = None, *, inline: bool = False) -> Any:
     """``numba.njit(cache=True)`` with the cache in :data:`CACHE_DIR` instead of ``__pycache__``.
 
     Numba picks a function's cache locator once, when the decorator runs
@@ -126,15 +126,30 @@ def cached_njit(func: Callable) -> Callable:
     The functions release the GIL (``nogil``: they touch no Python object): one
     Newton solve runs seconds on 10^6 cells, and meanwhile the thread that
     acknowledges Ctrl-C / SIGTERM (:mod:`heaptransient.tools.interrupt`) can run.
+
+    Division follows IEEE (``error_model="numpy"``: x/0 is ±inf or nan, as in numpy) rather
+    than raising ZeroDivisionError: numba's check before every division is a branch that kept
+    LLVM from vectorising the cell loops (the column's assembly with the Jacobian 4.1 → 3.2 µs
+    on 200 cells, the wall friction's loop 1.5 → 0.3 µs). The kernels guard their divisions
+    where a zero can occur (a vanishing pivot, P = 0 at the surface) and every solver tests
+    its results for non-finite values.
+
+    ``@cached_njit(inline=True)`` marks a small function of scalars that loops call once a
+    cell (a face law): numba copies it into each caller (``inline="always"``), where a call
+    across compiled libraries is not inlined by LLVM — the μ(I) face law inside the column's
+    assembler took 1.5× the time as a call.
     """
+    if func is None:
+        return lambda f: cached_njit(f, inline=inline)
+    options: dict[str, Any] = {"nogil": True, "error_model": "numpy", **({"inline": "always"} if inline else {})}
     if CACHE_DIR is None:
-        return nb.njit(nogil=True)(func)
+        return nb.njit(**options)(func)
     saved = _nb_config.CACHE_DIR, getattr(_nb_config, "CACHE_LOCATOR_CLASSES", "")
     try:
         _nb_config.CACHE_DIR = str(CACHE_DIR)
         _nb_config.CACHE_LOCATOR_CLASSES = "UserProvidedCacheLocator"
-        return nb.njit(cache=True, nogil=True)(func)
+        return nb.njit(cache=True, **options)(func)
     except RuntimeError:  # "cannot cache function ...: no locator available"
-        return nb.njit(nogil=True)(func)
+        return nb.njit(**options)(func)
     finally:
         _nb_config.CACHE_DIR, _nb_config.CACHE_LOCATOR_CLASSES = saved

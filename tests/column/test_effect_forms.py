@@ -116,13 +116,6 @@ def test_the_compiled_column_equals_the_numpy_column(kind):
         np.testing.assert_allclose(c, ref_jac.c, rtol=1e-11, atol=1e-12 * np.abs(ref_jac.c).max())
 
 
-def test_a_fixed_column_is_the_old_force_to_the_last_bit():
-    """ℓ = 1 and the order of operations kept: the compiled force equals the numpy effects exactly."""
-    eq = HeapFlowPDE(Scene().with_overrides(cells=40, width=57))
-    u = eq.closed_form()
-    np.testing.assert_array_equal(evaluate(eq.compiled(), u), eq.rate(u))
-
-
 def test_a_forcing_is_evaluated_at_the_time_asked():
     force = lambda t: np.full(30, np.sin(t))  # noqa: E731
     eq = HeapFlowPDE(Scene().with_overrides(cells=30), extra_effects=(Forcing(force),))

@@ -20,8 +20,9 @@ def test_compiled_rate_equals_numpy_rate(scene, regularisation, eps):
     ref_eq = HeapFlowPDE(s)
     for u in profiles(eq):
         ref = ref_eq.evolution_rate(ref_eq.make_state(u)).data
-        scale = np.max(np.abs(ref)) or 1.0
-        # the kernel does the numpy effects' operations in their order
+        # F is a small sum of stresses τ ~ μP: it agrees to the round-off of those terms (the kernel
+        # multiplies by reciprocals where the numpy form divides)
+        scale = max(np.max(np.abs(ref_eq.stress.face_stress(u)[1])), np.max(np.abs(ref))) or 1.0
         np.testing.assert_allclose(eq.compiled_rate(u), ref, rtol=1e-14, atol=1e-14 * scale)
 
 

@@ -78,6 +78,9 @@ class MuIStress(Effect):
             raise ValueError(f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}")
         self.grid_spacing = np.ascontiguousarray(grid.spacing, dtype=float)
         self.grid_faces = np.ascontiguousarray(grid.faces[1:], dtype=float)
+        # of the compiled twin: a product instead of a division, and √P from √ℓ·√ζ, on every face
+        self.inverse_spacing = 1.0 / self.grid_spacing
+        self.sqrt_faces = np.sqrt(self.grid_faces)
         self.phi = float(phi)
         self.params = (material.mu_s, material.mu_2, material.i0, eps, kind)
         self._padded = np.zeros(grid.cells + 1)
@@ -112,8 +115,10 @@ class MuIStress(Effect):
         """Face pressure of the fixed column."""
         return self.face_pressure()
 
-    def face_stress(self, v: np.ndarray, geo: SurfaceState | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Shear rate, stress and dτ/dγ̇ on faces 1..N; of every row of a (count, N) array ``v`` too."""
+    def face_stress(
+        self, v: np.ndarray, geo: SurfaceState | None = None, derivative: bool = True
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+        """Shear rate, stress and dτ/dγ̇ (None unless ``derivative``) on faces 1..N; of every row of a (count, N) ``v`` too."""
         geo = self.reference if geo is None else geo
         if np.ndim(v) == 1:
             padded = self._padded
@@ -124,17 +129,18 @@ class MuIStress(Effect):
             padded[..., :-1] = v
         spacing, pressure = self._faces(geo)
         gamma = np.diff(padded, axis=-1) / spacing
-        tau, dtau = stress(gamma, pressure, *self.params)
+        tau, dtau = stress(gamma, pressure, *self.params, derivative=derivative)
         return gamma, tau, dtau
 
     def contribute(
         self, v: np.ndarray, geo: SurfaceState, t: float, rate: np.ndarray, bands: Bands | None = None
     ) -> None:
         """F (rows of a (count, N) ``v`` at once when ``bands`` is None) and its derivatives."""
-        gamma, tau, dtau = self.face_stress(v, geo)
+        gamma, tau, dtau = self.face_stress(v, geo, derivative=bands is not None)
         self.add_divergence(tau, rate)
         if bands is None:
             return
+        assert dtau is not None
         tri = bands.tri
         k = dtau / self._faces(geo)[0]  # dτ_j/dv_j = k_j, dτ_j/dv_{j-1} = -k_j
         tri[1] -= k
@@ -167,8 +173,9 @@ class MuIStress(Effect):
         mu_s, mu_2, i0, eps, kind = self.params
         return (
             TAG,
-            self.grid_spacing,
+            self.inverse_spacing,
             self.grid_faces,
+            self.sqrt_faces,
             self.phi,
             float(mu_s),
             float(mu_2),
@@ -182,7 +189,15 @@ class MuIStress(Effect):
 def face_law(
     gamma: float, p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int, with_jac: bool
 ) -> tuple[float, float, float]:
-    r"""τ(γ̇, P), and with ``with_jac`` (else 0) ∂τ/∂γ̇ and its rate part, on one face.
+    r"""τ(γ̇, P), and with ``with_jac`` (else 0) ∂τ/∂γ̇ and its rate part, on one face: :func:`face_law_at` at √P."""
+    return face_law_at(gamma, p, math.sqrt(p), mu_s, mu_2, i0, eps, kind, with_jac)
+
+
+@cached_njit(inline=True)
+def face_law_at(
+    gamma: float, p: float, sqrt_p: float, mu_s: float, mu_2: float, i0: float, eps: float, kind: int, with_jac: bool
+) -> tuple[float, float, float]:
+    r"""τ(γ̇, P), and with ``with_jac`` (else 0) ∂τ/∂γ̇ and its rate part, on one face of pressure P = ``sqrt_p``².
 
     The compiled :func:`heaptransient.theory.rheology.stress`. Every kind writes
     :math:`\tau = f(|\dot\gamma|, P)\,S(\dot\gamma)` with :math:`f = \mu(I)P` and a
@@ -194,36 +209,42 @@ def face_law(
     ``papanastasiou``: :math:`P\partial_{|\dot\gamma|}\mu\,(1 - e^{-|\dot\gamma|/\varepsilon})`):
     the term of ∂τ/∂γ̇ without S′. It gives the pressure derivative for free
     (:func:`pressure_times_derivative`).
+
+    √P comes in (a fixed column's faces have it once for a run), and each quotient is a
+    product with one reciprocal, :math:`1/(I_0\sqrt P + |\dot\gamma|)` and
+    :math:`1/\sqrt{\dot\gamma^2+\varepsilon^2}`: two divisions a face instead of five, half the
+    time of a column's assembly (the values differ from the numpy form's by round-off).
     """
     g_abs = abs(gamma)
-    sqrt_p = math.sqrt(p)
     den = i0 * sqrt_p + g_abs
-    frac = g_abs / den if den > 0 else 1.0
+    inv_den = 1.0 / den if den > 0 else 0.0
+    frac = g_abs * inv_den if den > 0 else 1.0
     mu = mu_s + (mu_2 - mu_s) * frac
+    mp = mu * p
     sign = 1.0 if gamma > 0 else (-1.0 if gamma < 0 else 0.0)
     p_dmu = 0.0
     if with_jac:
-        p_dmu = (mu_2 - mu_s) * i0 * sqrt_p * p / (den * den) if den > 0 else 0.0
+        p_dmu = (mu_2 - mu_s) * i0 * sqrt_p * p * (inv_den * inv_den)
     dtau = 0.0
     rate = 0.0
     if kind == 0:
-        root = math.sqrt(gamma * gamma + eps * eps)
-        tau = mu * p * (gamma / root)
+        inv_root = 1.0 / math.sqrt(gamma * gamma + eps * eps)
+        tau = mp * (gamma * inv_root)
         if with_jac:
-            rate = p_dmu * g_abs / root
-            dtau = rate + mu * p * eps * eps / (root * root * root)
+            rate = p_dmu * (g_abs * inv_root)
+            dtau = rate + mp * (eps * eps) * (inv_root * inv_root * inv_root)
     elif kind == 1:
         eta_max = mu_s * p / eps
         if mu * eps > mu_s * g_abs:
             tau, dtau = eta_max * gamma, eta_max
         else:
-            tau, dtau, rate = mu * p * sign, p_dmu, p_dmu
+            tau, dtau, rate = mp * sign, p_dmu, p_dmu
     else:
         decay = math.exp(-g_abs / eps)
-        tau = mu * p * sign * (1.0 - decay)
+        tau = mp * sign * (1.0 - decay)
         if with_jac:
             rate = p_dmu * (1.0 - decay)
-            dtau = rate + mu * p * decay / eps
+            dtau = rate + mp * decay / eps
     return tau, dtau, rate
 
 
@@ -272,9 +293,10 @@ def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any,
     """
     out, jac, a, c = dest
     ell, dell, sin, cos, dtheta, _ = geo
-    _, grid_spacing, faces, phi, mu_s, mu_2, i0, eps, kind = p
+    _, inverse_spacing, faces, sqrt_faces, phi, mu_s, mu_2, i0, eps, kind = p
     pc = phi * cos * ell
-    ell2 = ell * ell
+    sqrt_pc = math.sqrt(pc)
+    inv_ell2 = 1.0 / (ell * ell)  # exactly 1 on a fixed surface
     ratio, stretch = 0.0, 0.0
     if moving:
         ratio = phi * (-sin * dtheta * ell + cos * dell) / pc  # ∂_s P_j / P_j
@@ -284,13 +306,13 @@ def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any,
     ds_above = 0.0
     for i in range(n):
         below = y[i + 1] if i + 1 < n else 0.0
-        spacing = ell2 * grid_spacing[i]
+        per_spacing = inv_ell2 * inverse_spacing[i]  # 1/(ℓ²Δ_j)
         pressure = pc * faces[i]
-        gamma = (below - y[i]) / spacing
-        tau, dtau, rate = face_law(gamma, pressure, mu_s, mu_2, i0, eps, kind, with_jac)
+        gamma = (below - y[i]) * per_spacing
+        tau, dtau, rate = face_law_at(gamma, pressure, sqrt_pc * sqrt_faces[i], mu_s, mu_2, i0, eps, kind, with_jac)
         out[i] = out[i] + tau - tau_above
         if with_jac:
-            k = dtau / spacing  # dτ_j/dv_j = -k, dτ_j/dv_{j+1} = k (face below cell j)
+            k = dtau * per_spacing  # dτ_j/dv_j = -k, dτ_j/dv_{j+1} = k (face below cell j)
             # the stress, on in every column and the first effect that depends on v, sets the bands
             jac[1, i] = -k - k_above
             jac[0, i] = k_above  # ∂F_{i-1}/∂v_i, LAPACK super-diagonal (column i)

@@ -68,18 +68,15 @@ class WallFriction(Effect):
     ) -> None:
         ell = geo.ell
         coef = self._coefficient(geo)
+        sign, dsign = wall_sign(v if ell == 1.0 else v / ell, self.eps_u, derivative=bands is not None)
         if ell == 1.0:  # the factors ℓ are exact ones: skip them
-            sign, dsign = wall_sign(v, self.eps_u)
             rate -= coef * sign
-            if bands is not None:
-                bands.tri[1] -= coef * dsign
         else:
-            sign, dsign = wall_sign(v / ell, self.eps_u)
             rate -= coef * ell * ell * sign
-            if bands is not None:
-                bands.tri[1] -= coef * ell * dsign
         if bands is None:
             return
+        assert dsign is not None
+        bands.tri[1] -= coef * dsign if ell == 1.0 else coef * ell * dsign
         if geo.moving:
             c0 = self.prefactor * 0.5 * self.squares
             bands.col[:] -= c0 * (
@@ -106,17 +103,20 @@ def add_walls(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any, 
     angle = -sin * dtheta * ell2 + 2.0 * cos * ell * dell
     stretch = cos * dell
     half = prefactor * 0.5
+    eps2 = eps_u * eps_u
     for i in range(n):
         v = y[i] * inv_ell
-        root = math.sqrt(v * v + eps_u * eps_u)
+        inv_root = 1.0 / math.sqrt(v * v + eps2)  # one division a cell
+        sign = v * inv_root
         coef = k * squares[i] * ell2
-        out[i] -= coef * (v / root)
+        out[i] -= coef * sign
         if with_jac:
-            jac[1, i] -= coef * eps_u * eps_u / (root * root * root) * inv_ell
+            slope = eps2 * (inv_root * inv_root * inv_root)  # s'(u)
+            jac[1, i] -= coef * slope * inv_ell
             if moving:
-                d = angle * (v / root)
+                d = angle * sign
                 if stretch != 0.0:
-                    d -= stretch * y[i] * (eps_u * eps_u / (root * root * root))
+                    d -= stretch * y[i] * slope
                 c[i] -= half * squares[i] * d
 
 
