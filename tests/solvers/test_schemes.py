@@ -114,3 +114,33 @@ def test_a_whole_run_is_the_same_by_either_form():
     # each step is the same to the last bit but for the error norm (summed in another order, 1e-16):
     # over ~90 adaptive steps that round-off feeds back through the step sizes to ~1e-10
     np.testing.assert_allclose(runs[True][2], runs[False][2], rtol=1e-9, atol=0)
+
+
+@pytest.mark.parametrize("method", ["trbdf2", "euler"])
+def test_a_step_that_starts_where_the_last_ended_reuses_its_f_and_j_to_the_last_bit(method, monkeypatch):
+    """The F and J a step ended with are the next step's first evaluation (ColumnSolver.jacobian_holds): the same
+    states and Newton iterations as evaluating them again, one F and one J fewer per step (a rejected or failed
+    step evaluates anew: the spin-up from rest below rejects steps)."""
+
+    def run(reuse):
+        eq = _fixed()
+        solver = ImplicitHeapSolver(eq, method=method)
+        if not reuse:
+            monkeypatch.setattr(solver, "jacobian_holds", lambda system, y: False)
+        state = eq.make_state()
+        solver.make_stepper(state, dt=1e-3)(state, 0.0, 50.0)
+        return state.data.copy(), dict(solver.info)
+
+    u_new, new = run(True)
+    u_old, old = run(False)
+    np.testing.assert_array_equal(u_new, u_old)
+    assert (new["steps"], new["rejected"], new["newton_iterations"]) == (
+        old["steps"],
+        old["rejected"],
+        old["newton_iterations"],
+    )
+    assert old["rejected"] + old["newton_failures"] > 0  # the run has steps that must evaluate anew
+    saved = old["jacobian_evaluations"] - new["jacobian_evaluations"]
+    assert saved == old["rhs_evaluations"] - new["rhs_evaluations"]
+    # every accepted step after the first hands its F and J on; a rejection or a failure breaks the chain
+    assert new["steps"] - 1 - old["rejected"] - old["newton_failures"] <= saved <= new["steps"] - 1
