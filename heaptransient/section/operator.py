@@ -240,6 +240,7 @@ def coulomb_wall_force(u: np.ndarray, coefficient: np.ndarray, eps_u: float) -> 
     of the compiled :func:`coulomb_wall`).
     """
     sign, slope = wall_sign(u, eps_u)
+    assert slope is not None
     return -(coefficient * sign), -(coefficient * slope)
 
 

@@ -21,7 +21,7 @@ Every function here is a vectorised pure function of numpy arrays.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Literal, overload
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -91,42 +91,6 @@ def _mu_and_dmu_dgamma(
     return mu_s + (mu_2 - mu_s) * frac, p_dmu
 
 
-@overload
-def stress(
-    gamma: npt.ArrayLike,
-    pressure: npt.ArrayLike,
-    mu_s: float,
-    mu_2: float,
-    i0: float,
-    eps: float,
-    kind: str = ...,
-    derivative: Literal[True] = ...,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-@overload
-def stress(
-    gamma: npt.ArrayLike,
-    pressure: npt.ArrayLike,
-    mu_s: float,
-    mu_2: float,
-    i0: float,
-    eps: float,
-    kind: str = ...,
-    *,
-    derivative: Literal[False],
-) -> tuple[npt.NDArray[np.float64], None]: ...
-@overload
-def stress(
-    gamma: npt.ArrayLike,
-    pressure: npt.ArrayLike,
-    mu_s: float,
-    mu_2: float,
-    i0: float,
-    eps: float,
-    kind: str = ...,
-    derivative: bool = ...,
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]: ...
-
-
 def stress(
     gamma: npt.ArrayLike,
     pressure: npt.ArrayLike,
@@ -185,18 +149,6 @@ def stress(
     else:
         raise ValueError(f"regularisation = {kind!r} is not known; choose one of {', '.join(REGULARISATIONS)}")
     return tau, dtau
-
-
-@overload
-def wall_sign(
-    u: npt.ArrayLike, eps_u: float, derivative: Literal[True] = ...
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-@overload
-def wall_sign(u: npt.ArrayLike, eps_u: float, derivative: Literal[False]) -> tuple[npt.NDArray[np.float64], None]: ...
-@overload
-def wall_sign(
-    u: npt.ArrayLike, eps_u: float, derivative: bool = ...
-) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64] | None]: ...
 
 
 def wall_sign(
