@@ -14,8 +14,8 @@ absent from its machine code. For a moving surface the last two rows are
 
 The body forces come first (gravity, forcing), then the u-dependent effects in the
 column's order, the μ(I) stress first (it sets the tridiagonal bands, the others add
-to them): on a fixed surface this is, operation for operation, the force the numpy
-effects compute.
+to them): on a fixed surface this is the force the numpy effects compute, in their order,
+to round-off (the μ(I) face law multiplies by reciprocals where the numpy form divides).
 
 The solvers reach it through :func:`heaptransient.solvers.protocol.assemble`, which
 this module overloads for the type of :func:`column_params`.
