@@ -41,7 +41,7 @@ from pde.trackers.base import FinishedSimulation
 
 from heaptransient.solvers.exact_step import ExactEuler
 from heaptransient.solvers.linear import solve_shifted
-from heaptransient.solvers.newton import OK, newton
+from heaptransient.solvers.newton import OK, evaluate_rate, newton
 from heaptransient.solvers.schemes import STOPPED, TRBDF2, BackwardEuler, Scheme
 from heaptransient.tools import interrupt
 
@@ -178,6 +178,15 @@ class ColumnSolver(SolverBase):
         x = np.empty(raw.size)
         ok = solve_shifted(self.pde.mass, scale, jac, a, c, kappa, weights, raw, x, self._work, True)
         return x if ok else None
+
+    def rate(self, y: np.ndarray, t: float, piece: int | None) -> np.ndarray:
+        """F(y, t) a step starts from: the compiled column's on this class's linear algebra (the numbers a
+        Newton solve of the compiled steps ends with, to the last bit), else the column's numpy form."""
+        if not self._fused:
+            return self.pde.rate(y, t, piece)
+        out = np.empty(y.size)
+        evaluate_rate(self.pde.compiled(t), y, self.pde.feed(t, piece) if self._border is not None else 0.0, out)
+        return out
 
     def jacobian_holds(self, system: Any, y: np.ndarray) -> bool:
         """Whether the Newton matrix buffer holds J(y) of the compiled column ``system`` (and the rate F(y) was handed on).
@@ -319,7 +328,7 @@ class ColumnSolver(SolverBase):
                     dt = t_stop - t
                 piece = pde.piece_of_step(t, t + dt)
                 if scheme.needs_rate and (f is None or f_piece != piece):
-                    f = pde.rate(y, t, piece)
+                    f = self.rate(y, t, piece)
                     f_piece = piece
                     info["rhs_evaluations"] += 1
                 out = self._step(y, f, t, dt, piece)

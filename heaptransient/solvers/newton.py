@@ -86,6 +86,24 @@ def _residual(system: Any, y: np.ndarray, const: np.ndarray, scale: float, mass:
 
 
 @cached_njit
+def evaluate_rate(system: Any, y: np.ndarray, q_in: float, out: np.ndarray) -> None:
+    """F(y) of the compiled column into ``out`` (no Jacobian: the Newton buffers keep what they hold).
+
+    The rate a step starts from after a stepper call or a resume: the same numbers as the rate a
+    Newton solve ends with (the assembler computes F alike with or without J), so a run handed back
+    to py-pde, or resumed, takes the steps of one that went on.
+    """
+    _assemble_rate(system, y, q_in, out)
+
+
+@cached_njit
+def _assemble_rate(system: Any, y: np.ndarray, q_in: float, out: np.ndarray) -> None:
+    none = np.empty((3, 0))
+    empty = np.empty(0)
+    assemble(system, y, q_in, (out, none, empty, empty), False)
+
+
+@cached_njit
 def _line(y: np.ndarray, delta: np.ndarray, lam: float, trial: np.ndarray) -> None:
     for i in range(y.size):
         trial[i] = y[i] + lam * delta[i]
