@@ -93,14 +93,8 @@ def evaluate_rate(system: Any, y: np.ndarray, q_in: float, out: np.ndarray) -> N
     Newton solve ends with (the assembler computes F alike with or without J), so a run handed back
     to py-pde, or resumed, takes the steps of one that went on.
     """
-    _assemble_rate(system, y, q_in, out)
-
-
-@cached_njit
-def _assemble_rate(system: Any, y: np.ndarray, q_in: float, out: np.ndarray) -> None:
-    none = np.empty((3, 0))
     empty = np.empty(0)
-    assemble(system, y, q_in, (out, none, empty, empty), False)
+    assemble(system, y, q_in, (out, np.empty((3, 0)), empty, empty), False)
 
 
 @cached_njit

@@ -217,8 +217,11 @@ def face_law_at(
     """
     g_abs = abs(gamma)
     den = i0 * sqrt_p + g_abs
-    inv_den = 1.0 / den if den > 0 else 0.0
-    frac = g_abs * inv_den if den > 0 else 1.0
+    if den > 0:
+        inv_den = 1.0 / den
+        frac = g_abs * inv_den
+    else:  # P = 0 and γ̇ = 0: μ → μ2, no rate dependence
+        inv_den, frac = 0.0, 1.0
     mu = mu_s + (mu_2 - mu_s) * frac
     mp = mu * p
     sign = 1.0 if gamma > 0 else (-1.0 if gamma < 0 else 0.0)

@@ -68,15 +68,13 @@ class WallFriction(Effect):
     ) -> None:
         ell = geo.ell
         coef = self._coefficient(geo)
-        sign, dsign = wall_sign(v if ell == 1.0 else v / ell, self.eps_u, derivative=bands is not None)
-        if ell == 1.0:  # the factors ℓ are exact ones: skip them
-            rate -= coef * sign
-        else:
-            rate -= coef * ell * ell * sign
+        # on a fixed surface ℓ = 1.0 and its factors are exact: the same numbers as without them
+        sign, dsign = wall_sign(v / ell, self.eps_u, derivative=bands is not None)
+        rate -= coef * ell * ell * sign
         if bands is None:
             return
         assert dsign is not None
-        bands.tri[1] -= coef * dsign if ell == 1.0 else coef * ell * dsign
+        bands.tri[1] -= coef * ell * dsign
         if geo.moving:
             c0 = self.prefactor * 0.5 * self.squares
             bands.col[:] -= c0 * (
