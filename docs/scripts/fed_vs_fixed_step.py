@@ -1,10 +1,12 @@
-"""A fed step against a fixed one: the stepping cost per step attempt and per Newton iteration (docs/performance.md).
+"""A fed step against a fixed one: the stepping cost per step attempt, per Newton iteration, and a whole run per step (docs/performance.md).
 
 Times ``ColumnSolver._step`` (both stages, the error estimate: the solver's work) inside
-``simulate`` for a fixed-drive pile (W* = 57, Q* = 31.5) and the fed heap of the fed-heap
-scenario at the same number of cells; CPU time, best of 5 runs after a warm-up.
+``simulate``, and the whole ``simulate`` call, for a fixed-drive pile (W* = 57, Q* = 31.5) and
+the fed heap of the fed-heap scenario at the same number of cells; CPU time, best of
+``--rounds`` runs after a warm-up, the fixed and the fed run interleaved (this machine's speed
+drifts by ±20 % over minutes).
 
-    python3 docs/scripts/fed_vs_fixed_step.py [--cells 100 400 1600]
+    python3 docs/scripts/fed_vs_fixed_step.py [--cells 100 400 1600] [--rounds 8]
 """
 
 from __future__ import annotations
@@ -18,8 +20,8 @@ from heaptransient import Scene, simulate
 from heaptransient.solvers.controller import ColumnSolver
 
 
-def stepping_cost(scene: Scene, runs: int = 5) -> tuple[float, int, int]:
-    """(best CPU seconds spent in ColumnSolver._step, step attempts, Newton iterations) over ``runs`` runs."""
+def costs(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
+    """Per scene: best CPU seconds in ColumnSolver._step and in the whole run, step attempts, steps, Newton iterations."""
     spent = [0.0]
     original: Callable[..., Any] = ColumnSolver._step
 
@@ -31,34 +33,48 @@ def stepping_cost(scene: Scene, runs: int = 5) -> tuple[float, int, int]:
             spent[0] += time.process_time() - start
 
     ColumnSolver._step = timed  # type: ignore[method-assign]
+    out = {name: {"step": float("inf"), "run": float("inf")} for name in scenes}
     try:
-        simulate(scene)  # warm-up
-        best = float("inf")
-        for _ in range(runs):
-            spent[0] = 0.0
-            info = simulate(scene).solver_info
-            best = min(best, spent[0])
+        for scene in scenes.values():
+            simulate(scene)  # warm-up
+        for _ in range(rounds):
+            for name, scene in scenes.items():
+                spent[0] = 0.0
+                start = time.process_time()
+                info = simulate(scene).solver_info
+                run = time.process_time() - start
+                row = out[name]
+                row["step"], row["run"] = min(row["step"], spent[0]), min(row["run"], run)
+                row["attempts"] = info["steps"] + info["rejected"] + info["newton_failures"]
+                row["steps"], row["iterations"] = info["steps"], info["newton_iterations"]
     finally:
         ColumnSolver._step = original  # type: ignore[method-assign]
-    attempts = info["steps"] + info["rejected"] + info["newton_failures"]
-    return best, attempts, info["newton_iterations"]
+    return out
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells", type=int, nargs="+", default=[100, 400, 1600])
+    parser.add_argument("--rounds", type=int, default=8)
     args = parser.parse_args()
     print(
-        "| N | fixed µs / step | fed µs / step | fixed µs / Newton it. | fed µs / Newton it. | Newton it. / step fixed, fed |"
+        "| N | µs / step attempt fixed, fed (fed/fixed) | µs / Newton it. fixed, fed | Newton it. / step fixed, fed "
+        "| whole run µs / step fixed, fed (fed/fixed) |"
     )
-    print("|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|")
     for n in args.cells:
-        fixed = Scene().with_overrides(cells=n, width=57, flux=31.5)
-        fed = Scene().with_overrides(cells=n, width=57, feed=31.5, length=1000, initial_angle=24.5, t_end=200)
-        (tf, sf, nf), (td, sd, nd) = stepping_cost(fixed), stepping_cost(fed)
+        scenes = {
+            "fixed": Scene().with_overrides(cells=n, width=57, flux=31.5),
+            "fed": Scene().with_overrides(cells=n, width=57, feed=31.5, length=1000, initial_angle=24.5, t_end=200),
+        }
+        f, d = (costs(scenes, args.rounds)[k] for k in ("fixed", "fed"))
+        step_f, step_d = f["step"] / f["attempts"] * 1e6, d["step"] / d["attempts"] * 1e6
+        run_f, run_d = f["run"] / f["steps"] * 1e6, d["run"] / d["steps"] * 1e6
         print(
-            f"| {n} | {tf / sf * 1e6:.0f} | {td / sd * 1e6:.0f} | {tf / nf * 1e6:.1f} | {td / nd * 1e6:.1f} "
-            f"| {nf / sf:.1f}, {nd / sd:.1f} |"
+            f"| {n} | {step_f:.0f}, {step_d:.0f} ({step_d / step_f:.2f}) "
+            f"| {f['step'] / f['iterations'] * 1e6:.1f}, {d['step'] / d['iterations'] * 1e6:.1f} "
+            f"| {f['iterations'] / f['attempts']:.1f}, {d['iterations'] / d['attempts']:.1f} "
+            f"| {run_f:.0f}, {run_d:.0f} ({run_d / run_f:.2f}) |"
         )
 
 

@@ -40,10 +40,14 @@ from heaptransient.column.grid import MAPPINGS, DepthGrid, resolve_mapping
 from heaptransient.column.surface import FixedSurface, HeapGeometry, InclineGeometry
 from heaptransient.errors import InputError
 from heaptransient.solvers.linear import BorderedJacobian
+from heaptransient.solvers.newton import column_rate
 from heaptransient.solvers.protocol import Border, YieldProblem
+from heaptransient.tools.crossings import deepest_crossing
 from heaptransient.tools.reductions import weighted_squares
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from heaptransient.config.scene import Scene
     from heaptransient.theory.steady import SteadyState
 
@@ -291,6 +295,12 @@ class ColumnPDE(PDEBase):
         """F(y, t): the force per unit area on every cell (then ṡ and q for a moving surface)."""
         return self._assemble(y, t, piece, False)[0]
 
+    def compiled_force(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> np.ndarray:
+        """F(y, t) of :meth:`rate` by the compiled column (:meth:`compiled`): the numbers a compiled Newton
+        solve ends with, to the last bit; the numpy form agrees to round-off. ≈ 2 µs on 100 cells, the
+        numpy form ≈ 100 µs: the steady residual of every stored state of a fed run is taken from it."""
+        return column_rate(self, y, t, piece)
+
     def rate_and_jacobian(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> tuple[np.ndarray, Any]:
         """F and its Jacobian: the (3, N) bands (fixed surface) or a :class:`~heaptransient.solvers.linear.BorderedJacobian`."""
         return self._assemble(y, t, piece, True)
@@ -421,7 +431,7 @@ class ColumnPDE(PDEBase):
         """
         if self.exact:
             return self._exact_residual(y, t)
-        f = self.rate(y, t, piece) if rate is None else rate
+        f = self.compiled_force(y, t, piece) if rate is None else rate
         if not self.moving:
             return self.force_residual(f)
         n = self.cells
@@ -474,8 +484,7 @@ class ColumnPDE(PDEBase):
     def face_ratio(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """|τ|/P on faces 1..N and the face depths z."""
         geo = self.geometry_at(y) if not self.moving else self.geometry.state(float(y[self.cells]))
-        _, tau, _ = self.stress.face_stress(y[: self.cells], geo, derivative=False)
-        return np.abs(tau) / self.stress.face_pressure(geo), geo.ell * self.grid.faces[1:]
+        return self.stress.face_ratio(y[: self.cells], geo), geo.ell * self.grid.faces[1:]
 
     def bottom_ratio(self, y: np.ndarray) -> float:
         """|τ|/P on the grid's bottom face: μs or less once the bottom is static."""
@@ -484,37 +493,41 @@ class ColumnPDE(PDEBase):
     def yield_depth(self, y: np.ndarray) -> float:
         """Deepest depth where |τ|/P reaches μs (interpolated between faces), in grain diameters."""
         ratio, faces = self.face_ratio(y)
-        mu_s = self.scene.material.mu_s
-        above = np.nonzero(ratio >= mu_s)[0]
-        if above.size == 0:
-            return 0.0
-        j = above[-1]
-        if j == faces.size - 1:
-            return float(faces[-1])
-        frac = (ratio[j] - mu_s) / (ratio[j] - ratio[j + 1])
-        return float(faces[j] + frac * (faces[j + 1] - faces[j]))
+        return float(deepest_crossing(faces, ratio, self.scene.material.mu_s)[0])
 
     def diagnose(self, y: np.ndarray, t: float) -> dict[str, float]:
         """Scalar diagnostics of the state ``y`` of a moving surface (:data:`heaptransient.run.fed_simulation.FIELDS`)."""
-        u, (s, outflux) = self.unpack(y)
-        theta, _ = self.geometry.angle(s)
-        ell, _ = self.geometry.scale(s)
-        widths = ell * self.grid.widths
+        return {key: float(values[0]) for key, values in self.diagnose_rows(np.asarray(y)[None, :], [t]).items()}
+
+    def diagnose_rows(self, ys: np.ndarray, times: Sequence[float]) -> dict[str, np.ndarray]:
+        """:meth:`diagnose` of every row of ``ys`` (count, N + 2) at ``times``, as arrays (the same values row by row).
+
+        The surface's geometry, the steady residual (the compiled force) and the face ratios
+        (compiled) are taken state by state; the rest for all rows at once.
+        """
+        ys = np.asarray(ys, dtype=float)
+        n, geometry = self.cells, self.geometry
+        s, outflux = ys[:, n], ys[:, n + 1]
+        states = [geometry.state(float(x)) for x in s]
+        ell = np.array([geo.ell for geo in states])
+        theta = np.array([geometry.angle(float(x))[0] for x in s])
+        u = ys[:, :n] / ell[:, None]
+        ratio = np.array([self.stress.face_ratio(y[:n], geo) for y, geo in zip(ys, states)])
         return {
-            "v_surf": self.grid.surface_value(u),
-            "q": self.flux(y),
-            "h": self.yield_depth(y),
-            "kinetic_energy": 0.5 * self.phi * float(np.dot(widths, u * u)),
-            "residual": self.residual(y, t),
-            "theta": math.degrees(theta),
-            "tan_theta": math.tan(theta),
-            "surface": self.geometry.surface_height(s),
+            "v_surf": np.asarray(self.grid.surface_value(u)),
+            "q": np.sum(ys[:, :n] * self.flux_weights, axis=-1),
+            "h": ell * deepest_crossing(self.grid.faces[1:], ratio, self.scene.material.mu_s),
+            "kinetic_energy": 0.5 * self.phi * ell * np.asarray(self.grid.integrate(u * u)),
+            "residual": np.array([self.residual(y, t) for y, t in zip(ys, times)]),
+            "theta": np.degrees(theta),
+            "tan_theta": np.tan(theta),
+            "surface": np.array([geometry.surface_height(float(x)) for x in s]),
             "depth": ell * self.grid.depth,
-            "bottom_ratio": float(self.face_ratio(y)[0][-1]),
-            "feed": self.schedule.value(t),
-            "stored_mass": self.geometry.stored_mass(s),
-            "outflux": float(outflux),
-            "peak": float(np.max(np.abs(u))),
+            "bottom_ratio": ratio[:, -1],
+            "feed": np.array([self.schedule.value(t) for t in times], dtype=float),
+            "stored_mass": np.array([geometry.stored_mass(float(x)) for x in s]),
+            "outflux": outflux,
+            "peak": np.max(np.abs(u), axis=-1),
         }
 
     def depths(self, s: float | None = None) -> np.ndarray:

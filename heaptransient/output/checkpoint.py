@@ -8,7 +8,8 @@ outflux are unknowns too):
 ``fixed``
     ``t``; the profile ``u`` (a section's field u(y, z) flat) and, of a non-local run
     (``rheology=nonlocal``), its fluidity profile ``g``; ``solver_state``: None (stored before the first step) or
-    ``{"t", "dt_next"}`` and, in the exact-yield mode, the previous increment ``du``
+    ``{"t", "dt_next"}`` (after a stop between two attempts of the step from t, with ``rejection``
+    = [t, the attempts rejected]) and, in the exact-yield mode, the previous increment ``du``
     with its step ``dt_prev``; with a step state, the event monitor's memory ``monitor``
     (``peak``, ``t_arrest``, ``accel``, ``t_accel``: a checkpoint without it — format 0, or
     written before 2026-12-16 — starts a new monitor from the stored state) — so that a
@@ -218,8 +219,25 @@ def _check_fixed(path: Path, snap: dict[str, Any]) -> None:
         raise RunFileError(
             path, f"its event monitor's memory (peak, t_arrest, accel, t_accel) is not numbers: {damaged}"
         )
+    _check_rejection(path, state, damaged)
     if state is not None and not math.isfinite(state["dt_next"]):
         snap["solver_state"] = None
+
+
+def _check_rejection(path: Path, state: Any, damaged: str) -> None:
+    """A step state's ``rejection``, if any: [the time of the step rejected, how often] (a stop between two attempts)."""
+    rejection = state.get("rejection") if isinstance(state, dict) else None
+    if rejection is None:
+        return
+    if not (
+        isinstance(rejection, list)
+        and len(rejection) == 2
+        and is_number(rejection[0])
+        and isinstance(rejection[1], int)
+        and not isinstance(rejection[1], bool)
+        and rejection[1] >= 1
+    ):
+        raise RunFileError(path, f"its solver state's rejection {rejection!r} is not [a time, a count ≥ 1]: {damaged}")
 
 
 # what a fed run takes over from the snapshot (fed_simulation.simulate_fed), by JSON kind; "?": may be null
@@ -267,3 +285,4 @@ def _check_fed(path: Path, snap: dict[str, Any]) -> None:
         isinstance(solver.get("y"), np.ndarray) and (solver.get("f") is None or isinstance(solver["f"], np.ndarray))
     ):
         raise RunFileError(path, f"has a solver state without its arrays y and f: {damaged}")
+    _check_rejection(path, solver, damaged)

@@ -252,6 +252,9 @@ def fixed_snapshot(eq: Any, u: np.ndarray, t: float) -> dict[str, Any]:
         du = state.get("du")
         if du is not None and np.size(du):
             solver.update(du=np.array(du), dt_prev=float(state["dt_prev"]))
+        if state.get("rejection") is not None:  # a stop between two attempts of the step from t
+            t_rejected, count = state["rejection"]
+            solver["rejection"] = [float(t_rejected), int(count)]
     if getattr(eq, "nonlocal_law", False):
         velocity, fluidity = eq.split(u)
         snapshot = {"t": float(t), "u": velocity.copy(), "g": fluidity.copy(), "solver_state": solver}

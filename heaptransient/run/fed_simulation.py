@@ -55,6 +55,7 @@ from heaptransient.column.fed_setup import (
 from heaptransient.run import status
 from heaptransient.run.driver import Phase, drive, first_dt, solver_options
 from heaptransient.run.events import log_interpolate, peak_speed, short_enough
+from heaptransient.run.landings import StoredTimes
 from heaptransient.run.recorder import Recorder
 from heaptransient.run.result import FedResult, Result
 from heaptransient.run.steady_stop import SteadyStop
@@ -97,7 +98,12 @@ STATUSES = ("steady", "accelerating", "arrested", "nucleated", "unfinished", "in
 
 # ---------------------------------------------------------------- trackers
 class FedRecorder(Recorder):
-    """The recorder of a fed run: u on the fixed output depths and the diagnostics of each stored state as it comes."""
+    """The recorder of a fed run: u on the fixed output depths, and the diagnostics of the stored states.
+
+    With ``on_record`` (CSV rows, checkpoints: they need a state's values when it is stored) each
+    state is diagnosed as it comes; without, in blocks of ``block_values`` state values (the
+    same values: each state is diagnosed alone, on the column it was stored from).
+    """
 
     fields = FIELDS
 
@@ -108,8 +114,10 @@ class FedRecorder(Recorder):
         storage: Any = None,
         mass0: float = 0.0,
         on_record: Callable[..., None] | None = None,
+        block_values: int = 1 << 16,
     ) -> None:
-        super().__init__(interrupts, storage, on_record=on_record)
+        block = 1 if on_record is not None else max(1, block_values // out_grid.cells)
+        super().__init__(interrupts, storage, on_record=on_record, block=block)
         self.out_grid, self.mass0 = out_grid, mass0
 
     def restore(self, times: Iterable[float], series: Mapping[str, Iterable[float]], profiles: Iterable[Any]) -> None:
@@ -123,21 +131,35 @@ class FedRecorder(Recorder):
 
     def profile(self, eq: FedColumnPDE, u: np.ndarray) -> np.ndarray:
         """u on the output depths, zero below the bottom of the layer."""
-        z = eq.depths()
-        bottom = eq.geometry.scale(eq.surface)[0] * eq.grid.depth
-        return np.interp(self.out_grid.centres, np.r_[z, bottom], np.r_[u, 0.0], right=0.0)
+        z, values = np.empty(u.size + 1), np.zeros(u.size + 1)
+        z[:-1] = eq.depths()
+        z[-1] = eq.geometry.scale(eq.surface)[0] * eq.grid.depth  # the bottom
+        values[:-1] = u
+        return np.interp(self.out_grid.centres, z, values, right=0.0)
 
-    def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> dict[str, float]:
-        """The diagnostics of the state (``eq.diagnose``) with the fed mass and the mass balance."""
-        values = eq.diagnose(eq.pack(u), t)
-        fed = eq.schedule.cumulative(t)
-        values["fed_mass"] = fed
-        balance = fed - values["outflux"] - (values["stored_mass"] - self.mass0)
-        values["mass_error"] = abs(balance) / fed if fed > 0 else abs(balance)
-        return values
+    def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> tuple[FedColumnPDE, np.ndarray]:
+        """The column of the state and its state vector (u with the surface unknowns as the state is stored)."""
+        return eq, eq.pack(u)
 
     def diagnose(self, eq: FedColumnPDE, profiles: list, times: list, measured: list) -> dict[str, Any]:
-        return {key: [m[key] for m in measured] for key in FIELDS}
+        """The states' diagnostics (``diagnose_rows`` of the column each was stored from) with the fed mass and the mass balance."""
+        out: dict[str, list[float]] = {key: [] for key in FIELDS}
+        start = 0
+        while start < len(measured):  # the runs of consecutive states of one column (a phase)
+            column = measured[start][0]
+            stop = start + 1
+            while stop < len(measured) and measured[stop][0] is column:
+                stop += 1
+            ts = times[start:stop]
+            values = column.diagnose_rows(np.array([y for _, y in measured[start:stop]]), ts)
+            fed = np.array([column.schedule.cumulative(t) for t in ts], dtype=float)
+            balance = np.abs(fed - values["outflux"] - (values["stored_mass"] - self.mass0))
+            values["fed_mass"] = fed
+            values["mass_error"] = np.where(fed > 0, balance / np.where(fed > 0, fed, 1.0), balance)
+            for key in FIELDS:
+                out[key].extend(values[key].tolist())
+            start = stop
+        return out
 
 
 # a phase event (nucleation, erosion) is placed to 1e-3 of t, a fixed run's arrest to
@@ -150,8 +172,9 @@ class PhaseMonitor:
     r"""Sees every step before it is accepted: θ crossing θ2, nucleation on the plane, erosion of the pile, arrest.
 
     Returns a stop reason (``"nucleated"``, ``"eroded"``), ``"refine"`` or None;
-    events go to ``events``. A step in which the bottom turns static is refined
-    until it is short enough to place the event in time: at most
+    events go to ``events``. A step in which the bottom turns static, or in which the
+    pile's pivot angle σ falls back through 0 (erosion), is refined until it is short
+    enough to place the event in time (interpolated in it): at most
     :data:`PHASE_TIME_TOL` of the time reached and, on a ramp, short enough that the
     feed changes by at most :data:`PHASE_FEED_TOL` of itself. Once the feed has
     stopped for good, a step in which max|u| falls to the creep velocity of the
@@ -248,8 +271,11 @@ class PhaseMonitor:
         if "t_accel" not in ev and tan1 >= self.mu_2:
             frac = 1.0 if tan1 == tan0 else (self.mu_2 - tan0) / (tan1 - tan0)
             ev["t_accel"] = float(t0 + min(max(frac, 0.0), 1.0) * (t1 - t0))
-        if y1[n] < 0.0 and eq.geometry.theta_base > 0:
-            ev["t_eroded"] = float(t1)
+        if y1[n] < 0.0 and eq.geometry.theta_base > 0:  # the pivot angle σ passes 0: back to θ_b
+            if self._too_long(t0, t1):
+                return "refine"
+            frac = y0[n] / (y0[n] - y1[n]) if y0[n] > 0 else 0.0  # σ linear in the short step
+            ev["t_eroded"] = float(t0 + frac * (t1 - t0))
             return "eroded"
         return None
 
@@ -386,7 +412,11 @@ class _FedPlan:
         self.notes: list[str] = loop["notes"]
         self.info_total: dict[str, Any] = loop["info"]
         self.recorder = FedRecorder(
-            self.out_grid, FixedInterrupts(self.times), storage, mass0=self.mass0, on_record=self._recorded
+            self.out_grid,
+            FixedInterrupts(self.times),
+            storage,
+            mass0=self.mass0,
+            on_record=self._recorded if on_record is not None or checkpoint is not None else None,
         )
         if resume is not None:
             self.recorder.restore(*resume["history"])
@@ -474,15 +504,17 @@ class _FedPlan:
             monitor.restore(self.monitor_state)
             self.monitor_state = None
         later = self.scene.run.times_still_to_store(t, recorder.times[-1] if recorder.times else -math.inf)
+        # the recorder and the steady stop: py-pde calls them at t, the solver at the later stored times
+        at_start = StoredTimes.at_start(later, t)
         recorder.eq = eq
-        recorder.interrupt = FixedInterrupts(later)
+        recorder.interrupt = FixedInterrupts(at_start)
         if self.bar is not None:  # at the stored times only: extra interrupts would change the steps taken
             self.bar.interrupt = FixedInterrupts(later)
         sched = eq.schedule
         self.steady_stop = SteadyStop(
             eq,
             self.scene.run.steady_tol,
-            FixedInterrupts(later),
+            FixedInterrupts(at_start),
             residual=lambda u, t_: eq.residual(eq.pack(u), t_),
             after=sched.last_change if sched.final > 0 else math.inf,
         )
@@ -498,7 +530,10 @@ class _FedPlan:
             [recorder, *self.trackers, self.steady_stop],
             monitor,
             resume_state=self.solver_state,
-            options=solver_options(eq, self.scene.numerics),
+            options={
+                **solver_options(eq, self.scene.numerics),
+                "landings": StoredTimes(later, t, [recorder, self.steady_stop]),
+            },
             first_step=self.dt,
         )
 
@@ -549,7 +584,7 @@ class _FedPlan:
             return self._next_phase()
         if stop == "eroded":
             self.notes.append(
-                f"the pile eroded back to θ_b at t = {t:.6g} (the feed fell below Q(θ_b, W)); "
+                f"the pile eroded back to θ_b at t = {self.events['t_eroded']:.6g} (the feed fell below Q(θ_b, W)); "
                 "the reduced model does not turn the pile back into a plane flow"
             )
         return None

@@ -19,8 +19,8 @@ then sees each row. What a profile and a diagnostics row are depends on the colu
   is the pair (u, g) as a :class:`pde.FieldCollection`, diagnosed state by state.
 * a moving surface (:class:`heaptransient.run.fed_simulation.FedRecorder`): the
   profile is u on the run's fixed output depths (zero below the bottom of a thinner
-  layer), each state diagnosed as it comes (``block = 1``: the CSV row and the
-  checkpoint of a stored time need its values then).
+  layer); each state is diagnosed as it comes when CSV rows or checkpoints need its
+  values then (``block = 1``), else in blocks (each state alone, on its own column).
 """
 
 from __future__ import annotations

@@ -13,13 +13,14 @@ from pde.trackers.base import FinishedSimulation, TrackerBase
 class SteadyStop(TrackerBase):
     """Stops the run at the first of its interrupts at or after ``after`` where the residual is below ``tol``.
 
-    ``residual(u, t)`` is the steady residual of the field values u at t. Without
-    it (a fixed column), the residual of a state the solver has just reached is the
-    one the solver recorded for that step (``info["history_residual"]``, from the
-    force it computed there) and only other states (the initial one) are evaluated
-    by ``eq.residual``. A fed run passes the residual of its state vector (momentum
-    and feed balance) and ``after`` = the feed's last change (``inf`` for a feed that
-    stops: such a run arrests, it is never steady).
+    The residual of a state the solver has just reached is the one the solver recorded
+    for that step (``info["history_residual"]``, from the force it computed there); only
+    other states (the initial one) are evaluated, by ``residual(u, t)`` (the steady
+    residual of the field values u at t) or, without it, ``eq.residual``. A fed run
+    passes the residual of its state vector (momentum and feed balance: what its solver
+    records, the feed taken on the step's piece, the same from ``after`` on) and ``after``
+    = the feed's last change (``inf`` for a feed that stops: such a run arrests, it is
+    never steady).
     """
 
     def __init__(
@@ -44,11 +45,11 @@ class SteadyStop(TrackerBase):
 
     def residual(self, field: Any, t: float) -> float:
         """The steady residual of the state ``field`` at t."""
-        if self._residual is not None:
-            return self._residual(field.data, t)
         hist_t = self._solver_info.get("history_t")
         if hist_t and hist_t[-1] == t:
             return self._solver_info["history_residual"][-1]
+        if self._residual is not None:
+            return self._residual(field.data, t)
         return self.eq.residual(field.data, t)
 
     def handle(self, field: Any, t: float) -> None:

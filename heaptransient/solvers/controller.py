@@ -41,7 +41,7 @@ from pde.trackers.base import FinishedSimulation
 
 from heaptransient.solvers.exact_step import ExactEuler
 from heaptransient.solvers.linear import solve_shifted
-from heaptransient.solvers.newton import OK, evaluate_rate, newton
+from heaptransient.solvers.newton import OK, column_rate, newton
 from heaptransient.solvers.schemes import STOPPED, TRBDF2, BackwardEuler, Scheme
 from heaptransient.tools import interrupt
 
@@ -121,6 +121,8 @@ class ColumnSolver(SolverBase):
         self._work = np.empty(5 * n)
         # the compiled column and the state whose F and J the compiled Newton's buffers hold (jacobian_holds)
         self._evaluated_at: tuple[Any, np.ndarray] | None = None
+        # (t, rejections) of the step from t last rejected: a second rejection shrinks it five-fold
+        self._rejection: tuple[float, int] | None = None
         self._absolute: np.ndarray | None = None
         # the compiled steps run on this class's linear systems, not on those a subclass brings
         self._fused = (
@@ -182,11 +184,7 @@ class ColumnSolver(SolverBase):
     def rate(self, y: np.ndarray, t: float, piece: int | None) -> np.ndarray:
         """F(y, t) a step starts from: the compiled column's on this class's linear algebra (the numbers a
         Newton solve of the compiled steps ends with, to the last bit), else the column's numpy form."""
-        if not self._fused:
-            return self.pde.rate(y, t, piece)
-        out = np.empty(y.size)
-        evaluate_rate(self.pde.compiled(t), y, self.pde.feed(t, piece) if self._border is not None else 0.0, out)
-        return out
+        return column_rate(self.pde, y, t, piece) if self._fused else self.pde.rate(y, t, piece)
 
     def jacobian_holds(self, system: Any, y: np.ndarray) -> bool:
         """Whether the Newton matrix buffer holds J(y) of the compiled column ``system`` (and the rate F(y) was handed on).
@@ -247,9 +245,25 @@ class ColumnSolver(SolverBase):
         return dt_next
 
     def shrink_after_rejection(self, dt: float, t: float, err: float) -> float:
-        """Step size after a step whose error estimate ``err`` exceeded 1 (or ConvergenceError below dt_min)."""
+        r"""Step size after a step whose error estimate ``err`` exceeded 1 (or ConvergenceError below dt_min).
+
+        :math:`h\max(0.2,\ 0.9\,\mathrm{err}^{-1/(p+1)})`, the rule of an error that falls like
+        :math:`h^{p+1}`; from the second rejection of the step from t on, 0.2 h (as CVODE's
+        ``CVodeSetNumFailsEtaMaxErrFail`` default: after two error-test failures the step shrinks
+        at least five-fold). A start from rest, where the stress turns from static to flowing
+        within the first step, has an error that falls like :math:`h^{0.9}`: the first rule alone
+        took seven rejections there (the fed heap of docs/performance.md on 1600 cells, each a
+        Newton solve of 20–30 iterations), with the second three. The bound depends on the count
+        alone, not on the error's value: an order read from two errors would carry their
+        round-off into every later step size (two forms of one run, equal to round-off, drifted
+        apart by 1e-8). The count is part of the resume state.
+        """
         self.info["rejected"] += 1
         dt_next = dt * max(0.2, 0.9 * err**self.scheme.exponent)
+        count = self._rejection[1] + 1 if self._rejection is not None and self._rejection[0] == t else 1
+        self._rejection = (t, count)
+        if count >= 2:
+            dt_next = min(dt_next, 0.2 * dt)
         if dt_next < self.dt_min:
             raise ConvergenceError(
                 f"{self.name}: step size fell below dt_min = {self.dt_min:g} at t = {t:.6g}; "
@@ -300,6 +314,9 @@ class ColumnSolver(SolverBase):
                     piece=rs.get("piece"),
                     u=np.array(state.data),
                 )
+            if rs.get("rejection") is not None:
+                t_r, count = rs["rejection"]
+                self._rejection = (float(t_r), int(count))
             scheme.restore(rs)
         pde.solver_info = info  # read by checkpoints between steps
 
@@ -366,8 +383,9 @@ class ColumnSolver(SolverBase):
                     raise FinishedSimulation(f"{reason} at t = {t:.6g}")
                 if t == t_land:
                     assert landings is not None
-                    pde.unpack_into(y, state.data)  # the state of the landing, for its trackers
-                    info["t_reached"] = t
+                    # the state of the landing for its trackers, and what resumes there (a fed run's checkpoint
+                    # is written at every stored state): as if the stepper had returned at t
+                    finish(state, t, y, f, f_piece, dt_next, landing=True)
                     stop = landings.land(state, t)
                     t_land = landings.next_time(t)
                     if stop is not None:  # py-pde's own trackers of t run first; the next call raises
@@ -377,17 +395,26 @@ class ColumnSolver(SolverBase):
             return t
 
         def finish(
-            state: TField, t: float, y: np.ndarray, f: np.ndarray | None, f_piece: int | None, dt_next: float
+            state: TField,
+            t: float,
+            y: np.ndarray,
+            f: np.ndarray | None,
+            f_piece: int | None,
+            dt_next: float,
+            landing: bool = False,
         ) -> None:
             pde.unpack_into(y, state.data)
             info["dt_next"] = dt_next
             info["t_reached"] = t
-            cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
+            if not landing:  # the state the next stepper call may start from (first-same-as-last)
+                cache.update(t=t, y=y, f=f, piece=f_piece, u=state.data.copy())
             # what a resumed run needs to take exactly the steps this one takes next
             solver_state: dict[str, Any] = {"t": t}
             if moving:
                 solver_state.update(y=y, f=f, piece=None if f_piece is None else int(f_piece))
             solver_state["dt_next"] = dt_next
+            if self._rejection is not None and self._rejection[0] == t:  # a stop between two attempts of a step
+                solver_state["rejection"] = list(self._rejection)
             if moving:
                 solver_state["dt_last"] = info["dt_last"]
             solver_state.update(scheme.state(t))

@@ -97,6 +97,13 @@ def evaluate_rate(system: Any, y: np.ndarray, q_in: float, out: np.ndarray) -> N
     assemble(system, y, q_in, (out, np.empty((3, 0)), empty, empty), False)
 
 
+def column_rate(column: Any, y: np.ndarray, t: float, piece: int | None = None) -> np.ndarray:
+    """F(y, t) of a column of the solver protocol by its compiled assembler (:func:`evaluate_rate`; a new array)."""
+    out = np.empty(y.size)
+    evaluate_rate(column.compiled(t), np.ascontiguousarray(y, dtype=float), column.feed(t, piece), out)
+    return out
+
+
 @cached_njit
 def _line(y: np.ndarray, delta: np.ndarray, lam: float, trial: np.ndarray) -> None:
     for i in range(y.size):

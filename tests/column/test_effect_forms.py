@@ -116,6 +116,29 @@ def test_the_compiled_column_equals_the_numpy_column(kind):
         np.testing.assert_allclose(c, ref_jac.c, rtol=1e-11, atol=1e-12 * np.abs(ref_jac.c).max())
 
 
+@pytest.mark.parametrize("kind", ["fixed", "heap", "plane"])
+def test_the_columns_compiled_force_is_its_numpy_rate_and_the_newtons_last_bit_for_bit(kind):
+    eq = _column(kind)
+    v, _ = _state(eq, seed=3)
+    y = eq.pack(v / (eq.geometry.scale(eq.surface)[0] if eq.moving else 1.0))
+    ref = eq.rate(y, 0.0)
+    np.testing.assert_allclose(eq.compiled_force(y, 0.0), ref, rtol=1e-12, atol=1e-13 * np.abs(ref).max())
+    out, _, _ = evaluate(eq.compiled(0.0), y, eq.feed(0.0), with_jac=True)  # the assembler a Newton solve calls
+    np.testing.assert_array_equal(eq.compiled_force(y, 0.0), out)
+
+
+@pytest.mark.parametrize("kind", ["fixed", "heap", "plane"])
+@pytest.mark.parametrize("regularisation", ["sqrt", "capped", "papanastasiou"])
+def test_the_compiled_face_ratios_are_the_numpy_stress_over_pressure(kind, regularisation):
+    eq = _column(kind, regularisation)
+    v, s = _state(eq, seed=4)
+    geo = _geo(eq, s, 0.0)
+    _, tau, _ = eq.stress.face_stress(v, geo, derivative=False)
+    ref = np.abs(tau) / eq.stress.face_pressure(geo)
+    np.testing.assert_allclose(eq.stress.face_ratio(v, geo), ref, rtol=1e-13, atol=0)
+    assert np.any(ref > eq.scene.material.mu_s) and np.any(ref < eq.scene.material.mu_s)  # flowing and static faces
+
+
 def test_a_forcing_is_evaluated_at_the_time_asked():
     force = lambda t: np.full(30, np.sin(t))  # noqa: E731
     eq = HeapFlowPDE(Scene().with_overrides(cells=30), extra_effects=(Forcing(force),))

@@ -263,3 +263,32 @@ def test_a_fluidity_that_does_not_fit_its_profile_is_refused_naming_it(tmp_path,
     with pytest.raises(RunFileError) as info:
         read_checkpoint(path, "fixed")
     _one_line(info.value, path, "fluidity g", "40 cells")
+
+
+@pytest.mark.parametrize("kind", ["fixed", "fed"])
+def test_a_stop_between_two_attempts_of_a_step_keeps_its_rejection_exactly(tmp_path, kind):
+    snap = _snapshot(kind, np.random.default_rng(12))
+    snap["solver_state"]["rejection"] = [snap["solver_state"]["t"], 2]
+    write_checkpoint(tmp_path / "checkpoint.npz", kind, snap)
+    assert _equal(read_checkpoint(tmp_path / "checkpoint.npz", kind), snap)
+
+
+@pytest.mark.parametrize("kind", ["fixed", "fed"])
+@pytest.mark.parametrize("rejection", [[1.0], [1.0, 0], [1.0, 1.5], ["t", 1], [1.0, True], {"t": 1.0}])
+def test_a_damaged_rejection_is_refused_naming_it(tmp_path, kind, rejection):
+    snap = _snapshot(kind, np.random.default_rng(13))
+    snap["solver_state"]["rejection"] = rejection
+    write_checkpoint(tmp_path / "checkpoint.npz", kind, snap)
+    with pytest.raises(RunFileError, match="rejection"):
+        read_checkpoint(tmp_path / "checkpoint.npz", kind)
+
+
+def test_a_fixed_runs_snapshot_takes_the_rejection_the_solver_left():
+    from types import SimpleNamespace
+
+    from heaptransient.output.writer import fixed_snapshot
+
+    eq = SimpleNamespace(solver_state={"t": 2.0, "dt_next": 1e-5, "rejection": [2.0, 1]}, monitor=None)
+    assert fixed_snapshot(eq, np.ones(4), 2.0)["solver_state"] == {"t": 2.0, "dt_next": 1e-5, "rejection": [2.0, 1]}
+    eq.solver_state = {"t": 2.0, "dt_next": 1e-5}  # no stop between attempts: none
+    assert "rejection" not in fixed_snapshot(eq, np.ones(4), 2.0)["solver_state"]

@@ -297,6 +297,12 @@ def test_a_pile_eroded_back_to_the_incline_angle_stops_and_says_why():
     )
     result = simulate(scene)
     assert result.status == "unfinished" and "eroded back to θ_b" in result.notes[0] and len(result.notes) == 1
+    t_eroded = result.events["t_eroded"]
+    assert f"at t = {t_eroded:.6g}" in result.notes[0]
+    # located inside the step that crosses it, not at its end: the same whatever the storage cadence
+    other = simulate(scene.with_overrides(t_store=50.0))  # at its step's end the two were 1e-3 apart
+    assert other.events["t_eroded"] == pytest.approx(t_eroded, rel=1e-5)
+    assert result.phases[-1]["t_end"] - t_eroded <= 1e-3 * t_eroded  # the phase ends with that short step
     assert [p["kind"] for p in result.phases] == ["plane", "pile"] and result.times[-1] < 1e5
     fed = 40.0 * 3000 + 0.5 * 50.0 + 10.0 * (result.times[-1] - 3001)
     balance = fed - result.diagnostics["outflux"][-1] - stored_mass_change(result)

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pde
+import pytest
 from pde.trackers.base import FinishedSimulation, TrackerBase
 from pde.trackers.interrupts import FixedInterrupts
 from stop_runs import stop_after
@@ -143,3 +144,25 @@ def test_a_stop_between_stored_times_keeps_every_state_stored_before_it():
     np.testing.assert_array_equal(stopped.u, full.u[: kept.size])
     for key in ("v_surf", "q", "h", "residual"):
         np.testing.assert_array_equal(stopped.diagnostics[key], full.diagnostics[key][: kept.size])
+
+
+FED = dict(cells=40, width=57, feed=31.5, length=1000, initial_angle=24.5, t_end=300.0)
+PLANE_TO_PILE = dict(
+    width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady", t_end=6e5, cells=60
+)
+
+
+@pytest.mark.parametrize("overrides", [FED, PLANE_TO_PILE], ids=["heap", "plane then pile"])
+def test_a_fed_run_lands_on_its_stored_times_and_takes_the_steps_of_a_stepper_handed_back_at_each(overrides):
+    scene = Scene().with_overrides(**overrides)
+    landed = simulate(scene)
+    seen = Seen(FixedInterrupts(scene.run.store_times(0.0)))  # py-pde hands the stepper back at every stored time
+    handed = simulate(scene, trackers=[seen])
+    for key in ("steps", "rejected", "newton_failures", "newton_iterations"):
+        assert landed.solver_info[key] == handed.solver_info[key], key
+    assert landed.phases == handed.phases and landed.status == handed.status
+    np.testing.assert_array_equal(landed.times, handed.times)
+    np.testing.assert_array_equal(landed.u, handed.u)
+    for key, values in handed.diagnostics.items():
+        np.testing.assert_array_equal(landed.diagnostics[key], values, err_msg=key)
+    assert landed.times.size > 200

@@ -57,3 +57,26 @@ def test_a_fed_recorder_stores_a_state_before_its_row_once_per_time_and_zero_bel
     assert np.all(profile[out_grid.centres >= bottom] == 0.0)
     np.testing.assert_array_equal(storage.data[1], recorder.profiles[1])
     recorder.close()
+
+
+# a ramp onto an incline: a plane phase, nucleation, a pile phase (each state diagnosed on its own column)
+PLANE_TO_PILE = dict(
+    width=57, incline=25, feed=25, feed_to=38, feed_duration=4e5, length=1000, initial="steady", t_end=6e5, cells=60
+)
+
+
+def test_a_fed_recorder_without_rows_to_report_diagnoses_in_blocks_the_values_of_each_state_alone():
+    from heaptransient import simulate
+
+    scene = Scene().with_overrides(**PLANE_TO_PILE)
+    _, _, out_grid = prepare(scene)
+    assert FedRecorder(out_grid, 1.0).block > 1 and FedRecorder(out_grid, 1.0, on_record=print).block == 1
+    rows = []
+    one_by_one = simulate(scene, on_record=lambda t, values: rows.append((t, values)))
+    blocks = simulate(scene)
+    assert [p["kind"] for p in blocks.phases] == ["plane", "pile"]
+    np.testing.assert_array_equal(blocks.times, one_by_one.times)
+    assert [t for t, _ in rows] == list(one_by_one.times)
+    for key, values in one_by_one.diagnostics.items():
+        np.testing.assert_array_equal(blocks.diagnostics[key], values, err_msg=key)
+        assert [row[key] for _, row in rows] == list(values), key  # the rows reported are the values kept

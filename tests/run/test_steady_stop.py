@@ -37,3 +37,14 @@ def test_without_a_residual_it_takes_the_solvers_residual_of_the_step_just_taken
     assert stop.t_steady is None
     with pytest.raises(FinishedSimulation):
         stop.handle(_field(None), 2.0)
+
+
+def test_with_a_residual_too_the_state_the_solver_just_reached_takes_the_solvers_residual():
+    # a fed run passes its residual for the other states (the initial one); the solver's is the same number
+    stop = SteadyStop(None, 1e-3, 1.0, residual=lambda u, t: 1.0)
+    stop._solver_info = {"history_t": [2.0], "history_residual": [1e-5]}
+    stop.handle(_field(None), 1.0)  # no step ended at t = 1: the residual function's 1.0
+    assert stop.t_steady is None
+    with pytest.raises(FinishedSimulation):
+        stop.handle(_field(None), 2.0)
+    assert stop.t_steady == 2.0

@@ -154,6 +154,12 @@ class MuIStress(Effect):
             bands.col[:] += dtau_s
             bands.col[1:] -= dtau_s[:-1]
 
+    def face_ratio(self, v: np.ndarray, geo: SurfaceState) -> np.ndarray:
+        """|τ|/P on faces 1..N of one state by the compiled law (:func:`face_ratios`; the numpy form's values to round-off)."""
+        out = np.empty(v.size)
+        face_ratios(self.compiled(), geo.ell, geo.cos, np.ascontiguousarray(v, dtype=float), v.size, out)
+        return out
+
     @staticmethod
     def add_divergence(tau: np.ndarray, rate: np.ndarray) -> None:
         """rate += F of the face stresses ``tau`` (rows too): :math:`F_i = \\tau_{i+1} - \\tau_i`, :math:`\\tau_0 = 0`.
@@ -282,6 +288,36 @@ def pressure_times_derivative(gamma: float, tau: float, rate: float) -> float:
     return tau - 0.5 * gamma * rate
 
 
+@cached_njit(inline=True)
+def face_at(
+    y: np.ndarray, n: int, i: int, inv_ell2: float, inverse_spacing: np.ndarray, pc: float, sqrt_pc: float,
+    faces: np.ndarray, sqrt_faces: np.ndarray,
+) -> tuple[float, float, float, float]:  # fmt: skip
+    r"""(γ̇_j, P_j, √P_j, 1/(ℓ²Δ_j)) on the face below cell i, :math:`\dot\gamma_j = (v_{i+1} - v_i)/(\ell^2\Delta_j)`
+    (no slip below the last cell), :math:`P_j = \phi\cos\theta\,\ell\,\zeta_j` (``pc`` = φ cos θ ℓ)."""
+    below = y[i + 1] if i + 1 < n else 0.0
+    per_spacing = inv_ell2 * inverse_spacing[i]
+    return (below - y[i]) * per_spacing, pc * faces[i], sqrt_pc * sqrt_faces[i], per_spacing
+
+
+@cached_njit
+def face_ratios(p: Any, ell: float, cos: float, y: np.ndarray, n: int, out: np.ndarray) -> None:
+    """|τ_j|/P_j on faces 1..N of the velocities ``y[:n]`` at the surface state (ℓ, cos θ), into ``out``.
+
+    The faces and the law of :func:`add_stress`, τ alone: the yield depth and the bottom's stress
+    ratio of a moving surface at every stored state and step (≈ 1 µs on 100 cells; the numpy
+    :meth:`MuIStress.face_stress` ≈ 40 µs).
+    """
+    _, inverse_spacing, faces, sqrt_faces, phi, mu_s, mu_2, i0, eps, kind = p
+    pc = phi * cos * ell
+    sqrt_pc = math.sqrt(pc)
+    inv_ell2 = 1.0 / (ell * ell)
+    for i in range(n):
+        gamma, pressure, sqrt_p, _ = face_at(y, n, i, inv_ell2, inverse_spacing, pc, sqrt_pc, faces, sqrt_faces)
+        tau, _, _ = face_law_at(gamma, pressure, sqrt_p, mu_s, mu_2, i0, eps, kind, False)
+        out[i] = abs(tau) / pressure
+
+
 @cached_njit
 def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any, with_jac: bool) -> None:
     r"""Compiled twin of :meth:`MuIStress.contribute`, face by face from the surface down.
@@ -308,11 +344,10 @@ def add_stress(p: Any, geo: Any, moving: bool, y: np.ndarray, n: int, dest: Any,
     k_above = 0.0
     ds_above = 0.0
     for i in range(n):
-        below = y[i + 1] if i + 1 < n else 0.0
-        per_spacing = inv_ell2 * inverse_spacing[i]  # 1/(ℓ²Δ_j)
-        pressure = pc * faces[i]
-        gamma = (below - y[i]) * per_spacing
-        tau, dtau, rate = face_law_at(gamma, pressure, sqrt_pc * sqrt_faces[i], mu_s, mu_2, i0, eps, kind, with_jac)
+        gamma, pressure, sqrt_p, per_spacing = face_at(
+            y, n, i, inv_ell2, inverse_spacing, pc, sqrt_pc, faces, sqrt_faces
+        )
+        tau, dtau, rate = face_law_at(gamma, pressure, sqrt_p, mu_s, mu_2, i0, eps, kind, with_jac)
         out[i] = out[i] + tau - tau_above
         if with_jac:
             k = dtau * per_spacing  # dτ_j/dv_j = -k, dτ_j/dv_{j+1} = k (face below cell j)
