@@ -120,7 +120,7 @@ class ColumnSolver(SolverBase):
         self._weights: np.ndarray = _EMPTY if self._border is None else self._border.weights
         self._work = np.empty(5 * n)
         # the compiled column and the state whose F and J the compiled Newton's buffers hold (jacobian_holds)
-        self._evaluated_at: tuple[Any, np.ndarray] | None = None
+        self._evaluated_at: tuple[Any, np.ndarray, float] | None = None
         # (t, rejections) of the step from t last rejected: a second rejection shrinks it five-fold
         self._rejection: tuple[float, int] | None = None
         self._absolute: np.ndarray | None = None
@@ -186,20 +186,21 @@ class ColumnSolver(SolverBase):
         Newton solve of the compiled steps ends with, to the last bit), else the column's numpy form."""
         return column_rate(self.pde, y, t, piece) if self._fused else self.pde.rate(y, t, piece)
 
-    def jacobian_holds(self, system: Any, y: np.ndarray) -> bool:
-        """Whether the Newton matrix buffer holds J(y) of the compiled column ``system`` (and the rate F(y) was handed on).
+    def jacobian_holds(self, system: Any, y: np.ndarray, q_in: float = 0.0) -> bool:
+        """Whether the Newton matrix buffer holds J(y) of the compiled column ``system`` at the feed ``q_in`` (and the rate F(y) was handed on).
 
         An accepted step of a compiled scheme ends with its last evaluation at y1 (:meth:`jacobian_is`);
-        the next step starts from that very array on the same column (a fixed surface without explicit
-        time dependence), so its first Newton evaluation is skipped: the same numbers, one assembly
-        fewer a step. A rejected or failed step, or any other array, evaluates anew.
+        the next step starts from that very array on the same column (no explicit time
+        dependence) and, on a moving surface, the same feed (a constant one), so its first Newton
+        evaluation is skipped: the same numbers, one assembly fewer a step. A rejected or failed
+        step, or any other array, evaluates anew.
         """
         held = self._evaluated_at
-        return held is not None and held[0] is system and held[1] is y and self._border is None
+        return held is not None and held[0] is system and held[1] is y and held[2] == q_in
 
-    def jacobian_is(self, system: Any, y: np.ndarray) -> None:
-        """The compiled Newton's buffers now hold F and J at ``y`` of ``system`` (None: nothing known)."""
-        self._evaluated_at = None if system is None else (system, y)
+    def jacobian_is(self, system: Any, y: np.ndarray, q_in: float = 0.0) -> None:
+        """The compiled Newton's buffers now hold F and J at ``y`` of ``system`` with the feed ``q_in`` (None: nothing known)."""
+        self._evaluated_at = None if system is None else (system, y, q_in)
 
     def count_newton(self, counts: np.ndarray) -> None:
         """Add a compiled Newton's (iterations, F evaluations, J evaluations) to ``info``."""

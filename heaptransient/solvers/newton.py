@@ -76,10 +76,11 @@ def _project(
 
 
 @cached_njit
-def _residual(system: Any, y: np.ndarray, const: np.ndarray, scale: float, mass: np.ndarray, q_in: float, kappa: float, weights: np.ndarray, dest: Any, with_jac: bool, res: np.ndarray) -> None:  # fmt: skip
-    """Project, then R = M y - scale·F(y) - const into ``res`` (F, J and the border into ``dest`` = (rate, jac, a, c))."""
+def _residual(system: Any, y: np.ndarray, const: np.ndarray, scale: float, mass: np.ndarray, q_in: float, kappa: float, weights: np.ndarray, dest: Any, with_jac: bool, res: np.ndarray, project: bool = True) -> None:  # fmt: skip
+    """Project (unless not ``project``), then R = M y - scale·F(y) - const into ``res`` (F, J and the border into ``dest`` = (rate, jac, a, c))."""
     rate, jac = dest[0], dest[1]
-    _project(y, jac.shape[1], const, scale, q_in, kappa, weights)
+    if project:
+        _project(y, jac.shape[1], const, scale, q_in, kappa, weights)
     assemble(system, y, q_in, dest, with_jac)
     for i in range(y.size):
         res[i] = mass[i] * y[i] - scale * rate[i] - const[i]
@@ -142,9 +143,12 @@ def newton(
     ``weights`` are the flux weights w of a moving surface (their size is N), ``kappa``
     its κ; a state of N values is a fixed surface. Returns :data:`OK` or :data:`FAILED`
     (no convergence in ``max_iter``, a singular or non-finite step). ``counts`` +=
-    (Newton iterations, F evaluations, J evaluations). With ``evaluated``, ``rate`` and
-    ``jac`` already hold F(y) and J(y) (a fixed surface whose previous stage ended at y,
-    on the same compiled column): the first evaluation is skipped.
+    (Newton iterations, F evaluations, J evaluations). With ``evaluated``, ``rate``, ``jac``
+    and ``border`` already hold F(y), J(y) and its border (the previous stage ended at y on
+    the same compiled column, with the same feed): the first evaluation is skipped. The
+    start y is evaluated as it is, its rows of s and A not yet solved for the stage (the
+    first update solves them, they are affine; every later point is projected), so that
+    F and J handed on are the very numbers a first evaluation gives.
     """
     m = y.size
     n = jac.shape[1]
@@ -152,11 +156,11 @@ def newton(
     res, res_new, delta, trial, work = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(5 * n)
     a, c = border
     dest = (rate, jac, a, c)
-    if evaluated and m == n:
+    if evaluated:
         for i in range(m):
             res[i] = mass[i] * y[i] - scale * rate[i] - const[i]
-    else:
-        _residual(system, y, const, scale, mass, q_in, kappa, weights, dest, True, res)
+    else:  # at the start as it is (not projected): the same numbers as F and J handed on from where a step ended
+        _residual(system, y, const, scale, mass, q_in, kappa, weights, dest, True, res, False)
         counts[1] += 1
         counts[2] += 1
     for _ in range(max_iter):

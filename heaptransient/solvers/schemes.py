@@ -147,15 +147,16 @@ class TRBDF2(Scheme):
         yg, fg, y1, f1 = np.empty(m), np.empty(m), np.empty(m), np.empty(m)
         counts[:] = 0
         first = pde.compiled(t + GAMMA * dt)
-        evaluated = s.jacobian_holds(first, y0)
+        evaluated = s.jacobian_holds(first, y0, q_g)
         if m <= SPLIT_ABOVE:
             second = pde.compiled(t + dt)
             status, err = trbdf2_step(
-                first, second, second is first, evaluated, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol,
-                s.newton_max_iter, q_g, q_1, s._kappa, s._weights, yg, fg, y1, f1, s._jac, s._parts, counts, s._work,
+                first, second, second is first and q_1 == q_g, evaluated, y0, f0, dt, pde.mass, base, s.rtol,
+                s.newton_tol, s.newton_max_iter, q_g, q_1, s._kappa, s._weights, yg, fg, y1, f1, s._jac, s._parts,
+                counts, s._work,
             )  # fmt: skip
             s.count_newton(counts)
-            s.jacobian_is(second if status == OK else None, y1)
+            s.jacobian_is(second if status == OK else None, y1, q_1)
             return (y1, f1, err) if status == OK else None
         status = trbdf2_first(
             first, y0, f0, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
@@ -170,9 +171,9 @@ class TRBDF2(Scheme):
             system = pde.compiled(t + dt)
             status, err = trbdf2_second(
                 system, y0, f0, yg, fg, dt, pde.mass, base, s.rtol, s.newton_tol, s.newton_max_iter,
-                q_1, s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, system is first,
+                q_1, s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, system is first and q_1 == q_g,
             )  # fmt: skip
-            s.jacobian_is(system if status == OK else None, y1)
+            s.jacobian_is(system if status == OK else None, y1, q_1)
         s.count_newton(counts)
         return (y1, f1, err) if status == OK else None
 
@@ -202,10 +203,10 @@ class BackwardEuler(Scheme):
         system = pde.compiled(t + dt)
         status, err = euler_step(
             system, y0, f0, dt, pde.mass, s.absolute_scale(y0), s.rtol, s.newton_tol, s.newton_max_iter, q_in,
-            s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, s.jacobian_holds(system, y0),
+            s._kappa, s._weights, y1, f1, s._jac, s._parts, counts, s._work, s.jacobian_holds(system, y0, q_in),
         )  # fmt: skip
         s.count_newton(counts)
-        s.jacobian_is(system if status == OK else None, y1)
+        s.jacobian_is(system if status == OK else None, y1, q_in)
         return (y1, f1, err) if status == OK else None
 
 
@@ -250,9 +251,10 @@ def trbdf2_first(
 ) -> int:  # fmt: skip
     """The trapezoidal stage of :meth:`TRBDF2.step`: yg, F(yg) from y0, F0 (Newton from y0).
 
-    ``evaluated``: ``jac`` holds J(y0) of this compiled column and F0 is its F(y0) (the step before
-    ended at y0 on it, :meth:`~heaptransient.solvers.controller.ColumnSolver.jacobian_holds`): the
-    Newton's first evaluation is skipped, bit for bit the same numbers.
+    ``evaluated``: ``jac`` (and ``parts``) hold J(y0) of this compiled column at this feed and F0
+    is its F(y0) (the step before ended at y0 on it,
+    :meth:`~heaptransient.solvers.controller.ColumnSolver.jacobian_holds`): the Newton's first
+    evaluation is skipped, bit for bit the same numbers.
     """
     m = y0.size
     sc, const = np.empty(m), np.empty(m)
@@ -277,8 +279,9 @@ def trbdf2_second(
     """The BDF2 stage and the filtered error of :meth:`TRBDF2.step`: (status, err); y1, F(y1) in place.
 
     ``same_column``: the stage's compiled column is the first stage's (no explicit time
-    dependence), so for a fixed surface F(yg) and J(yg) — where the first stage's Newton
-    ended, still in ``fg`` and ``jac`` — are the second's first evaluation, bit for bit.
+    dependence) and, on a moving surface, its feed too, so F(yg) and J(yg) — where the first
+    stage's Newton ended, still in ``fg``, ``jac`` and ``parts`` — are the second's first
+    evaluation, bit for bit.
     """
     m = y0.size
     sc, const, raw = np.empty(m), np.empty(m), np.empty(m)

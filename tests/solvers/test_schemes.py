@@ -48,8 +48,9 @@ def test_the_compiled_twin_takes_the_python_step(kind, method, dt):
     fused = solver.scheme.fused(y0, f0, t, dt, piece)
     counts_fused = (solver.info["newton_iterations"], solver.info["rhs_evaluations"])
     assert python is not None and fused is not None
-    # on a fixed surface the BDF2 stage starts where the trapezoidal one ended: one F and J fewer
-    saved = 1 if (kind, method) == ("fixed", "trbdf2") else 0
+    # the BDF2 stage starts where the trapezoidal one ended (same column; the fed one's feed is constant):
+    # one F and J fewer
+    saved = 1 if method == "trbdf2" else 0
     assert counts_fused == (counts_python[0], counts_python[1] - saved) and counts_python[0] > 0
     np.testing.assert_array_equal(fused[0], python[0])  # the same Newton iterates, bit for bit
     np.testing.assert_array_equal(fused[1], python[1])
@@ -116,20 +117,21 @@ def test_a_whole_run_is_the_same_by_either_form():
     np.testing.assert_allclose(runs[True][2], runs[False][2], rtol=1e-9, atol=0)
 
 
+@pytest.mark.parametrize("kind", ["fixed", "fed"])
 @pytest.mark.parametrize("method", ["trbdf2", "euler"])
-def test_a_step_that_starts_where_the_last_ended_reuses_its_f_and_j_to_the_last_bit(method, monkeypatch):
+def test_a_step_that_starts_where_the_last_ended_reuses_its_f_and_j_to_the_last_bit(kind, method, monkeypatch):
     """The F and J a step ended with are the next step's first evaluation (ColumnSolver.jacobian_holds): the same
     states and Newton iterations as evaluating them again, one F and one J fewer per step (a rejected or failed
-    step evaluates anew: the spin-up from rest below rejects steps)."""
+    step evaluates anew: the spin-up from rest below rejects steps). A fed column too, its feed constant."""
 
     def run(reuse):
-        eq = _fixed()
-        solver = ImplicitHeapSolver(eq, method=method)
+        eq = _fixed() if kind == "fixed" else _fed()
+        solver = (ImplicitHeapSolver if kind == "fixed" else FedHeapSolver)(eq, method=method)
         if not reuse:
-            monkeypatch.setattr(solver, "jacobian_holds", lambda system, y: False)
+            monkeypatch.setattr(solver, "jacobian_holds", lambda system, y, q_in=0.0: False)
         state = eq.make_state()
         solver.make_stepper(state, dt=1e-3)(state, 0.0, 50.0)
-        return state.data.copy(), dict(solver.info)
+        return eq.pack(state.data), dict(solver.info)
 
     u_new, new = run(True)
     u_old, old = run(False)
