@@ -499,11 +499,15 @@ class ColumnPDE(PDEBase):
         """Scalar diagnostics of the state ``y`` of a moving surface (:data:`heaptransient.run.fed_simulation.FIELDS`)."""
         return {key: float(values[0]) for key, values in self.diagnose_rows(np.asarray(y)[None, :], [t]).items()}
 
-    def diagnose_rows(self, ys: np.ndarray, times: Sequence[float]) -> dict[str, np.ndarray]:
+    def diagnose_rows(
+        self, ys: np.ndarray, times: Sequence[float], residuals: Sequence[float | None] | None = None
+    ) -> dict[str, np.ndarray]:
         """:meth:`diagnose` of every row of ``ys`` (count, N + 2) at ``times``, as arrays (the same values row by row).
 
-        The surface's geometry, the steady residual (the compiled force) and the face ratios
-        (compiled) are taken state by state; the rest for all rows at once.
+        The surface's geometry, the steady residual (:meth:`residual`, the compiled force; or the
+        row's entry of ``residuals`` where one is given: what the solver recorded for the state a
+        step ended at) and the face ratios (compiled) are taken state by state; the rest for all
+        rows at once.
         """
         ys = np.asarray(ys, dtype=float)
         n, geometry = self.cells, self.geometry
@@ -518,7 +522,13 @@ class ColumnPDE(PDEBase):
             "q": np.sum(ys[:, :n] * self.flux_weights, axis=-1),
             "h": ell * deepest_crossing(self.grid.faces[1:], ratio, self.scene.material.mu_s),
             "kinetic_energy": 0.5 * self.phi * ell * np.asarray(self.grid.integrate(u * u)),
-            "residual": np.array([self.residual(y, t) for y, t in zip(ys, times)]),
+            "residual": np.array(
+                [
+                    self.residual(y, t) if known is None else known
+                    for y, t, known in zip(ys, times, residuals if residuals is not None else [None] * len(ys))
+                ],
+                dtype=float,
+            ),
             "theta": np.degrees(theta),
             "tan_theta": np.tan(theta),
             "surface": np.array([geometry.surface_height(float(x)) for x in s]),

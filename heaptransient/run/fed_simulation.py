@@ -137,9 +137,13 @@ class FedRecorder(Recorder):
         values[:-1] = u
         return np.interp(self.out_grid.centres, z, values, right=0.0)
 
-    def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> tuple[FedColumnPDE, np.ndarray]:
-        """The column of the state and its state vector (u with the surface unknowns as the state is stored)."""
-        return eq, eq.pack(u)
+    def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> tuple[FedColumnPDE, np.ndarray, float | None]:
+        """The column of the state, its state vector (u with the surface unknowns as the state is stored) and,
+        for the state a step just ended at, the steady residual the solver recorded for it (the state's own)."""
+        info = eq.solver_info or {}
+        history_t = info.get("history_t")
+        residual = info["history_residual"][-1] if history_t and history_t[-1] == t else None
+        return eq, eq.pack(u), residual
 
     def diagnose(self, eq: FedColumnPDE, profiles: list, times: list, measured: list) -> dict[str, Any]:
         """The states' diagnostics (``diagnose_rows`` of the column each was stored from) with the fed mass and the mass balance."""
@@ -150,8 +154,8 @@ class FedRecorder(Recorder):
             stop = start + 1
             while stop < len(measured) and measured[stop][0] is column:
                 stop += 1
-            ts = times[start:stop]
-            values = column.diagnose_rows(np.array([y for _, y in measured[start:stop]]), ts)
+            ts, rows = times[start:stop], measured[start:stop]
+            values = column.diagnose_rows(np.array([y for _, y, _ in rows]), ts, [r for _, _, r in rows])
             fed = np.array([column.schedule.cumulative(t) for t in ts], dtype=float)
             balance = np.abs(fed - values["outflux"] - (values["stored_mass"] - self.mass0))
             values["fed_mass"] = fed

@@ -80,3 +80,14 @@ def test_a_fed_recorder_without_rows_to_report_diagnoses_in_blocks_the_values_of
     for key, values in one_by_one.diagnostics.items():
         np.testing.assert_array_equal(blocks.diagnostics[key], values, err_msg=key)
         assert [row[key] for _, row in rows] == list(values), key  # the rows reported are the values kept
+
+
+def test_a_fed_states_residual_is_the_one_the_solver_recorded_for_its_step_and_the_states_own():
+    from heaptransient import simulate
+
+    result = simulate(Scene().with_overrides(width=57, feed=31.5, length=1000, initial_angle=24.5, cells=40, t_end=50))
+    state = result.pde.solver_state  # where the last step ended: the last stored time
+    assert state["t"] == result.times[-1]
+    again = result.pde.residual(state["y"], state["t"])  # the compiled force of that state, evaluated anew
+    assert result.diagnostics["residual"][-1] == pytest.approx(again, rel=1e-9)
+    assert result.diagnostics["residual"][-1] == result.solver_info["history_residual"][-1]
