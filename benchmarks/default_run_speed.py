@@ -20,6 +20,7 @@ import json
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 CHILD = r"""
@@ -45,8 +46,15 @@ print(json.dumps({"cpu": min(cpu), "wall": min(wall), "steps": info["steps"],
 
 def measure(tree: Path, repeats: int) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    # from a neutral directory: ``python -c`` puts the working directory first on sys.path, and from a
+    # tree's root the child would import that tree's package whatever PYTHONPATH says
     out = subprocess.run(
-        [sys.executable, "-c", CHILD, str(tree), str(repeats)], env=env, capture_output=True, text=True, check=True
+        [sys.executable, "-c", CHILD, str(tree), str(repeats)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=tempfile.gettempdir(),
     )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
