@@ -502,12 +502,15 @@ class ColumnPDE(PDEBase):
     def diagnose_rows(
         self, ys: np.ndarray, times: Sequence[float], residuals: Sequence[float | None] | None = None
     ) -> dict[str, np.ndarray]:
-        """:meth:`diagnose` of every row of ``ys`` (count, N + 2) at ``times``, as arrays (the same values row by row).
+        r""":meth:`diagnose` of every row of ``ys`` (count, N + 2) at ``times``, as arrays (the same values row by row).
 
-        The surface's geometry, the steady residual (:meth:`residual`, the compiled force; or the
-        row's entry of ``residuals`` where one is given: what the solver recorded for the state a
-        step ended at) and the face ratios (compiled) are taken state by state; the rest for all
-        rows at once.
+        With :math:`y = (v, s, A)`, :math:`u = v/\ell(s)`: :math:`q = \sum_i w_i v_i`, the kinetic
+        energy :math:`\tfrac12\phi\,\ell\sum_i\Delta\zeta_i u_i^2`, the yield depth
+        :math:`h = \ell\,\zeta^*` with ζ* the deepest face where :math:`|\tau|/P` reaches μs
+        (interpolated), the depth :math:`\ell D`. The surface's geometry, the steady residual
+        (:meth:`residual`, the compiled force; or the row's entry of ``residuals`` where one is
+        given: what the solver recorded for the state a step ended at) and the face ratios
+        (compiled) are taken state by state; the rest for all rows at once.
         """
         ys = np.asarray(ys, dtype=float)
         n, geometry = self.cells, self.geometry
@@ -517,18 +520,14 @@ class ColumnPDE(PDEBase):
         theta = np.array([geometry.angle(float(x))[0] for x in s])
         u = ys[:, :n] / ell[:, None]
         ratio = np.array([self.stress.face_ratio(y[:n], geo) for y, geo in zip(ys, states)])
+        known = list(residuals) if residuals is not None else [None] * len(ys)
+        residual = [self.residual(y, t) if r is None else r for y, t, r in zip(ys, times, known)]
         return {
             "v_surf": np.asarray(self.grid.surface_value(u)),
             "q": np.sum(ys[:, :n] * self.flux_weights, axis=-1),
             "h": ell * deepest_crossing(self.grid.faces[1:], ratio, self.scene.material.mu_s),
             "kinetic_energy": 0.5 * self.phi * ell * np.asarray(self.grid.integrate(u * u)),
-            "residual": np.array(
-                [
-                    self.residual(y, t) if known is None else known
-                    for y, t, known in zip(ys, times, residuals if residuals is not None else [None] * len(ys))
-                ],
-                dtype=float,
-            ),
+            "residual": np.array(residual, dtype=float),
             "theta": np.degrees(theta),
             "tan_theta": np.tan(theta),
             "surface": np.array([geometry.surface_height(float(x)) for x in s]),
