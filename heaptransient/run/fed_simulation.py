@@ -58,7 +58,7 @@ from heaptransient.run.events import log_interpolate, peak_speed, short_enough
 from heaptransient.run.landings import StoredTimes
 from heaptransient.run.recorder import Recorder
 from heaptransient.run.result import FedResult, Result
-from heaptransient.run.steady_stop import SteadyStop
+from heaptransient.run.steady_stop import SteadyStop, recorded_residual
 from heaptransient.theory.fed_steady import threshold_flux
 
 if TYPE_CHECKING:
@@ -140,10 +140,7 @@ class FedRecorder(Recorder):
     def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> tuple[FedColumnPDE, np.ndarray, float | None]:
         """The column of the state, its state vector (u with the surface unknowns as the state is stored) and,
         for the state a step just ended at, the steady residual the solver recorded for it (the state's own)."""
-        info = eq.solver_info or {}
-        history_t = info.get("history_t")
-        residual = info["history_residual"][-1] if history_t and history_t[-1] == t else None
-        return eq, eq.pack(u), residual
+        return eq, eq.pack(u), recorded_residual(eq.solver_info, t)
 
     def diagnose(self, eq: FedColumnPDE, profiles: list, times: list, measured: list) -> dict[str, Any]:
         """The states' diagnostics (``diagnose_rows`` of the column each was stored from) with the fed mass and the mass balance."""

@@ -10,6 +10,16 @@ import numpy as np
 from pde.trackers.base import FinishedSimulation, TrackerBase
 
 
+def recorded_residual(solver_info: dict[str, Any] | None, t: float) -> float | None:
+    """The steady residual the solver recorded for the step that ended at t (``info["history_residual"]``,
+    from the force it computed there), None if its last step did not end at t."""
+    info = solver_info or {}
+    history_t = info.get("history_t")
+    if history_t and history_t[-1] == t:
+        return float(info["history_residual"][-1])
+    return None
+
+
 class SteadyStop(TrackerBase):
     """Stops the run at the first of its interrupts at or after ``after`` where the residual is below ``tol``.
 
@@ -45,9 +55,9 @@ class SteadyStop(TrackerBase):
 
     def residual(self, field: Any, t: float) -> float:
         """The steady residual of the state ``field`` at t."""
-        hist_t = self._solver_info.get("history_t")
-        if hist_t and hist_t[-1] == t:
-            return self._solver_info["history_residual"][-1]
+        recorded = recorded_residual(self._solver_info, t)
+        if recorded is not None:
+            return recorded
         if self._residual is not None:
             return self._residual(field.data, t)
         return self.eq.residual(field.data, t)
