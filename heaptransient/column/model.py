@@ -490,19 +490,11 @@ class ColumnPDE(PDEBase):
         """|τ|/P on the grid's bottom face: μs or less once the bottom is static."""
         return float(self.face_ratio(y)[0][-1])
 
-    def yield_depth(self, y: np.ndarray) -> float:
-        """Deepest depth where |τ|/P reaches μs (interpolated between faces), in grain diameters."""
-        ratio, faces = self.face_ratio(y)
-        return float(deepest_crossing(faces, ratio, self.scene.material.mu_s)[0])
-
-    def diagnose(self, y: np.ndarray, t: float) -> dict[str, float]:
-        """Scalar diagnostics of the state ``y`` of a moving surface (:data:`heaptransient.run.fed_simulation.FIELDS`)."""
-        return {key: float(values[0]) for key, values in self.diagnose_rows(np.asarray(y)[None, :], [t]).items()}
-
     def diagnose_rows(
         self, ys: np.ndarray, times: Sequence[float], residuals: Sequence[float | None] | None = None
     ) -> dict[str, np.ndarray]:
-        r""":meth:`diagnose` of every row of ``ys`` (count, N + 2) at ``times``, as arrays (the same values row by row).
+        r"""The scalar diagnostics of every state ``ys[k]`` (count, N + 2) of a moving surface at ``times[k]``, as arrays
+        keyed by :data:`heaptransient.run.fed_simulation.FIELDS` (the same values whatever the rows beside).
 
         With :math:`y = (v, s, A)`, :math:`u = v/\ell(s)`: :math:`q = \sum_i w_i v_i`, the kinetic
         energy :math:`\tfrac12\phi\,\ell\sum_i\Delta\zeta_i u_i^2`, the yield depth

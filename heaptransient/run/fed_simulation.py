@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterable, Mapping
+from itertools import groupby
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -145,21 +146,17 @@ class FedRecorder(Recorder):
     def diagnose(self, eq: FedColumnPDE, profiles: list, times: list, measured: list) -> dict[str, Any]:
         """The states' diagnostics (``diagnose_rows`` of the column each was stored from) with the fed mass and the mass balance."""
         out: dict[str, list[float]] = {key: [] for key in FIELDS}
-        start = 0
-        while start < len(measured):  # the runs of consecutive states of one column (a phase)
-            column = measured[start][0]
-            stop = start + 1
-            while stop < len(measured) and measured[stop][0] is column:
-                stop += 1
-            ts, rows = times[start:stop], measured[start:stop]
+        # the runs of consecutive states of one column (a phase)
+        for _, run in groupby(zip(times, measured), key=lambda row: id(row[1][0])):
+            ts, rows = zip(*run)
+            column = rows[0][0]
             values = column.diagnose_rows(np.array([y for _, y, _ in rows]), ts, [r for _, _, r in rows])
             fed = np.array([column.schedule.cumulative(t) for t in ts], dtype=float)
             balance = np.abs(fed - values["outflux"] - (values["stored_mass"] - self.mass0))
             values["fed_mass"] = fed
-            values["mass_error"] = np.where(fed > 0, balance / np.where(fed > 0, fed, 1.0), balance)
+            values["mass_error"] = balance / np.where(fed > 0, fed, 1.0)  # absolute before anything is fed
             for key in FIELDS:
                 out[key].extend(values[key].tolist())
-            start = stop
         return out
 
 

@@ -186,7 +186,7 @@ class ColumnSolver(SolverBase):
         Newton solve of the compiled steps ends with, to the last bit), else the column's numpy form."""
         return column_rate(self.pde, y, t, piece) if self._fused else self.pde.rate(y, t, piece)
 
-    def jacobian_holds(self, system: Any, y: np.ndarray, q_in: float = 0.0) -> bool:
+    def jacobian_holds(self, system: Any, y: np.ndarray, q_in: float) -> bool:
         """Whether the Newton matrix buffer holds J(y) of the compiled column ``system`` at the feed ``q_in`` (and the rate F(y) was handed on).
 
         An accepted step of a compiled scheme ends with its last evaluation at y1 (:meth:`jacobian_is`);
@@ -198,7 +198,7 @@ class ColumnSolver(SolverBase):
         held = self._evaluated_at
         return held is not None and held[0] is system and held[1] is y and held[2] == q_in
 
-    def jacobian_is(self, system: Any, y: np.ndarray, q_in: float = 0.0) -> None:
+    def jacobian_is(self, system: Any, y: np.ndarray, q_in: float) -> None:
         """The compiled Newton's buffers now hold F and J at ``y`` of ``system`` with the feed ``q_in`` (None: nothing known)."""
         self._evaluated_at = None if system is None else (system, y, q_in)
 

@@ -164,7 +164,7 @@ class TRBDF2(Scheme):
         )  # fmt: skip
         s.count_newton(counts)
         counts[:] = 0
-        s.jacobian_is(None, y1)
+        s.jacobian_is(None, y1, q_g)
         if status == OK and interrupt.requested:  # a stage takes seconds on 10^6 cells: stop at the step's start
             return STOPPED
         if status == OK:
@@ -310,8 +310,8 @@ def trbdf2_step(
     """Both stages of :meth:`TRBDF2.step` in one call (:func:`trbdf2_first`, then :func:`trbdf2_second`): (status, err).
 
     ``first`` and ``second`` are the compiled columns at the two stages' times;
-    ``same_column`` that they are one (no explicit time dependence); ``evaluated`` that ``jac``
-    holds J(y0) of ``first`` (:func:`trbdf2_first`). ``counts`` adds up the Newton counts of both stages.
+    ``same_column`` that they are one (no explicit time dependence) with one feed (:func:`trbdf2_second`);
+    ``evaluated`` that ``jac`` holds J(y0) of ``first`` (:func:`trbdf2_first`). ``counts`` adds up the Newton counts of both stages.
     """
     status = trbdf2_first(first, y0, f0, dt, mass, base, rtol, tol, max_iter, q_g, kappa, weights, yg, fg, jac, parts, counts, evaluated)  # fmt: skip
     if status != OK:
