@@ -272,9 +272,13 @@ class ColumnPDE(PDEBase):
         if not self.moving:  # y is u (every stored time asks: no copies)
             u[...] = y
             return
-        values, extra = self.unpack(y)
-        u[...] = values
-        self.extra[...] = extra
+        n = self.cells
+        ell = self.geometry.scale(y[n])[0]
+        if ell == 1.0:  # a heap: v = u (v/1 is v, to the last bit)
+            u[...] = y[:n]
+        else:
+            np.divide(y[:n], ell, out=u)  # unpack's numbers, without its copies
+        self.extra[...] = y[n:]
 
     def geometry_at(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> SurfaceState:
         """The :class:`~heaptransient.column.effects.SurfaceState` of y (ṡ from the feed at t)."""
@@ -435,8 +439,9 @@ class ColumnPDE(PDEBase):
         if not self.moving:
             return self.force_residual(f)
         n = self.cells
-        geo = self.geometry.state(float(y[n]))  # its ℓ and θ: the force's weight (ṡ is not needed)
-        momentum = self.force_residual(f[:n], geo)
+        surface = float(y[n])  # its ℓ and θ: the force's weight (ṡ is not needed)
+        ell, sin = self.geometry.scale(surface)[0], math.sin(self.geometry.angle(surface)[0])
+        momentum = self._force_residual(f[:n], ell, sin)
         q_in = self.schedule.value(t, piece)
         balance = abs(q_in - f[n + 1]) / max(q_in, 1e-300)
         return max(momentum, balance)
@@ -448,11 +453,14 @@ class ColumnPDE(PDEBase):
         the roundoff of F in the tiny cells at the surface of a fine grid does not dominate it.
         """
         geo = self.stress.reference if geo is None else geo
-        ell = geo.ell
+        return self._force_residual(rate, geo.ell, geo.sin)
+
+    def _force_residual(self, rate: np.ndarray, ell: float, sin: float) -> float:
+        """:meth:`force_residual` at the stretch ℓ and sin θ of the surface."""
         if self._inverse_widths[0] != ell:  # a fixed surface computes them once (every step asks)
             self._inverse_widths = (ell, 1.0 / (ell * self.grid.widths))
         density = weighted_squares(rate, self._inverse_widths[1]) / (ell * self.grid.depth)
-        return math.sqrt(density) / (self.phi * geo.sin)
+        return math.sqrt(density) / (self.phi * sin)
 
     def _exact_residual(self, u: np.ndarray, t: float) -> float:
         record = self._exact_record
@@ -501,17 +509,18 @@ class ColumnPDE(PDEBase):
         :math:`h = \ell\,\zeta^*` with ζ* the deepest face where :math:`|\tau|/P` reaches μs
         (interpolated), the depth :math:`\ell D`. The surface's geometry, the steady residual
         (:meth:`residual`, the compiled force; or the row's entry of ``residuals`` where one is
-        given: what the solver recorded for the state a step ended at) and the face ratios
-        (compiled) are taken state by state; the rest for all rows at once.
+        given: what the solver recorded for the state a step ended at) are taken state by state,
+        the face ratios in one compiled call, the rest for all rows at once.
         """
         ys = np.asarray(ys, dtype=float)
         n, geometry = self.cells, self.geometry
         s, outflux = ys[:, n], ys[:, n + 1]
-        states = [geometry.state(float(x)) for x in s]
-        ell = np.array([geo.ell for geo in states])
-        theta = np.array([geometry.angle(float(x))[0] for x in s])
+        angles = [geometry.angle(x)[0] for x in s.tolist()]
+        ell = np.array([geometry.scale(x)[0] for x in s.tolist()])
+        theta = np.array(angles)
         u = ys[:, :n] / ell[:, None]
-        ratio = np.array([self.stress.face_ratio(y[:n], geo) for y, geo in zip(ys, states)])
+        # cos θ by math.cos, as the surface's state has it (numpy's may differ in the last bit)
+        ratio = self.stress.face_ratio_rows(ys, ell, np.array([math.cos(a) for a in angles]), n)
         known = list(residuals) if residuals is not None else [None] * len(ys)
         residual = [self.residual(y, t) if r is None else r for y, t, r in zip(ys, times, known)]
         return {
@@ -522,11 +531,11 @@ class ColumnPDE(PDEBase):
             "residual": np.array(residual, dtype=float),
             "theta": np.degrees(theta),
             "tan_theta": np.tan(theta),
-            "surface": np.array([geometry.surface_height(float(x)) for x in s]),
+            "surface": np.array([geometry.surface_height(x) for x in s.tolist()]),
             "depth": ell * self.grid.depth,
             "bottom_ratio": ratio[:, -1],
             "feed": np.array([self.schedule.value(t) for t in times], dtype=float),
-            "stored_mass": np.array([geometry.stored_mass(float(x)) for x in s]),
+            "stored_mass": np.array([geometry.stored_mass(x) for x in s.tolist()]),
             "outflux": outflux,
             "peak": np.max(np.abs(u), axis=-1),
         }

@@ -120,6 +120,7 @@ class FedRecorder(Recorder):
         block = 1 if on_record is not None else max(1, block_values // out_grid.cells)
         super().__init__(interrupts, storage, on_record=on_record, block=block)
         self.out_grid, self.mass0 = out_grid, mass0
+        self._nodes: tuple[FedColumnPDE, np.ndarray, np.ndarray] | None = None
 
     def restore(self, times: Iterable[float], series: Mapping[str, Iterable[float]], profiles: Iterable[Any]) -> None:
         """Take over the times, diagnostics and profiles stored before a resume."""
@@ -131,16 +132,32 @@ class FedRecorder(Recorder):
         return self.out_grid
 
     def profile(self, eq: FedColumnPDE, u: np.ndarray) -> np.ndarray:
-        """u on the output depths, zero below the bottom of the layer."""
-        z, values = np.empty(u.size + 1), np.zeros(u.size + 1)
-        z[:-1] = eq.depths()
-        z[-1] = eq.geometry.scale(eq.surface)[0] * eq.grid.depth  # the bottom
+        """u on the output depths, zero below the bottom of the layer (at z = ℓD).
+
+        A heap or a pile (ℓ = 1) on the output grid itself has its cell centres as the output
+        depths: the profile is u (the values the interpolation gives there, to the last bit).
+        """
+        ell = eq.geometry.scale(eq.surface)[0]
+        if ell == 1.0 and eq.grid is self.out_grid:
+            return u
+        nodes = self._nodes
+        if nodes is None or nodes[0] is not eq:  # the column's cell centres and bottom in ζ, once a phase
+            zeta = np.append(eq.grid.centres, eq.grid.depth)
+            nodes = self._nodes = (eq, zeta, np.zeros(zeta.size))
+        _, zeta, values = nodes
         values[:-1] = u
-        return np.interp(self.out_grid.centres, z, values, right=0.0)
+        return np.interp(self.out_grid.centres, ell * zeta, values, right=0.0)
 
     def measure(self, eq: FedColumnPDE, u: np.ndarray, t: float) -> tuple[FedColumnPDE, np.ndarray, float | None]:
-        """The column of the state, its state vector (u with the surface unknowns as the state is stored) and,
-        for the state a step just ended at, the steady residual the solver recorded for it (the state's own)."""
+        """The column of the state, its state vector and, for the state a step just ended at, the steady
+        residual the solver recorded for it (the state's own).
+
+        The state vector of a state the solver has just reached is the solver's own (its
+        ``solver_state``); of any other (the initial state), u packed with the surface unknowns.
+        """
+        reached = eq.solver_state
+        if reached is not None and reached["t"] == t and reached.get("y") is not None:
+            return eq, np.array(reached["y"]), recorded_residual(eq.solver_info, t)
         return eq, eq.pack(u), recorded_residual(eq.solver_info, t)
 
     def diagnose(self, eq: FedColumnPDE, profiles: list, times: list, measured: list) -> dict[str, Any]:
@@ -191,6 +208,7 @@ class PhaseMonitor:
         self.h_b = _yield_depth(math.tan(eq.geometry.theta_b), eq.scene.width, m) if self.plane else None
         self.flowed = False
         self._ratio: float | None = None
+        self._tan_at: tuple[np.ndarray, float] | None = None
         if self.plane and math.tan(eq.geometry.theta_b) > m.mu_2:
             events.setdefault("t_accel", 0.0)  # a plane above θ2 has no steady state
 
@@ -265,7 +283,10 @@ class PhaseMonitor:
                 return "nucleated"
             self._ratio = r1
             return None
-        tan0, tan1 = self._tan(y0), self._tan(y1)
+        known = self._tan_at  # tan θ of the state the last step ended at: the next step's start
+        tan0 = known[1] if known is not None and known[0] is y0 else self._tan(y0)
+        tan1 = self._tan(y1)
+        self._tan_at = (y1, tan1)
         if "t_accel" not in ev and tan1 >= self.mu_2:
             frac = 1.0 if tan1 == tan0 else (self.mu_2 - tan0) / (tan1 - tan0)
             ev["t_accel"] = float(t0 + min(max(frac, 0.0), 1.0) * (t1 - t0))

@@ -49,7 +49,7 @@ class FeedSchedule:
         # bisect on a list answers in a fraction of np.searchsorted's call overhead (the same index)
         self._t, self._v = t.tolist(), v.tolist()
         dt = np.diff(t)
-        self._cumulative = np.r_[0.0, np.cumsum(0.5 * dt * (v[1:] + v[:-1]))]
+        self._cumulative = np.r_[0.0, np.cumsum(0.5 * dt * (v[1:] + v[:-1]))].tolist()
 
     @classmethod
     def from_feed(cls, feed: Feed) -> FeedSchedule:
@@ -116,11 +116,10 @@ class FeedSchedule:
         r"""Fed mass since t = 0: :math:`\int_0^t Q_{in}\,dt'` (exact)."""
         if t <= 0:
             return 0.0
-        k = self.piece(t)
-        base = self._cumulative[k]
-        q_k = self.values[k] if k < self.times.size - 1 else self.values[-1]
-        q_t = self.value(t, k)
-        return float(base + 0.5 * (t - self.times[k]) * (q_k + q_t))
+        k = self.piece(t)  # the lists, not the arrays: every stored state of a fed run asks (the same numbers)
+        t_k, v_k = self._t, self._v
+        q_k = v_k[k] if k < len(t_k) - 1 else v_k[-1]
+        return float(self._cumulative[k] + 0.5 * (t - t_k[k]) * (q_k + self.value(t, k)))
 
     def integral(self, t0: float, t1: float) -> float:
         r""":math:`\int_{t_0}^{t_1} Q_{in}\,dt` (exact)."""

@@ -139,6 +139,24 @@ def test_the_compiled_face_ratios_are_the_numpy_stress_over_pressure(kind, regul
     assert np.any(ref > eq.scene.material.mu_s) and np.any(ref < eq.scene.material.mu_s)  # flowing and static faces
 
 
+@pytest.mark.parametrize("kind", ["heap", "plane"])
+def test_the_face_ratios_of_a_block_of_states_are_each_states_own_bit_for_bit(kind):
+    eq = _column(kind)
+    rows, ells, coss = [], [], []
+    for seed, shift in enumerate([0.0, 0.05, -0.02]):  # three surface states: ℓ and θ differ row by row
+        v, s = _state(eq, seed=seed)
+        s = s + shift * (1.0 if kind == "heap" else s)
+        geo = _geo(eq, s, 0.0)
+        rows.append((v, geo))
+        ells.append(geo.ell)
+        coss.append(geo.cos)
+    ys = np.array([np.r_[v, 0.0, 0.0] for v, _ in rows])  # the state vectors' surface entries are not read
+    block = eq.stress.face_ratio_rows(ys, np.array(ells), np.array(coss), eq.cells)
+    for k, (v, geo) in enumerate(rows):
+        np.testing.assert_array_equal(block[k], eq.stress.face_ratio(v, geo))
+    assert not np.array_equal(block[0], block[1])  # the rows are not one state thrice
+
+
 def test_a_forcing_is_evaluated_at_the_time_asked():
     force = lambda t: np.full(30, np.sin(t))  # noqa: E731
     eq = HeapFlowPDE(Scene().with_overrides(cells=30), extra_effects=(Forcing(force),))

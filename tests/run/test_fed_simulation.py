@@ -455,3 +455,29 @@ def test_the_arrest_of_a_fed_run_is_located_inside_the_step_once_the_feed_has_st
     assert events["t_arrest"] == pytest.approx(t0 + 0.5 * dt, rel=1e-14)  # log max|u| passes log creep half way
     assert monitor(slow, t0 + dt, slow, t0 + 1.0) is None and events["t_arrest"] == pytest.approx(t0 + 0.5 * dt)
     assert monitor(slow, t0 + 1.0, fast, t0 + 2.0) is None and "t_arrest" not in events  # flowing again
+
+
+def test_the_heaps_crossing_of_theta_2_is_interpolated_from_the_step_it_is_given():
+    """tan θ at a step's start is remembered from the step before only when the step starts where that one ended:
+    a step from another state (after a refinement, or a monitor called out of turn) reads its own."""
+    from heaptransient.run.fed_simulation import PhaseMonitor, prepare
+
+    _, eq, _ = prepare(Scene().with_overrides(width=19, feed=300, initial_angle=30, length=1000, cells=20))
+    n, mu_2 = eq.cells, eq.scene.material.mu_2
+
+    def at(tan):  # a state whose surface is at tan θ
+        y = eq.pack(np.zeros(n))
+        y[n] = tan  # a heap: σ = tan(θ − 0)
+        return y
+
+    low, high = at(0.9 * mu_2), at(1.1 * mu_2)
+    events = {}
+    monitor = PhaseMonitor(eq, events)
+    assert monitor(at(0.5 * mu_2), 0.0, low, 1.0) is None and "t_accel" not in events
+    assert monitor(at(0.99 * mu_2), 1.0, high, 2.0) is None  # not from `low`, where the last step ended
+    assert events["t_accel"] == pytest.approx(1.0 + 0.01 / 0.11, rel=1e-9)
+    events.clear()
+    again = PhaseMonitor(eq, events)
+    assert again(at(0.5 * mu_2), 0.0, low, 1.0) is None
+    assert again(low, 1.0, high, 2.0) is None  # from where the last step ended: its remembered tan θ
+    assert events["t_accel"] == pytest.approx(1.5, rel=1e-9)

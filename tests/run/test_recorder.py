@@ -91,3 +91,47 @@ def test_a_fed_states_residual_is_the_one_the_solver_recorded_for_its_step_and_t
     again = result.pde.residual(state["y"], state["t"])  # the compiled force of that state, evaluated anew
     assert result.diagnostics["residual"][-1] == pytest.approx(again, rel=1e-9)
     assert result.diagnostics["residual"][-1] == result.solver_info["history_residual"][-1]
+
+
+HEAP = dict(width=57, feed=31.5, length=1000, initial_angle=24.5, cells=30)
+
+
+@pytest.mark.parametrize("overrides", [HEAP, PLANE_TO_PILE])
+def test_a_fed_profile_is_the_state_interpolated_onto_the_output_depths_to_the_last_bit(overrides):
+    """A heap's profile on its own grid is u itself; a plane's (ℓ = H) the interpolation in z, zero below the layer."""
+    _, eq, out_grid = prepare(Scene().with_overrides(**overrides))
+    recorder = FedRecorder(out_grid, 1.0)
+    u = 1.0 + eq.make_state().data
+    ell = eq.geometry.scale(eq.surface)[0]
+    z = np.r_[ell * eq.grid.centres, ell * eq.grid.depth]
+    ref = np.interp(out_grid.centres, z, np.r_[u, 0.0], right=0.0)
+    np.testing.assert_array_equal(recorder.profile(eq, u), ref)
+    assert (ell == 1.0) == (eq.grid is out_grid)  # the two cases: a heap on the output grid, a plane beneath it
+    if ell != 1.0:
+        assert np.all(ref[out_grid.centres > ell * eq.grid.depth] == 0.0) and np.any(ref == 0.0)
+
+
+def test_a_fed_state_the_solver_reached_is_recorded_as_the_solvers_own_state_vector(monkeypatch):
+    """At a stored time a step ended at, the recorder takes the solver's y (not u packed again: l*(v/l) may differ
+    from v in the last bit on a plane); at the initial state, u packed with the surface unknowns."""
+    from heaptransient import simulate
+
+    seen = []
+    measure = FedRecorder.measure
+
+    def watched(self, eq, u, t):
+        out = measure(self, eq, u, t)
+        reached = eq.solver_state
+        solver_y = None if reached is None or reached["t"] != t else np.array(reached["y"])
+        seen.append((t, out[1], solver_y, eq.pack(u)))
+        return out
+
+    monkeypatch.setattr(FedRecorder, "measure", watched)
+    result = simulate(Scene().with_overrides(**{**PLANE_TO_PILE, "t_end": 2e3}))
+    assert result.phases[0]["kind"] == "plane" and len(seen) == len(result.times)
+    assert seen[0][2] is None
+    np.testing.assert_array_equal(seen[0][1], seen[0][3])  # the initial state: u packed
+    reached = [(y, solver_y) for _, y, solver_y, _ in seen[1:]]
+    assert reached and all(solver_y is not None for _, solver_y in reached)
+    for y, solver_y in reached:
+        np.testing.assert_array_equal(y, solver_y)

@@ -160,6 +160,12 @@ class MuIStress(Effect):
         face_ratios(self.compiled(), geo.ell, geo.cos, np.ascontiguousarray(v, dtype=float), v.size, out)
         return out
 
+    def face_ratio_rows(self, ys: np.ndarray, ell: np.ndarray, cos: np.ndarray, n: int) -> np.ndarray:
+        """:meth:`face_ratio` of every row ``ys[k, :n]`` at (``ell[k]``, ``cos[k]``), in one compiled call (:func:`face_ratio_rows`)."""
+        out = np.empty((ys.shape[0], n))
+        face_ratio_rows(self.compiled(), ell, cos, np.ascontiguousarray(ys, dtype=float), n, out)
+        return out
+
     @staticmethod
     def add_divergence(tau: np.ndarray, rate: np.ndarray) -> None:
         """rate += F of the face stresses ``tau`` (rows too): :math:`F_i = \\tau_{i+1} - \\tau_i`, :math:`\\tau_0 = 0`.
@@ -316,6 +322,14 @@ def face_ratios(p: Any, ell: float, cos: float, y: np.ndarray, n: int, out: np.n
         gamma, pressure, sqrt_p, _ = face_at(y, n, i, inv_ell2, inverse_spacing, pc, sqrt_pc, faces, sqrt_faces)
         tau, _, _ = face_law_at(gamma, pressure, sqrt_p, mu_s, mu_2, i0, eps, kind, False)
         out[i] = abs(tau) / pressure
+
+
+@cached_njit
+def face_ratio_rows(p: Any, ell: np.ndarray, cos: np.ndarray, ys: np.ndarray, n: int, out: np.ndarray) -> None:
+    """:func:`face_ratios` of every row ``ys[k]`` at (``ell[k]``, ``cos[k]``) into ``out[k]``: the stored states of a
+    block in one call (a call from Python costs more than the ratios of 100 faces)."""
+    for k in range(ys.shape[0]):
+        face_ratios(p, ell[k], cos[k], ys[k], n, out[k])
 
 
 @cached_njit
