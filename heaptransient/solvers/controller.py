@@ -178,7 +178,7 @@ class ColumnSolver(SolverBase):
             else (_EMPTY, _EMPTY, 0.0, _EMPTY)
         )
         x = np.empty(raw.size)
-        ok = solve_shifted(self.pde.mass, scale, jac, a, c, kappa, weights, raw, x, self._work, True)
+        ok = solve_shifted(self.pde.mass, scale, jac, a, c, kappa, weights, raw, x, self._work, False)
         return x if ok else None
 
     def rate(self, y: np.ndarray, t: float, piece: int | None) -> np.ndarray:

@@ -24,8 +24,11 @@ Block elimination: the s-row gives :math:`h\,r\cdot\delta v = \delta s - b_s`, s
            \delta v = x_1 + x_2\,\delta s,\qquad \delta A = b_A + h\,w\cdot\delta v,
 
 O(N) per solve (the upwind advection keeps :math:`\tilde A` an M-matrix: no pivoting either).
-:func:`solve_shifted` picks the form from the size of the right-hand side. The error filter
-solves with partial pivoting, operation for operation as LAPACK's ``dgtsv`` (:func:`_gtsv`).
+:func:`solve_shifted` picks the form from the size of the right-hand side. The solvers' Newton
+iterations and error filters solve by the Thomas algorithm: the filter's matrix is the Newton
+matrix at the step's end, as definite as the one the last iteration solved (the pivoted
+:func:`_gtsv`, LAPACK's ``dgtsv`` operation for operation, cost 1.5–1.9× as much: 196 against
+103 µs bordered on 6400 cells). :class:`ShiftedSystem` solves with partial pivoting, for any J.
 """
 
 from __future__ import annotations
@@ -67,8 +70,8 @@ def _thomas(mass: np.ndarray, scale: float, jac: np.ndarray, rhs: np.ndarray, x:
 def _gtsv(mass: np.ndarray, scale: float, jac: np.ndarray, rhs: np.ndarray, x: np.ndarray, rhs2: np.ndarray, x2: np.ndarray, two: bool, work: np.ndarray) -> bool:  # fmt: skip
     """The same solve by Gaussian elimination with partial pivoting, operation for operation LAPACK's ``dgtsv``.
 
-    The error filter and the bordered systems use it (row interchanges where a
-    sub-diagonal entry outweighs the pivot). ``work`` holds at least 3N values.
+    :class:`ShiftedSystem` uses it (row interchanges where a sub-diagonal entry outweighs the
+    pivot: any J, not only a Newton matrix). ``work`` holds at least 3N values.
     """
     n = jac.shape[1]
     d, du, dl = work[:n], work[n : 2 * n], work[2 * n : 3 * n]
@@ -127,9 +130,9 @@ def _gtsv_back(b: np.ndarray, d: np.ndarray, du: np.ndarray, dl: np.ndarray, n: 
 def solve_shifted(mass: np.ndarray, scale: float, jac: np.ndarray, a: np.ndarray, c: np.ndarray, kappa: float, weights: np.ndarray, rhs: np.ndarray, x: np.ndarray, work: np.ndarray, pivot: bool) -> bool:  # fmt: skip
     r"""x = (diag(mass) - scale·J)⁻¹ rhs: tridiagonal when rhs has N rows, bordered (module docstring) with N + 2.
 
-    The tridiagonal block is solved by the Thomas algorithm (the Newton iteration: the
-    block is symmetric positive definite, or with the upwind advection an M-matrix) or,
-    with ``pivot``, by :func:`_gtsv` (the error filter). ``a``, ``c``, ``kappa``, ``weights`` are the
+    The tridiagonal block is solved by the Thomas algorithm (the Newton iterations and error
+    filters: the block is symmetric positive definite, or with the upwind advection an M-matrix) or,
+    with ``pivot``, by :func:`_gtsv` (:class:`ShiftedSystem`). ``a``, ``c``, ``kappa``, ``weights`` are the
     border (unused, may be empty, when tridiagonal); ``work`` holds at least 5N
     values. False if the system is singular.
     """

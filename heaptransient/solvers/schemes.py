@@ -227,7 +227,7 @@ def _filtered_norm(
     """(status, err): the controller's ``error_norm`` of (M − scale·J)⁻¹ raw with the scales of (y0, y1)."""
     m, n = raw.size, jac.shape[1]
     x, sc = np.empty(m), np.empty(m)
-    if not solve_shifted(mass, scale, jac, parts[0], parts[1], kappa, weights, raw, x, work, True):
+    if not solve_shifted(mass, scale, jac, parts[0], parts[1], kappa, weights, raw, x, work, False):
         return FAILED, 0.0
     for i in range(m):
         if not math.isfinite(x[i]):

@@ -35,7 +35,7 @@ def test_tridiagonal_solve_equals_a_dense_solve(n, pivot):
 
 
 def test_the_pivoted_solve_is_lapack_dgtsv_to_the_last_bit():
-    """Row interchanges included (a general tridiagonal matrix): the error filter keeps LAPACK's arithmetic."""
+    """Row interchanges included (a general tridiagonal matrix): ShiftedSystem's solve keeps LAPACK's arithmetic."""
     rng = np.random.default_rng(1)
     for _ in range(200):
         n = int(rng.integers(2, 60))

@@ -146,3 +146,31 @@ def test_a_step_that_starts_where_the_last_ended_reuses_its_f_and_j_to_the_last_
     assert saved == old["rhs_evaluations"] - new["rhs_evaluations"]
     # every accepted step after the first hands its F and J on; a rejection or a failure breaks the chain
     assert new["steps"] - 1 - old["rejected"] - old["newton_failures"] <= saved <= new["steps"] - 1
+
+
+@pytest.mark.parametrize("kind", ["fixed", "fed"])
+@pytest.mark.parametrize("scale", [1e-3, 0.5, 40.0])
+def test_the_filtered_error_is_the_dense_solve_of_the_newton_matrix_at_the_steps_end(kind, scale):
+    """The filter (M − hJ)⁻¹ raw by the compiled Thomas sweep, against numpy's dense solve (then the RMS on the scales)."""
+    eq = _fixed() if kind == "fixed" else _fed()
+    solver, y1 = _solver(kind, eq, "trbdf2")
+    n, m = eq.cells, y1.size
+    _, jac = eq.rate_and_jacobian(y1, 2.0)
+    if kind == "fixed":
+        tri, parts, kappa, weights = jac, (np.empty(0), np.empty(0)), 0.0, np.empty(0)
+        dense = np.diag(jac[1]) + np.diag(jac[0, 1:], 1) + np.diag(jac[2, :-1], -1)
+    else:
+        tri, parts, kappa, weights = jac.tri, (jac.a, jac.c), jac.kappa, jac.weights
+        dense = jac.dense()
+    raw = np.random.default_rng(5).standard_normal(m) * 1e-4
+    base = eq.error_scale(y1, None, solver.atol, 0.0)
+    y0 = 0.9 * y1
+    status, err = schemes._filtered_norm(
+        eq.mass, scale, np.ascontiguousarray(tri), parts, kappa, weights, raw, base, solver.rtol, y0, y1,
+        np.empty(5 * n),
+    )  # fmt: skip
+    filtered = np.linalg.solve(np.diag(eq.mass) - scale * dense, raw)
+    sc = eq.error_scale(y0, y1, solver.atol, solver.rtol)
+    controlled = n if kind == "fixed" else n + 1  # the outflux A is not error-controlled
+    expected = np.sqrt(np.mean((filtered[:controlled] / sc[:controlled]) ** 2))
+    assert status == schemes.OK and err == pytest.approx(expected, rel=1e-10)
