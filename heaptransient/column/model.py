@@ -540,11 +540,6 @@ class ColumnPDE(PDEBase):
             "peak": np.max(np.abs(u), axis=-1),
         }
 
-    def depths(self, s: float | None = None) -> np.ndarray:
-        """Cell-centre depths z at surface state ``s`` (default: the current one)."""
-        ell, _ = self.geometry.scale(self.surface if s is None else s) if self.moving else (1.0, 0.0)
-        return ell * self.grid.centres
-
     def grid_in_z(self, s: float | None = None) -> DepthGrid:
         """The cell grid in z at surface state ``s``: a :class:`DepthGrid` scaled by ℓ."""
         ell, _ = self.geometry.scale(self.surface if s is None else s) if self.moving else (1.0, 0.0)
