@@ -6,7 +6,13 @@ the fed heap of the fed-heap scenario at the same number of cells; CPU time, bes
 ``--rounds`` runs after a warm-up, the fixed and the fed run interleaved (this machine's speed
 drifts by ±20 % over minutes).
 
-    python3 docs/scripts/fed_vs_fixed_step.py [--cells 100 400 1600] [--rounds 8]
+    python3 docs/scripts/fed_vs_fixed_step.py [--cells 100 400 1600] [--rounds 8] [--parts]
+
+``--parts``: instead, where a whole run's time goes, per accepted step (µs, best run of
+``--rounds``): the stepping (``ColumnSolver._step``), the steady residual of accepted steps
+(``Scheme.accept``), the event monitor, the recorder and steady stop at the stored times
+(``StoredTimes.land``), the diagnostics left for the end (``Recorder.arrays``), the
+controller's loop (the rest of the stepping loop) and the set-up (the rest of ``simulate``).
 """
 
 from __future__ import annotations
@@ -18,6 +24,14 @@ from typing import Any
 
 from heaptransient import Scene, simulate
 from heaptransient.solvers.controller import ColumnSolver
+
+
+def _scenes(n: int) -> dict[str, Scene]:
+    """The fixed-drive pile and the fed heap compared, on n cells."""
+    return {
+        "fixed": Scene().with_overrides(cells=n, width=57, flux=31.5),
+        "fed": Scene().with_overrides(cells=n, width=57, feed=31.5, length=1000, initial_angle=24.5, t_end=200),
+    }
 
 
 def costs(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
@@ -52,22 +66,88 @@ def costs(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
     return out
 
 
+PARTS = (
+    ("stepping", "heaptransient.solvers.controller", "ColumnSolver", "_step"),
+    ("steady residual", "heaptransient.solvers.schemes", "Scheme", "accept"),
+    ("monitor", "heaptransient.run.events", "FixedRunMonitor", "__call__"),
+    ("monitor", "heaptransient.run.fed_simulation", "PhaseMonitor", "__call__"),
+    ("recorder and steady stop", "heaptransient.run.landings", "StoredTimes", "land"),
+    ("diagnostics at the end", "heaptransient.run.recorder", "Recorder", "arrays"),
+    ("phases", "heaptransient.run.driver", "", "solve_phase"),
+)
+INSIDE_PHASES = ("stepping", "steady residual", "monitor", "recorder and steady stop")
+
+
+def parts(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
+    """Per scene: µs per accepted step in each of :data:`PARTS` (exclusive of the parts inside it) and the set-up."""
+    import importlib
+
+    spent: dict[str, float] = {}
+    originals = []
+
+    def wrap(label: str, owner: Any, name: str) -> None:
+        original = getattr(owner, name)
+
+        def timed(*args: Any, **kwargs: Any) -> Any:
+            start = time.process_time()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                spent[label] = spent.get(label, 0.0) + time.process_time() - start
+
+        originals.append((owner, name, original))
+        setattr(owner, name, timed)
+
+    for label, module, cls, name in PARTS:
+        owner = importlib.import_module(module)
+        wrap(label, getattr(owner, cls) if cls else owner, name)
+    out: dict[str, dict[str, float]] = {}
+    try:
+        for scene in scenes.values():
+            simulate(scene)  # warm-up
+        for name, scene in scenes.items():
+            best: tuple[float, dict[str, float], int] | None = None
+            for _ in range(rounds):
+                spent.clear()
+                start = time.process_time()
+                steps = simulate(scene).solver_info["steps"]
+                total = time.process_time() - start
+                if best is None or total < best[0]:
+                    best = (total, dict(spent), steps)
+            assert best is not None
+            total, row, steps = best
+            phases = row.pop("phases")  # the whole of every solve_phase call
+            inside = sum(row.get(label, 0.0) for label in INSIDE_PHASES)
+            row["stepping loop"] = phases - inside
+            row["set-up"] = total - phases - row.get("diagnostics at the end", 0.0)
+            out[name] = {k: v / steps * 1e6 for k, v in {**row, "whole run": total}.items()}
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cells", type=int, nargs="+", default=[100, 400, 1600])
     parser.add_argument("--rounds", type=int, default=8)
+    parser.add_argument("--parts", action="store_true", help="where a whole run's time goes, per accepted step")
     args = parser.parse_args()
+    if args.parts:
+        for n in args.cells:
+            rows = parts(_scenes(n), args.rounds)
+            labels = list(rows["fixed"])
+            print(f"\n{n} cells, µs per accepted step | fixed | fed")
+            for label in labels:
+                print(f"{label:28s} | {rows['fixed'].get(label, 0.0):7.1f} | {rows['fed'].get(label, 0.0):7.1f}")
+        return
     print(
         "| N | µs / step attempt fixed, fed (fed/fixed) | µs / Newton it. fixed, fed | Newton it. / step fixed, fed "
         "| whole run µs / step fixed, fed (fed/fixed) |"
     )
     print("|---|---|---|---|---|")
     for n in args.cells:
-        scenes = {
-            "fixed": Scene().with_overrides(cells=n, width=57, flux=31.5),
-            "fed": Scene().with_overrides(cells=n, width=57, feed=31.5, length=1000, initial_angle=24.5, t_end=200),
-        }
-        f, d = (costs(scenes, args.rounds)[k] for k in ("fixed", "fed"))
+        f, d = (costs(_scenes(n), args.rounds)[k] for k in ("fixed", "fed"))
         step_f, step_d = f["step"] / f["attempts"] * 1e6, d["step"] / d["attempts"] * 1e6
         run_f, run_d = f["run"] / f["steps"] * 1e6, d["run"] / d["steps"] * 1e6
         print(
