@@ -18,8 +18,10 @@ controller's loop (the rest of the stepping loop) and the set-up (the rest of ``
 from __future__ import annotations
 
 import argparse
+import importlib
 import time
-from collections.abc import Callable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from heaptransient import Scene, simulate
@@ -34,35 +36,46 @@ def _scenes(n: int) -> dict[str, Scene]:
     }
 
 
+@contextmanager
+def timing(targets: Iterable[tuple[str, Any, str]]) -> Iterator[dict[str, float]]:
+    """While open, every call of ``owner.name`` adds its CPU seconds to the yielded dict under its label."""
+    spent: dict[str, float] = {}
+    originals = []
+    for label, owner, name in targets:
+        original = getattr(owner, name)
+
+        def timed(*args: Any, _label: str = label, _original: Any = original, **kwargs: Any) -> Any:
+            start = time.process_time()
+            try:
+                return _original(*args, **kwargs)
+            finally:
+                spent[_label] = spent.get(_label, 0.0) + time.process_time() - start
+
+        originals.append((owner, name, original))
+        setattr(owner, name, timed)
+    try:
+        yield spent
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
+
+
 def costs(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
     """Per scene: best CPU seconds in ColumnSolver._step and in the whole run, step attempts, steps, Newton iterations."""
-    spent = [0.0]
-    original: Callable[..., Any] = ColumnSolver._step
-
-    def timed(self: ColumnSolver, *args: Any, **kwargs: Any) -> Any:
-        start = time.process_time()
-        try:
-            return original(self, *args, **kwargs)
-        finally:
-            spent[0] += time.process_time() - start
-
-    ColumnSolver._step = timed  # type: ignore[method-assign]
     out = {name: {"step": float("inf"), "run": float("inf")} for name in scenes}
-    try:
+    with timing([("step", ColumnSolver, "_step")]) as spent:
         for scene in scenes.values():
             simulate(scene)  # warm-up
         for _ in range(rounds):
             for name, scene in scenes.items():
-                spent[0] = 0.0
+                spent.clear()
                 start = time.process_time()
                 info = simulate(scene).solver_info
                 run = time.process_time() - start
                 row = out[name]
-                row["step"], row["run"] = min(row["step"], spent[0]), min(row["run"], run)
+                row["step"], row["run"] = min(row["step"], spent.get("step", 0.0)), min(row["run"], run)
                 row["attempts"] = info["steps"] + info["rejected"] + info["newton_failures"]
                 row["steps"], row["iterations"] = info["steps"], info["newton_iterations"]
-    finally:
-        ColumnSolver._step = original  # type: ignore[method-assign]
     return out
 
 
@@ -80,29 +93,12 @@ INSIDE_PHASES = ("stepping", "steady residual", "monitor", "recorder and steady 
 
 def parts(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
     """Per scene: µs per accepted step in each of :data:`PARTS` (exclusive of the parts inside it) and the set-up."""
-    import importlib
-
-    spent: dict[str, float] = {}
-    originals = []
-
-    def wrap(label: str, owner: Any, name: str) -> None:
-        original = getattr(owner, name)
-
-        def timed(*args: Any, **kwargs: Any) -> Any:
-            start = time.process_time()
-            try:
-                return original(*args, **kwargs)
-            finally:
-                spent[label] = spent.get(label, 0.0) + time.process_time() - start
-
-        originals.append((owner, name, original))
-        setattr(owner, name, timed)
-
+    targets = []
     for label, module, cls, name in PARTS:
         owner = importlib.import_module(module)
-        wrap(label, getattr(owner, cls) if cls else owner, name)
+        targets.append((label, getattr(owner, cls) if cls else owner, name))
     out: dict[str, dict[str, float]] = {}
-    try:
+    with timing(targets) as spent:
         for scene in scenes.values():
             simulate(scene)  # warm-up
         for name, scene in scenes.items():
@@ -121,9 +117,6 @@ def parts(scenes: dict[str, Scene], rounds: int) -> dict[str, dict[str, float]]:
             row["stepping loop"] = phases - inside
             row["set-up"] = total - phases - row.get("diagnostics at the end", 0.0)
             out[name] = {k: v / steps * 1e6 for k, v in {**row, "whole run": total}.items()}
-    finally:
-        for owner, name, original in originals:
-            setattr(owner, name, original)
     return out
 
 

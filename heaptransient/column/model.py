@@ -273,11 +273,7 @@ class ColumnPDE(PDEBase):
             u[...] = y
             return
         n = self.cells
-        ell = self.geometry.scale(y[n])[0]
-        if ell == 1.0:  # a heap: v = u (v/1 is v, to the last bit)
-            u[...] = y[:n]
-        else:
-            np.divide(y[:n], ell, out=u)  # unpack's numbers, without its copies
+        np.divide(y[:n], self.geometry.scale(y[n])[0], out=u)  # unpack's numbers, without its copies
         self.extra[...] = y[n:]
 
     def geometry_at(self, y: np.ndarray, t: float = 0.0, piece: int | None = None) -> SurfaceState:
@@ -439,9 +435,8 @@ class ColumnPDE(PDEBase):
         if not self.moving:
             return self.force_residual(f)
         n = self.cells
-        surface = float(y[n])  # its ℓ and θ: the force's weight (ṡ is not needed)
-        ell, sin = self.geometry.scale(surface)[0], math.sin(self.geometry.angle(surface)[0])
-        momentum = self._force_residual(f[:n], ell, sin)
+        geo = self.geometry.state(float(y[n]))  # its ℓ and θ: the force's weight (ṡ is not needed)
+        momentum = self.force_residual(f[:n], geo)
         q_in = self.schedule.value(t, piece)
         balance = abs(q_in - f[n + 1]) / max(q_in, 1e-300)
         return max(momentum, balance)
@@ -453,14 +448,11 @@ class ColumnPDE(PDEBase):
         the roundoff of F in the tiny cells at the surface of a fine grid does not dominate it.
         """
         geo = self.stress.reference if geo is None else geo
-        return self._force_residual(rate, geo.ell, geo.sin)
-
-    def _force_residual(self, rate: np.ndarray, ell: float, sin: float) -> float:
-        """:meth:`force_residual` at the stretch ℓ and sin θ of the surface."""
+        ell = geo.ell
         if self._inverse_widths[0] != ell:  # a fixed surface computes them once (every step asks)
             self._inverse_widths = (ell, 1.0 / (ell * self.grid.widths))
         density = weighted_squares(rate, self._inverse_widths[1]) / (ell * self.grid.depth)
-        return math.sqrt(density) / (self.phi * sin)
+        return math.sqrt(density) / (self.phi * geo.sin)
 
     def _exact_residual(self, u: np.ndarray, t: float) -> float:
         record = self._exact_record

@@ -208,7 +208,6 @@ class PhaseMonitor:
         self.h_b = _yield_depth(math.tan(eq.geometry.theta_b), eq.scene.width, m) if self.plane else None
         self.flowed = False
         self._ratio: float | None = None
-        self._tan_at: tuple[np.ndarray, float] | None = None
         if self.plane and math.tan(eq.geometry.theta_b) > m.mu_2:
             events.setdefault("t_accel", 0.0)  # a plane above θ2 has no steady state
 
@@ -283,10 +282,7 @@ class PhaseMonitor:
                 return "nucleated"
             self._ratio = r1
             return None
-        known = self._tan_at  # tan θ of the state the last step ended at: the next step's start
-        tan0 = known[1] if known is not None and known[0] is y0 else self._tan(y0)
-        tan1 = self._tan(y1)
-        self._tan_at = (y1, tan1)
+        tan0, tan1 = self._tan(y0), self._tan(y1)
         if "t_accel" not in ev and tan1 >= self.mu_2:
             frac = 1.0 if tan1 == tan0 else (self.mu_2 - tan0) / (tan1 - tan0)
             ev["t_accel"] = float(t0 + min(max(frac, 0.0), 1.0) * (t1 - t0))

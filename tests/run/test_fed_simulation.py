@@ -458,8 +458,8 @@ def test_the_arrest_of_a_fed_run_is_located_inside_the_step_once_the_feed_has_st
 
 
 def test_the_heaps_crossing_of_theta_2_is_interpolated_from_the_step_it_is_given():
-    """tan θ at a step's start is remembered from the step before only when the step starts where that one ended:
-    a step from another state (after a refinement, or a monitor called out of turn) reads its own."""
+    """θ2 is crossed between the two states of the step as given: a step from another state than the last one
+    ended at (after a refinement, or a monitor called out of turn) interpolates from its own start."""
     from heaptransient.run.fed_simulation import PhaseMonitor, prepare
 
     _, eq, _ = prepare(Scene().with_overrides(width=19, feed=300, initial_angle=30, length=1000, cells=20))
@@ -479,5 +479,5 @@ def test_the_heaps_crossing_of_theta_2_is_interpolated_from_the_step_it_is_given
     events.clear()
     again = PhaseMonitor(eq, events)
     assert again(at(0.5 * mu_2), 0.0, low, 1.0) is None
-    assert again(low, 1.0, high, 2.0) is None  # from where the last step ended: its remembered tan θ
+    assert again(low, 1.0, high, 2.0) is None  # from where the last step ended
     assert events["t_accel"] == pytest.approx(1.5, rel=1e-9)
