@@ -154,7 +154,8 @@ def open_states(path: str | Path, mode: str = "r") -> Iterator[OpenStates]:
     non-local run's pairs, with the attributes that say so), attributes that are JSON
     text, among them a ``format_version`` this heaptransient reads (or none: format
     0), the depths ``z`` of the cells (and ``closed_form_u``, if not null, of as
-    many), and finite increasing times. A missing, empty, truncated, corrupt,
+    many), and finite increasing times — but for the last, which a run killed inside the write
+    of a state can leave unwritten: that state is not counted. A missing, empty, truncated, corrupt,
     foreign or newer file raises one :class:`~heaptransient.errors.RunFileError`
     naming it, as does an h5py read or write error while it is open. An intact
     file without states (a run stopped before its first) is valid: ``length`` 0.
@@ -305,6 +306,11 @@ def _check_states(path: Path, f: h5py.File) -> tuple[dict, np.ndarray]:
             raise RunFileError(path, f"its attribute 'data_length' is not a count of states: {foreign}")
         length = min(length, info["data_length"])
     t = np.array(times[:length])
-    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+    broken = np.nonzero(~np.isfinite(t) | np.r_[False, np.diff(t) <= 0])[0]
+    if broken.size and broken[0] == length - 1:
+        # the last state only: a run killed (SIGKILL) inside the write of a state, after the file had
+        # grown by it and before its time was written; the states before it were closed with the file
+        t = t[:-1]
+    elif broken.size:
         raise RunFileError(path, f"its stored times are not finite and increasing: the file is damaged; {REMAKE}")
     return info, t

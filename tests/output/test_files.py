@@ -459,6 +459,32 @@ def test_an_intact_copy_loads_and_resumes(run_copy):
     np.testing.assert_array_equal(after.u[:10], before.u)
 
 
+@pytest.mark.parametrize("left", [0.0, np.nan])  # HDF5's fill value, or whatever the kill left in the slot
+def test_a_state_cut_short_by_a_kill_is_dropped_not_refused(run_copy, left):
+    """A SIGKILL inside the write of a state can leave the file grown by it with its time not written
+    (tests/test_resume.py met it): the states before it are read, and the run resumes from its checkpoint."""
+    before = load_run(run_copy)
+    with h5py.File(run_copy / "states.h5", "a") as f:
+        count = f["times"].shape[0]
+        for name in ("times", "data"):
+            f[name].resize(count + 1, axis=0)
+        f["times"][count] = left
+        if "data_length" in f.attrs:
+            f.attrs["data_length"] = json.dumps(count + 1)
+    np.testing.assert_array_equal(load_run(run_copy).times, before.times)
+    result, _ = resume_run(run_copy, plots=False)
+    after = load_run(run_copy)
+    np.testing.assert_array_equal(after.times, np.asarray(result.times))
+    np.testing.assert_array_equal(after.u[: len(before.times)], before.u)
+
+
+def test_a_state_whose_time_is_damaged_before_the_last_is_refused(run_copy):
+    with h5py.File(run_copy / "states.h5", "a") as f:
+        f["times"][-2] = f["times"][-3]  # not increasing, one state before the last
+    with pytest.raises(RunFileError, match="not finite and increasing"):
+        load_run(run_copy)
+
+
 def test_a_row_cut_short_by_a_kill_is_dropped_not_refused(run_copy):
     """A kill mid-write leaves a last line without its line end: the rows before it are read."""
     path = run_copy / "diagnostics.csv"
